@@ -1,0 +1,1 @@
+"""Geometry helpers: convex polytopes with facet adjacency (for the facet-switch step) and shape builders."""

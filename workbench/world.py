@@ -1,0 +1,221 @@
+"""The world: a robot, its payload and the obstacles of a scene as one pinocchio geometry model.
+
+Pairs are ordered so that side 1 is always a moving (robot or payload) geometry: the normal of a result points
+from the robot side to the other side, and ``p2 - p1 == d * n`` (signed distance, negative in penetration).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from workbench.geometry.polytope import Polytope
+from workbench.geometry.shapes import collision_geometry, local_aabb_half, polytope, se3
+from workbench.robot import Robot, load_robot
+from workbench.scene.model import Obstacle, Payload, Pose, Scene
+
+ROBOT_OBSTACLE, PAYLOAD_OBSTACLE, PAYLOAD_ROBOT, SELF = 0, 1, 2, 3
+PAIR_KINDS = ("robot-obstacle", "payload-obstacle", "payload-robot", "self")
+GJK_TOLERANCE = 1e-10  # tighter than coal's 1e-6 default: finite-difference gradients need it, costs nothing
+
+
+@dataclass(frozen=True)
+class ObstacleInfo:
+    index: int  # index in the scene's obstacle tuple
+    name: str
+    geom_id: int
+    rotation: np.ndarray  # (3, 3) world from local
+    translation: np.ndarray  # (3,) m
+    half: np.ndarray  # (3,) local bounding box half extents, m
+    polytope: Polytope | None
+
+
+class World:
+    """Everything the proximity layer and the collision checks need, built once per scene."""
+
+    def __init__(self, robot: Robot, obstacles: tuple[Obstacle, ...] = (), payload: Payload | None = None):
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.obstacles = tuple(obstacles)
+        self.payload = payload
+        self._build()
+
+    @classmethod
+    def from_scene(cls, scene: Scene) -> "World":
+        return cls(load_robot(scene.robot), scene.obstacles, scene.payload)
+
+    # ------------------------------------------------------------------------------------------ building
+    def _build(self) -> None:
+        robot = self.robot
+        cm = pin.GeometryModel()
+        for g in robot.collision_model.geometryObjects:
+            cm.addGeometryObject(g.copy())
+        self.n_robot_geoms = len(cm.geometryObjects)
+        self.payload_geom: int | None = None
+        ee = robot.model.frames[robot.ee_frame_id]
+        if self.payload is not None:
+            placement = ee.placement * se3(self.payload.pose)
+            go = pin.GeometryObject(self.payload.name, int(ee.parentJoint), placement,
+                                    collision_geometry(self.payload.shape))
+            self.payload_geom = int(cm.addGeometryObject(go))
+        self.obstacle_info: list[ObstacleInfo] = []
+        for i, o in enumerate(self.obstacles):
+            m = se3(o.pose)
+            gid = int(cm.addGeometryObject(pin.GeometryObject(o.name, 0, m, collision_geometry(o.shape))))
+            self.obstacle_info.append(ObstacleInfo(i, o.name, gid, np.array(m.rotation), np.array(m.translation),
+                                                   local_aabb_half(o.shape), polytope(o.shape)))
+
+        parent = [int(g.parentJoint) for g in cm.geometryObjects]
+        moving = [k for k in range(self.n_robot_geoms) if parent[k] != 0]
+        pairs: list[tuple[int, int, int]] = []  # (geom1, geom2, kind)
+        for k in moving:
+            for info in self.obstacle_info:
+                pairs.append((k, info.geom_id, ROBOT_OBSTACLE))
+        if self.payload_geom is not None:
+            for info in self.obstacle_info:
+                pairs.append((self.payload_geom, info.geom_id, PAYLOAD_OBSTACLE))
+            for k in range(self.n_robot_geoms):
+                if parent[k] != parent[self.payload_geom]:
+                    pairs.append((self.payload_geom, k, PAYLOAD_ROBOT))
+        for a, b in robot.self_pairs:
+            ia, ib = cm.getGeometryId(a), cm.getGeometryId(b)
+            if parent[ia] == 0:  # keep the moving geometry on side 1
+                ia, ib = ib, ia
+            pairs.append((int(ia), int(ib), SELF))
+        # Fixed robot geometry (the base) against obstacles: never changes, only checked for validity.
+        self.static_pairs = [(k, info.geom_id) for k in range(self.n_robot_geoms) if parent[k] == 0
+                             for info in self.obstacle_info]
+        for a, b, _ in pairs:
+            cm.addCollisionPair(pin.CollisionPair(a, b))
+        for a, b in self.static_pairs:
+            cm.addCollisionPair(pin.CollisionPair(a, b))
+        self.n_pairs = len(pairs)
+        self.geometry_model = cm
+        self.geometry_data = pin.GeometryData(cm)  # must be rebuilt after any structural change
+        for req in self.geometry_data.distanceRequests:
+            req.gjk_tolerance = GJK_TOLERANCE
+        self.pair_geoms = np.array([(a, b) for a, b, _ in pairs], dtype=int).reshape(-1, 2)
+        self.pair_kind = np.array([k for _, _, k in pairs], dtype=int)
+        self.geom_parent = np.array(parent, dtype=int)
+        self.geom_names = [g.name for g in cm.geometryObjects]
+        obstacle_of_geom = {info.geom_id: info.index for info in self.obstacle_info}
+        self.pair_obstacle = np.array([obstacle_of_geom.get(b, -1) if k in (ROBOT_OBSTACLE, PAYLOAD_OBSTACLE) else -1
+                                       for a, b, k in pairs], dtype=int)
+
+        # Broad phase: a bounding sphere per moving geometry (in its joint frame), a box per obstacle.
+        centres, radii = [], []
+        for g in cm.geometryObjects:
+            c, r = _bounding_sphere(g.geometry)
+            centres.append(np.array(g.placement.act(c)))
+            radii.append(r)
+        self.geom_centre_local = np.array(centres)
+        self.geom_radius = np.array(radii)
+        self._joint_ids = np.unique(self.geom_parent[self.geom_parent > 0])
+        self._refresh_obstacle_arrays()
+
+    def _refresh_obstacle_arrays(self) -> None:
+        n = len(self.obstacle_info)
+        obs_R = np.array([o.rotation for o in self.obstacle_info]).reshape(n, 3, 3)
+        obs_t = np.array([o.translation for o in self.obstacle_info]).reshape(n, 3)
+        obs_half = np.array([o.half for o in self.obstacle_info]).reshape(n, 3)
+        g1, g2 = self.pair_geoms[:, 0], self.pair_geoms[:, 1]
+        obs_pairs = np.flatnonzero(self.pair_obstacle >= 0)
+        rr_pairs = np.flatnonzero(self.pair_obstacle < 0)
+        o = self.pair_obstacle[obs_pairs]
+        centres = self.geom_centre_local.copy()  # world centres; rows of fixed geometries never change
+        groups = []
+        for j in np.unique(self.geom_parent):
+            rows = np.flatnonzero(self.geom_parent == j)
+            if j > 0:
+                groups.append((int(j), rows, self.geom_centre_local[rows]))
+        self.broad = _BroadPhase(
+            groups=groups, centres=centres, obs_pairs=obs_pairs, obs_g1=g1[obs_pairs], obs_R=obs_R[o], obs_t=obs_t[o],
+            obs_half=obs_half[o], obs_r=self.geom_radius[g1[obs_pairs]], rr_pairs=rr_pairs, rr_g1=g1[rr_pairs],
+            rr_g2=g2[rr_pairs], rr_r=self.geom_radius[g1[rr_pairs]] + self.geom_radius[g2[rr_pairs]])
+
+    def set_obstacle_pose(self, name: str, pose: Pose) -> None:
+        """Move an obstacle in place (no structural change, the geometry data stays valid)."""
+        for k, info in enumerate(self.obstacle_info):
+            if info.name == name:
+                m = se3(pose)
+                self.geometry_model.geometryObjects[info.geom_id].placement = m
+                self.obstacle_info[k] = ObstacleInfo(info.index, name, info.geom_id, np.array(m.rotation),
+                                                     np.array(m.translation), info.half, info.polytope)
+                obs = list(self.obstacles)
+                from dataclasses import replace
+                obs[info.index] = replace(obs[info.index], pose=pose)
+                self.obstacles = tuple(obs)
+                self._refresh_obstacle_arrays()
+                return
+        raise KeyError(name)
+
+    # ------------------------------------------------------------------------------------------ queries
+    def update_placements(self, q: np.ndarray) -> None:
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateGeometryPlacements(self.model, self.data, self.geometry_model, self.geometry_data)
+
+    def distances(self, q: np.ndarray) -> np.ndarray:
+        """Signed distance (m) of every pair (the planner's pairs, then the static ones), no broad phase."""
+        pin.computeDistances(self.model, self.data, self.geometry_model, self.geometry_data, q)
+        return np.array([r.min_distance for r in self.geometry_data.distanceResults])
+
+    def clearance(self, q: np.ndarray) -> tuple[float, str]:
+        """Smallest signed distance (m) over all pairs and the pair's names."""
+        d = self.distances(q)
+        if d.size == 0:
+            return float("inf"), ""
+        k = int(np.argmin(d))
+        p = self.geometry_model.collisionPairs[k]
+        return float(d[k]), f"{self.geom_names[p.first]} / {self.geom_names[p.second]}"
+
+    def in_collision(self, q: np.ndarray) -> bool:
+        return bool(pin.computeCollisions(self.model, self.data, self.geometry_model, self.geometry_data, q, True))
+
+    def ee_pose(self, q: np.ndarray) -> pin.SE3:
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return pin.SE3(self.data.oMf[self.robot.ee_frame_id])
+
+    def joint_origins(self) -> np.ndarray:
+        """World positions (m) of every joint after the last kinematics call, row 0 the world."""
+        return np.array([self.data.oMi[j].translation for j in range(self.model.njoints)])
+
+
+@dataclass
+class _BroadPhase:
+    """Precomputed index arrays of the numpy broad phase (see ``proximity.broad_phase``)."""
+
+    groups: list  # (joint id, geometry rows, local centres (k, 3))
+    centres: np.ndarray  # (G, 3) scratch: world centres of every geometry's bounding sphere
+    obs_pairs: np.ndarray
+    obs_g1: np.ndarray
+    obs_R: np.ndarray
+    obs_t: np.ndarray
+    obs_half: np.ndarray
+    obs_r: np.ndarray
+    rr_pairs: np.ndarray
+    rr_g1: np.ndarray
+    rr_g2: np.ndarray
+    rr_r: np.ndarray
+
+
+def _bounding_sphere(geom: coal.CollisionGeometry) -> tuple[np.ndarray, float]:
+    """A sphere (centre in the geometry frame, radius m) containing the geometry."""
+    name = type(geom).__name__
+    if name == "Sphere":
+        return np.zeros(3), float(geom.radius)
+    if name == "Box":
+        return np.zeros(3), float(np.linalg.norm(geom.halfSide))
+    if name == "Cylinder":
+        return np.zeros(3), float(np.hypot(geom.radius, geom.halfLength))
+    if name == "Capsule":
+        return np.zeros(3), float(geom.radius + geom.halfLength)
+    if hasattr(geom, "points"):
+        pts = np.asarray(geom.points())
+        c = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+        return c, float(np.linalg.norm(pts - c, axis=1).max())
+    geom.computeLocalAABB()
+    return np.array(geom.aabb_center), float(geom.aabb_radius)
