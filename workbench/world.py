@@ -31,6 +31,7 @@ class ObstacleInfo:
     translation: np.ndarray  # (3,) m
     half: np.ndarray  # (3,) local bounding box half extents, m
     polytope: Polytope | None
+    is_box: bool = False
 
 
 class World:
@@ -67,7 +68,8 @@ class World:
             m = se3(o.pose)
             gid = int(cm.addGeometryObject(pin.GeometryObject(o.name, 0, m, collision_geometry(o.shape))))
             self.obstacle_info.append(ObstacleInfo(i, o.name, gid, np.array(m.rotation), np.array(m.translation),
-                                                   local_aabb_half(o.shape), polytope(o.shape)))
+                                                   local_aabb_half(o.shape), polytope(o.shape),
+                                                   o.shape.kind == "box"))
 
         parent = [int(g.parentJoint) for g in cm.geometryObjects]
         moving = [k for k in range(self.n_robot_geoms) if parent[k] != 0]
@@ -144,7 +146,8 @@ class World:
                 m = se3(pose)
                 self.geometry_model.geometryObjects[info.geom_id].placement = m
                 self.obstacle_info[k] = ObstacleInfo(info.index, name, info.geom_id, np.array(m.rotation),
-                                                     np.array(m.translation), info.half, info.polytope)
+                                                     np.array(m.translation), info.half, info.polytope,
+                                                     info.is_box)
                 obs = list(self.obstacles)
                 from dataclasses import replace
                 obs[info.index] = replace(obs[info.index], pose=pose)

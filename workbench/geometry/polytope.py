@@ -32,6 +32,9 @@ class Polytope:
     vertices: np.ndarray  # (V, 3)
     facets: tuple[np.ndarray, ...]  # per facet, vertex indices in order around the polygon
     neighbours: tuple[frozenset[int], ...]  # per facet, facets sharing an edge
+    # Per facet, precomputed edge data for ``closest_point_on_facet``: start points, edge vectors, inward
+    # in-plane normals and squared lengths, each (E, 3) or (E,).
+    edges: tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], ...] = ()
 
     def feature_at(self, p_local: np.ndarray, tol: float = FEATURE_TOL_M) -> Feature:
         on = np.flatnonzero(np.abs(self.normals @ p_local - self.offsets) < tol)
@@ -45,17 +48,16 @@ class Polytope:
     def closest_point_on_facet(self, facet: int, p_local: np.ndarray) -> np.ndarray:
         """Closest point of the facet polygon (in 3-D) to ``p_local``."""
         n = self.normals[facet]
-        poly = self.vertices[self.facets[facet]]
+        a, edge, inward, len2 = self.edges[facet]
         x = p_local - (n @ p_local - self.offsets[facet]) * n  # projection on the facet plane
-        a, b = poly, np.roll(poly, -1, axis=0)
-        edge = b - a
+        rel = x - a
         # Inside test: x on the inner side of every edge (polygon ordered counter-clockwise about n).
-        inward = np.cross(n, edge)
-        if np.all(np.einsum("ij,ij->i", x - a, inward) >= -1e-12):
+        if ((rel * inward).sum(axis=1) >= -1e-12).all():
             return x
-        t = np.clip(np.einsum("ij,ij->i", x - a, edge) / np.maximum(np.einsum("ij,ij->i", edge, edge), 1e-18), 0, 1)
+        t = np.clip((rel * edge).sum(axis=1) / len2, 0.0, 1.0)
         candidates = a + t[:, None] * edge
-        return candidates[int(np.argmin(np.linalg.norm(candidates - p_local, axis=1)))]
+        diff = candidates - p_local
+        return candidates[int(np.argmin((diff * diff).sum(axis=1)))]
 
 
 def _from_vertices_and_planes(vertices: np.ndarray, normals: np.ndarray, offsets: np.ndarray,
@@ -75,7 +77,12 @@ def _from_vertices_and_planes(vertices: np.ndarray, normals: np.ndarray, offsets
     neighbours = []
     for i, ei in enumerate(edges_of):
         neighbours.append(frozenset(j for j, ej in enumerate(edges_of) if j != i and ei & ej))
-    return Polytope(normals, offsets, vertices, tuple(facets), tuple(neighbours))
+    edges = []
+    for n, ordered in zip(normals, facets):
+        a = vertices[ordered]
+        e = np.roll(a, -1, axis=0) - a
+        edges.append((a, e, np.cross(n, e), np.maximum((e * e).sum(axis=1), 1e-18)))
+    return Polytope(normals, offsets, vertices, tuple(facets), tuple(neighbours), tuple(edges))
 
 
 def box_polytope(size: tuple[float, float, float]) -> Polytope:

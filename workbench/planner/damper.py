@@ -1,0 +1,36 @@
+"""Velocity-damper anti-collision constraints (eq. 4 and 5).
+
+For every pair closer than d_i:  (dd/dq) dq >= -xi (d - d_s) / (d_i - d_s) dt, with dt = one iteration, so xi
+is in metres per iteration. dd/dq = n^T (J2 - J1) (= -n^T J1 for a static obstacle), n from the robot witness
+point to the other one. As rows of ``G dq <= h``: -(dd/dq) dq <= xi (d - d_s) / (d_i - d_s).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from workbench.proximity import PairSet
+
+
+def alpha(d: np.ndarray, d_s: float, d_i: float) -> np.ndarray:
+    """The eq. 7 weight (d - d_s) / (d_i - d_s), clipped to [0, 1]: 0 at the security distance, 1 at d_i."""
+    return np.clip((d - d_s) / (d_i - d_s), 0.0, 1.0)
+
+
+@dataclass
+class VelocityDamper:
+    """Rows of eq. 5 for the pairs of one proximity query."""
+
+    pairs: PairSet
+    xi_m: float
+    d_i_m: float
+    d_s_m: float
+    name: str = "damper"
+
+    def rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        del q  # the pairs were computed at this configuration
+        G = -self.pairs.grad
+        h = self.xi_m * (self.pairs.d - self.d_s_m) / (self.d_i_m - self.d_s_m)  # eq. 4-5, m per iteration
+        return G, h

@@ -1,0 +1,173 @@
+"""The facet-switch displacement (section 2.2, Fig. 1, eq. 7 and 8).
+
+For an active robot/obstacle pair with witness points x1 (robot) and x2 (obstacle), x2 lies on a feature of the
+obstacle (a face, an edge or a vertex). For every facet F_i adjacent to that feature, V_i is the vector from x2 to
+the nearest point of F_i: sliding the contact by V_i puts the closest point on another facet, which switches the
+constraint. On the robot side the contact moves by -V_i; V'_i is the projection of -V_i on the robot's facet at x1,
+whose normal we take as the contact normal n (exact when the robot's feature is a face).
+
+Reading of the garbled selection formula "min_i ||V_i|| + ||V_i||": we read it as min_i (||V_i|| + ||V'_i||), the
+total sliding needed on both objects, so the chosen displacement is the one that switches the set of
+constraints soonest. For a face-to-face contact this is the nearest edge.
+
+The chosen direction becomes a Cartesian displacement dx_i of length ``facet_step_m`` at x1, mapped to joints by
+the damped pseudo-inverse dq_i = J^T (J J^T + lambda^2 I)^-1 dx_i (eq. 8), J the 3 x n Jacobian of x1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from workbench.proximity import PairSet
+from workbench.world import World
+
+MIN_V_NORM_M = 1e-6
+
+
+@dataclass(frozen=True)
+class FacetVectors:
+    """All V_i of one iteration, one row per (pair, adjacent facet)."""
+
+    pair: np.ndarray  # (M,) row of the pair in its PairSet
+    facet: np.ndarray  # (M,) adjacent facet index on the obstacle
+    origin: np.ndarray  # (M, 3) x2, world, m
+    v: np.ndarray  # (M, 3) V_i, world, m
+    v_robot: np.ndarray  # (M, 3) V'_i = projection of -V_i on the robot facet (normal n), m
+    score: np.ndarray  # (M,) ||V_i|| + ||V'_i||, m
+    chosen: np.ndarray  # (M,) bool, one per pair that has vectors
+
+    def __len__(self) -> int:
+        return int(self.pair.shape[0])
+
+    def chosen_for(self, k: int) -> np.ndarray | None:
+        rows = np.flatnonzero((self.pair == k) & self.chosen)
+        return self.v[rows[0]] if rows.size else None
+
+
+# Box faces in the order of ``box_polytope``: (axis, sign).
+_BOX_AXIS = np.array([0, 0, 1, 1, 2, 2])
+_BOX_SIGN = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0])
+_BOX_TOL_M = 1e-4
+
+
+def _box_vectors(p_local: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For points on boxes (K, 3) with half extents (K, 3): V to all 6 faces (K, 6, 3) and the adjacency mask.
+
+    The closest point of face (axis a, sign s) to p is clip(p, -h, h) with coordinate a set to s h_a.
+    """
+    K = p_local.shape[0]
+    C = np.repeat(np.clip(p_local, -half, half)[:, None, :], 6, axis=1)
+    C[:, np.arange(6), _BOX_AXIS] = _BOX_SIGN[None, :] * half[:, _BOX_AXIS]
+    V = C - p_local[:, None, :]
+    on = np.abs(p_local[:, _BOX_AXIS] - _BOX_SIGN[None, :] * half[:, _BOX_AXIS]) < _BOX_TOL_M  # (K, 6)
+    none_on = ~on.any(axis=1)
+    if none_on.any():  # numerically off the surface: take the nearest face
+        gap = np.abs(p_local[:, _BOX_AXIS] - _BOX_SIGN[None, :] * half[:, _BOX_AXIS])
+        on[none_on, np.argmin(gap[none_on], axis=1)] = True
+    # Adjacent facets: share an edge with a facet containing the point = a different axis; minus those containing it.
+    axis_on = np.zeros((K, 3), dtype=bool)
+    for f in range(6):
+        axis_on[:, _BOX_AXIS[f]] |= on[:, f]
+    neighbour = np.zeros((K, 6), dtype=bool)
+    for f in range(6):
+        others = [a for a in range(3) if a != _BOX_AXIS[f]]
+        neighbour[:, f] = axis_on[:, others].any(axis=1)
+    return V, neighbour & ~on
+
+
+def facet_vectors(world: World, pairs: PairSet, rows: np.ndarray) -> FacetVectors:
+    """The V_i of the obstacle pairs ``rows`` (robot/robot pairs and smooth obstacles have none)."""
+    out_pair, out_facet, out_v = [], [], []
+    rows = np.asarray(rows, dtype=int)
+    boxes = [k for k in rows if world.obstacle_info[int(pairs.obstacle[k])].is_box]
+    if boxes:
+        b = np.array(boxes)
+        infos = [world.obstacle_info[int(pairs.obstacle[k])] for k in boxes]
+        R = np.array([i.rotation for i in infos])
+        t = np.array([i.translation for i in infos])
+        half = np.array([i.half for i in infos])
+        p_local = np.einsum("kji,kj->ki", R, pairs.p2[b] - t)
+        V_local, mask = _box_vectors(p_local, half)
+        kk, ff = np.nonzero(mask)
+        out_pair.append(b[kk])
+        out_facet.append(ff)
+        out_v.append(np.einsum("kij,kj->ki", R[kk], V_local[kk, ff]))
+    for k in rows:
+        info = world.obstacle_info[int(pairs.obstacle[k])]
+        if info.is_box or info.polytope is None:
+            continue
+        R, t = info.rotation, info.translation
+        x2_local = R.T @ (pairs.p2[k] - t)
+        feature = info.polytope.feature_at(x2_local)
+        for facet in feature.adjacent:
+            out_pair.append(np.array([k]))
+            out_facet.append(np.array([facet]))
+            out_v.append((R @ (info.polytope.closest_point_on_facet(facet, x2_local) - x2_local))[None, :])
+    if not out_pair:
+        e = np.zeros((0, 3))
+        return FacetVectors(np.zeros(0, int), np.zeros(0, int), e, e, e, np.zeros(0), np.zeros(0, bool))
+    pair = np.concatenate(out_pair)
+    facet = np.concatenate(out_facet)
+    v = np.concatenate(out_v)
+    norm = np.linalg.norm(v, axis=1)
+    ok = np.isfinite(norm) & (norm > MIN_V_NORM_M)
+    pair, facet, v, norm = pair[ok], facet[ok], v[ok], norm[ok]
+    n = pairs.n[pair]
+    v_robot = -v + (n * v).sum(axis=1, keepdims=True) * n  # projection of -V_i on the plane of normal n
+    score = norm + np.linalg.norm(v_robot, axis=1)
+    chosen = np.zeros(len(pair), dtype=bool)
+    order = np.lexsort((score, pair))  # by pair, then score: the first row of each pair is its best
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = pair[order][1:] != pair[order][:-1]
+    chosen[order[first]] = True
+    return FacetVectors(pair, facet, pairs.p2[pair], v, v_robot, score, chosen)
+
+
+def damped_pinv_step(J: np.ndarray, dx: np.ndarray, damping: float) -> np.ndarray:
+    """dq = J^T (J J^T + damping I)^-1 dx (eq. 8, damped so a singular J J^T gives a finite step)."""
+    A = J @ J.T + damping * np.eye(J.shape[0])
+    try:
+        y = np.linalg.solve(A, dx)
+    except np.linalg.LinAlgError:
+        return np.zeros(J.shape[1])
+    dq = J.T @ y
+    return dq if np.all(np.isfinite(dq)) else np.zeros(J.shape[1])
+
+
+def facet_switch_steps(vectors: FacetVectors, pairs: PairSet, rows: np.ndarray, facet_step_m: float,
+                       damping: float) -> list[np.ndarray | None]:
+    """dq_i (eq. 8) for each pair of ``rows`` from its chosen V_i, None for a pair without facet vectors."""
+    out: list[np.ndarray | None] = [None] * len(rows)
+    sel = np.flatnonzero(vectors.chosen)
+    if sel.size == 0:
+        return out
+    where = {int(k): i for i, k in enumerate(rows)}
+    ks = vectors.pair[sel]
+    v = vectors.v[sel]
+    dx = facet_step_m * v / np.linalg.norm(v, axis=1, keepdims=True)
+    J = pairs.J1[ks]  # (K, 3, nv)
+    A = J @ np.swapaxes(J, 1, 2) + damping * np.eye(3)
+    try:
+        y = np.linalg.solve(A, dx[:, :, None])[:, :, 0]
+    except np.linalg.LinAlgError:
+        return out
+    dq = np.einsum("kin,ki->kn", J, y)  # J^T (J J^T + damping I)^-1 dx
+    for k, row in zip(ks, dq):
+        if np.all(np.isfinite(row)):
+            out[where[int(k)]] = row
+    return out
+
+
+def blend(dq_goal: np.ndarray, alphas: np.ndarray, dq_switch: list[np.ndarray | None]) -> np.ndarray:
+    """Eq. 7, averaged over the N active constraints so the result keeps the scale of one step:
+
+    dq = 1/N sum_k [alpha^k dq_g + (1 - alpha^k) dq_i^k]. A pair without a facet step contributes dq_g.
+    """
+    if len(dq_switch) == 0:
+        return dq_goal
+    total = np.zeros_like(dq_goal)
+    for a, dqi in zip(alphas, dq_switch):
+        total += dq_goal if dqi is None else a * dq_goal + (1.0 - a) * dqi
+    return total / len(dq_switch)

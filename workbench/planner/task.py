@@ -1,0 +1,19 @@
+"""The task: a straight line to the goal in C-space (eq. 2, 3 and 6)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def goal_step(q: np.ndarray, q_target: np.ndarray, step_rad: float) -> np.ndarray:
+    """The displacement along the straight line from ``q`` to ``q_target`` (eq. 6).
+
+    tau = q - q_f (eq. 2). Eq. 3 asks for tau_dot = tau / max_i |tau^i|, which as printed points away from the
+    goal: we take the descent direction -tau / max_i |tau^i|, scaled so the largest joint moves ``step_rad``
+    (rad), and never past the target.
+    """
+    tau = q - q_target  # eq. 2
+    largest = float(np.max(np.abs(tau))) if tau.size else 0.0
+    if largest < 1e-12:
+        return np.zeros_like(q)
+    return -tau / largest * min(step_rad, largest)  # eq. 3 / 6
