@@ -1,0 +1,96 @@
+"""Run a stepper to the end and package the result: statistics, trajectory document, verification.
+
+A plan counts as a success only when the stepper reached the goal *and* the independent dense verifier
+(``workbench.trajectory.verify``) accepts the time-parameterised trajectory.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from workbench.planner.params import PlannerParams
+from workbench.planner.snapshot import REACHED, Snapshot
+from workbench.planner.stepper import Stepper
+from workbench.problem import Problem
+from workbench.trajectory.export import build_document
+from workbench.trajectory.verify import Verification, verify_document
+
+
+@dataclass
+class PlanResult:
+    success: bool
+    reason: str
+    stats: dict[str, Any]
+    document: dict[str, Any] | None
+    verification: Verification | None
+    stepper: Stepper
+
+
+def statistics(stepper: Stepper) -> dict[str, Any]:
+    path = np.array(stepper.path)
+    length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
+    its = stepper.iteration_times_ms
+    n = max(stepper.iteration, 1)
+    return {
+        "mode": stepper.snapshot.mode,
+        "iterations": stepper.iteration,
+        "deadlocks": stepper.deadlocks,
+        "subgoals": stepper.subgoals,
+        "relaxed_qps": stepper.relaxed_steps,
+        "plan_time_s": stepper.plan_time_s,
+        "iteration_time_ms_median": float(np.median(its)) if its else 0.0,
+        "graph_search_ms_median": float(np.median(stepper.graph_searches_ms)) if stepper.graph_searches_ms else None,
+        "time_per_iteration_ms": {k: v / n for k, v in stepper.timing_totals_ms.items()},
+        "path_length_rad": length,
+        "waypoints": len(path),
+        "min_clearance_m": stepper.min_clearance_m,
+    }
+
+
+def run_stepper(stepper: Stepper, *, callback: Callable[[Snapshot], None] | None = None) -> None:
+    stepper.run(callback=callback)
+
+
+def plan(problem: Problem, *, method: str = "full", params: PlannerParams | None = None,
+         callback: Callable[[Snapshot], None] | None = None, verify: bool = True) -> PlanResult:
+    problem.require_valid()
+    params = params or problem.params
+    stepper = Stepper(problem.world, problem.q_start, problem.q_goal, params=params, method=method)
+    run_stepper(stepper, callback=callback)
+    return finish(problem, stepper, method=method, verify=verify)
+
+
+def finish(problem: Problem, stepper: Stepper, *, method: str, verify: bool = True) -> PlanResult:
+    stats = statistics(stepper)
+    snap = stepper.snapshot
+    reached = snap.mode == REACHED
+    document = None
+    verification = None
+    reason = snap.reason
+    if reached:
+        t0 = time.perf_counter()
+        document = build_document(world=problem.world, path=np.array(stepper.path), method=method,
+                                  params=stepper.params, source=problem.scene.source, q_start=problem.q_start,
+                                  q_goal=problem.q_goal, events=stepper.events, statistics=stats)
+        stats["time_parameterization_s"] = time.perf_counter() - t0
+        traj_points = document["joint_trajectory"]["points"]
+        last = traj_points[-1]["time_from_start"]
+        stats["duration_s"] = last["sec"] + 1e-9 * last["nanosec"]
+        if verify:
+            t0 = time.perf_counter()
+            verification = verify_document(document)
+            stats["verify_time_s"] = time.perf_counter() - t0
+            document["verification"] = {"ok": verification.ok, "checks": verification.checks,
+                                        "resolution_m": verification.resolution_m,
+                                        "collisions": verification.collisions[:20],
+                                        "violations": verification.violations[:20]}
+            if not verification.ok:
+                reason = "reached, but the dense verifier rejected the path: " + verification.summary()
+    success = reached and (verification.ok if verification is not None else not verify)
+    stats["success"] = success
+    stats["reason"] = reason
+    return PlanResult(success, reason, stats, document, verification, stepper)
