@@ -26,6 +26,11 @@ KNOWN_ROBOTS: dict[str, tuple[str, str, float, tuple[float, ...] | None]] = {
     "xarm7": ("xarm7", "link_eef", 0.0, None),
     "kinova": ("kinova", "j2s6s200_end_effector", 0.0, None),
 }
+HOME_POSTURES: dict[str, tuple[float, ...]] = {
+    "panda": (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785),
+    "ur5": (0.0, -1.57, 1.57, -1.57, -1.57, 0.0),
+    "ur10": (0.0, -1.57, 1.57, -1.57, -1.57, 0.0),
+}
 GRIPPER_PATTERN = re.compile(r"finger|gripper|knuckle|jaw", re.IGNORECASE)
 CONTINUOUS_LIMIT_RAD = math.pi  # a continuous joint becomes revolute within +-pi
 
@@ -55,6 +60,10 @@ class Robot:
         return self.model.nq
 
     def neutral(self) -> np.ndarray:
+        """The robot's home posture (rad): a ready pose for known arms, else zeros clipped to the limits."""
+        home = HOME_POSTURES.get(self.name)
+        if home is not None and len(home) == self.nq:
+            return np.array(home, dtype=float)
         return np.clip(np.zeros(self.nq), self.q_lower, self.q_upper)
 
     def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
@@ -106,7 +115,7 @@ def _convexify(gmodel: pin.GeometryModel) -> None:
     for g in gmodel.geometryObjects:
         geom = g.geometry
         if hasattr(geom, "buildConvexRepresentation") and not type(geom).__name__.startswith("Convex"):
-            geom.buildConvexRepresentation(False)
+            geom.buildConvexHull(True, "Qt")  # a real hull: buildConvexRepresentation keeps the mesh as is
             g.geometry = geom.convex
 
 

@@ -20,6 +20,7 @@ from workbench.scene.model import Obstacle, Payload, Pose, Scene
 ROBOT_OBSTACLE, PAYLOAD_OBSTACLE, PAYLOAD_ROBOT, SELF = 0, 1, 2, 3
 PAIR_KINDS = ("robot-obstacle", "payload-obstacle", "payload-robot", "self")
 GJK_TOLERANCE = 1e-10  # tighter than coal's 1e-6 default: finite-difference gradients need it, costs nothing
+GJK_MAX_ITERATIONS = 1000  # the default 128 stops short on some box/hull pairs, giving 0.1 mm noise
 
 
 @dataclass(frozen=True)
@@ -100,6 +101,7 @@ class World:
         self.geometry_data = pin.GeometryData(cm)  # must be rebuilt after any structural change
         for req in self.geometry_data.distanceRequests:
             req.gjk_tolerance = GJK_TOLERANCE
+            req.gjk_max_iterations = GJK_MAX_ITERATIONS
         self.pair_geoms = np.array([(a, b) for a, b, _ in pairs], dtype=int).reshape(-1, 2)
         self.pair_kind = np.array([k for _, _, k in pairs], dtype=int)
         self.geom_parent = np.array(parent, dtype=int)

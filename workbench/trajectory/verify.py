@@ -84,7 +84,7 @@ def _build(doc: dict[str, Any]):
         raise TrajectoryError(f"joint names in the file {r['joint_names']} do not match the URDF {names}")
     for g in gm.geometryObjects:  # convex hulls, as the file declares
         if hasattr(g.geometry, "buildConvexRepresentation") and not type(g.geometry).__name__.startswith("Convex"):
-            g.geometry.buildConvexRepresentation(False)
+            g.geometry.buildConvexHull(True, "Qt")
             g.geometry = g.geometry.convex
     n_robot = len(gm.geometryObjects)
     ee = model.frames[model.getFrameId(r["ee_frame"])]
