@@ -26,10 +26,11 @@ def solve_ik(robot: Robot, position: np.ndarray, quat_xyzw: np.ndarray | None = 
              q_init: np.ndarray | None = None, data: pin.Data | None = None,
              position_tol_m: float = 1e-4, orientation_tol_rad: float = 1e-3, max_iterations: int = 200,
              damping: float = 1e-3, restarts: int = 8, seed: int = 0, posture_weight: float = 0.0,
-             step_limit_rad: float = 0.5) -> IKResult:
+             step_limit_rad: float = 0.5, q_posture: np.ndarray | None = None) -> IKResult:
     """Solve for the end-effector frame at ``position`` (m, world) and, if given, orientation (x, y, z, w).
 
-    ``posture_weight`` > 0 pulls the null space towards ``q_init`` (keeps the arm close to where it was).
+    ``posture_weight`` > 0 pulls the null space towards ``q_posture`` (default ``q_init``: keeps the arm close
+    to where it was).
     """
     model = robot.model
     data = data or model.createData()
@@ -49,7 +50,7 @@ def solve_ik(robot: Robot, position: np.ndarray, quat_xyzw: np.ndarray | None = 
             q = 0.5 * (robot.q_lower + robot.q_upper)
         else:
             q = rng.uniform(robot.q_lower, robot.q_upper)
-        q_ref = q.copy()
+        q_ref = q.copy() if q_posture is None else np.asarray(q_posture, float)
         for it in range(max_iterations):
             pin.framesForwardKinematics(model, data, q)
             M = data.oMf[fid]

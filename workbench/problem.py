@@ -111,7 +111,7 @@ def resolve_target(world: World, target: Target, label: str, source: str,
         ik_error = None
     else:
         res = solve_ik(robot, np.asarray(target.ee_position), None if target.ee_quat_xyzw is None
-                       else np.asarray(target.ee_quat_xyzw), q_init=q_seed)
+                       else np.asarray(target.ee_quat_xyzw), q_init=q_seed, posture_weight=0.1)
         q = res.q
         ik_error = None if res.success else (f"end-effector pose unreachable by IK (position error "
                                               f"{res.position_error_m * 1000:.1f} mm, orientation error "

@@ -33,6 +33,7 @@ from workbench.planner.params import PlannerParams
 from workbench.proximity import active_pairs
 from workbench.world import World
 
+SEGMENT_CHECKS = 4
 MAX_IK_JUMP_RAD = 1.2  # a cell whose IK solution is this far (max joint) from its seed is not a neighbour
 
 FREE, COLLISION, UNREACHABLE, TABU, CENTRE = "free", "collision", "unreachable", "tabu", "centre"
@@ -96,17 +97,29 @@ class LocalGraph:
         g, h, F = cost(k, float(np.linalg.norm(self.q_goal - q)) / self.norm0, params.zeta)
         return k, pairs.min_distance, g, h, F
 
+    def _segment_free(self, q_a: np.ndarray, q_b: np.ndarray) -> bool:
+        """The straight C-space segment between a cell and its neighbour is collision-free (checked at
+        SEGMENT_CHECKS interior points): a neighbour in the graph must be reachable, not only free itself."""
+        for s in np.linspace(0.0, 1.0, SEGMENT_CHECKS + 2)[1:-1]:
+            if self.world.in_collision(q_a + s * (q_b - q_a)):
+                return False
+        return True
+
     def _cell(self, offset, position, seed_q, R_keep, params: PlannerParams, tabu: list[np.ndarray],
               spacing: float) -> Cell:
         robot = self.world.robot
         if any(np.linalg.norm(position - t) < 0.5 * spacing for t in tabu):
             return Cell(offset, position, None, TABU, 0, 0.0, 1.0, math.inf, math.nan)
-        res = solve_ik(robot, position, R_keep, q_init=seed_q, data=self._data, restarts=0, max_iterations=60,
-                       position_tol_m=1e-3, orientation_tol_rad=2e-2)
+        # Position-only IK whose redundancy is pulled toward the goal configuration (the cell's q then also
+        # lowers h); the current orientation is the fallback.
+        res = solve_ik(robot, position, None, q_init=seed_q, data=self._data, restarts=0, max_iterations=60,
+                       position_tol_m=1e-3, posture_weight=params.graph_goal_pull, q_posture=self.q_goal)
         if not res.success:
-            res = solve_ik(robot, position, None, q_init=seed_q, data=self._data, restarts=0, max_iterations=60,
-                           position_tol_m=1e-3, posture_weight=0.5)
+            res = solve_ik(robot, position, R_keep, q_init=seed_q, data=self._data, restarts=0, max_iterations=60,
+                           position_tol_m=1e-3, orientation_tol_rad=2e-2)
         if not res.success or np.max(np.abs(res.q - seed_q)) > MAX_IK_JUMP_RAD:
+            return Cell(offset, position, None, UNREACHABLE, 0, 0.0, 1.0, math.inf, math.nan)
+        if not self._segment_free(seed_q, res.q):
             return Cell(offset, position, None, UNREACHABLE, 0, 0.0, 1.0, math.inf, math.nan)
         k, dmin, g, h, F = self.evaluate(res.q, params)
         status = COLLISION if dmin < params.d_s_m else FREE

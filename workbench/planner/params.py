@@ -40,6 +40,7 @@ class PlannerParams:
     graph_cell_m: float = 0.06  # spacing of the 3x3x3 graph around the end-effector, m
     graph_max_level: int = 3  # level L has (2L+1)^3 cells, bigger extent and finer spacing
     graph_time_budget_s: float = 1.0  # per dead-lock
+    graph_goal_pull: float = 0.6  # null-space pull of a cell's IK toward q_f (0: stay near the dead-lock posture)
     subgoal_tolerance_rad: float = 0.03  # sub-goal reached when max |q - q_sub| is below this
     subgoal_max_iterations: int = 150  # give up on a sub-goal after this many iterations
     max_deadlocks: int = 60

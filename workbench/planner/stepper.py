@@ -34,6 +34,9 @@ from workbench.proximity import PairSet, active_pairs
 from workbench.world import PAIR_KINDS, World
 
 
+BINDING_TOL_M = 1e-5  # a damper row within this of its bound at the solution is binding
+
+
 class Stepper:
     def __init__(self, world: World, q_start: np.ndarray, q_goal: np.ndarray, *, params: PlannerParams,
                  method: str = "full"):
@@ -144,25 +147,34 @@ class Stepper:
             dq = np.clip(dq, lb, ub)
             timings["qp"] = 0.0
         else:
-            tf = time.perf_counter()
-            dq_des = dq_goal
-            if self.method == "full" and len(pairs):
-                obstacle_rows = np.flatnonzero(pairs.obstacle >= 0)
-                if obstacle_rows.size:
-                    alphas = alpha(pairs.d[obstacle_rows], d_s[obstacle_rows], p.d_i_m)
-                    vectors = facet_vectors(self.world, pairs, obstacle_rows)
-                    switch = facet_switch_steps(vectors, pairs, obstacle_rows, p.facet_step_m, p.jacobian_damping)
-                    dq_des = blend(dq_goal, alphas, switch)  # eq. 7
-            timings["facet"] = (time.perf_counter() - tf) * 1e3
             tq = time.perf_counter()
             damper = VelocityDamper(pairs, p.xi_m, p.d_i_m, d_s)
             G, h, _ = stack([damper, self.limit_damper], self.q, self.world.model.nv)
             lb, ub = step_bounds(self.q, self.world.robot.q_lower, self.world.robot.q_upper, p.step_rad)
             try:
-                sol = solve_step(dq_des, G, h, lb, ub, solver=p.qp_solver)
+                sol = solve_step(dq_goal, G, h, lb, ub, solver=p.qp_solver)
+                timings["qp"] = (time.perf_counter() - tq) * 1e3
+                if self.method == "full" and len(pairs):
+                    # Eq. 7 over the active constraints, read as the damper rows that bind at the goal step's
+                    # solution (the constraints that block it); the pairs the goal step leaves alone keep dq_g.
+                    tf = time.perf_counter()
+                    slack = G[: len(pairs)] @ sol.dq - h[: len(pairs)]
+                    rows = np.flatnonzero((pairs.obstacle >= 0) & (slack > -BINDING_TOL_M))
+                    if rows.size:
+                        alphas = alpha(pairs.d[rows], d_s[rows], p.d_i_m)
+                        vectors = facet_vectors(self.world, pairs, rows)
+                        switch = facet_switch_steps(vectors, pairs, rows, p.facet_step_m, p.jacobian_damping)
+                        # Both displacements of eq. 7 at the scale of one step: the largest joint moves step_rad.
+                        switch = [None if s is None else s * (p.step_rad / max(float(np.max(np.abs(s))), 1e-12))
+                                  for s in switch]
+                        dq_des = blend(dq_goal, alphas, switch)  # eq. 7
+                        timings["facet"] = (time.perf_counter() - tf) * 1e3
+                        tq = time.perf_counter()
+                        sol2 = solve_step(dq_des, G, h, lb, ub, solver=p.qp_solver)
+                        timings["qp"] += (time.perf_counter() - tq) * 1e3
+                        sol = sol2 if not sol2.relaxed or sol.relaxed else sol
             except NoSolutionFound as exc:
                 return self._finish(S.FAILED, f"QP infeasible: {exc}", events, t0, pairs)
-            timings["qp"] = (time.perf_counter() - tq) * 1e3
             dq = sol.dq
             if sol.relaxed:
                 self.relaxed_steps += 1
