@@ -38,8 +38,21 @@ def collision_geometry(shape: Shape) -> coal.CollisionGeometry:
         return coal.Sphere(shape.radius)
     if shape.kind == "cylinder":
         return coal.Cylinder(shape.radius, shape.length)
-    pts = _mesh_hull_points(shape.mesh, tuple(shape.scale))
-    return coal.Convex.convexHull(pts, False, None)
+    return convex_from_points(_mesh_hull_points(shape.mesh, tuple(shape.scale)))
+
+
+def convex_from_points(points: np.ndarray) -> coal.CollisionGeometry:
+    """coal's convex hull of a point set (via a triangle BVH: coal's convexHull binding takes no numpy)."""
+    import trimesh
+
+    hull = trimesh.Trimesh(vertices=np.asarray(points, dtype=float)).convex_hull
+    bvh = coal.BVHModelOBBRSS()
+    bvh.beginModel(len(hull.faces), len(hull.vertices))
+    for face in hull.faces:
+        bvh.addTriangle(*(np.asarray(hull.vertices[i], dtype=float) for i in face))
+    bvh.endModel()
+    bvh.buildConvexHull(True, "Qt")
+    return bvh.convex
 
 
 def polytope(shape: Shape) -> Polytope | None:

@@ -52,7 +52,13 @@ def _geometry(d: dict[str, Any]) -> coal.CollisionGeometry:
     if kind == "cylinder":
         return coal.Cylinder(float(d["radius"]), float(d["length"]))
     if kind == "convex":
-        return coal.Convex.convexHull(np.asarray(d["vertices"], dtype=float), False, None)
+        pts = np.asarray(d["vertices"], dtype=float)
+        bvh = coal.BVHModelOBBRSS()
+        bvh.beginModel(0, len(pts))
+        bvh.addVertices(pts)
+        bvh.endModel()
+        bvh.buildConvexHull(False, "Qt")
+        return bvh.convex
     raise TrajectoryError(f"unknown shape {kind!r}")
 
 

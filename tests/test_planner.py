@@ -1,0 +1,175 @@
+"""The planner's pieces on their own, then the stepper on the scenes."""
+
+import math
+import threading
+
+import numpy as np
+import pytest
+
+from workbench.errors import ParameterError
+from workbench.planner import snapshot as S
+from workbench.planner.damper import alpha
+from workbench.planner.facet_switch import blend, damped_pinv_step
+from workbench.planner.limits import JointLimitDamper, step_bounds
+from workbench.planner.local_graph import cost
+from workbench.planner.params import PlannerParams
+from workbench.planner.qp import solve_step
+from workbench.planner.stepper import Stepper
+from workbench.planner.task import goal_step
+from workbench.planner.zigzag import ZigZagDetector
+from workbench.problem import load_problem
+
+from conftest import SCENES
+
+
+def test_goal_step_is_the_straight_line_scaled_to_the_step():
+    q, qf = np.zeros(3), np.array([1.0, -0.5, 0.25])
+    dq = goal_step(q, qf, 0.1)
+    assert np.allclose(dq, qf * 0.1)  # eq. 6: largest joint moves step_rad, toward the goal
+    assert np.allclose(goal_step(q, np.array([0.01, 0, 0]), 0.1), [0.01, 0, 0])  # never past the goal
+
+
+def test_alpha_is_zero_at_security_and_one_at_influence_distance():
+    assert np.allclose(alpha(np.array([0.01, 0.055, 0.1, 0.2]), 0.01, 0.1), [0, 0.5, 1, 1])
+
+
+def test_params_refuse_bad_values():
+    with pytest.raises(ParameterError, match="d_s_m"):
+        PlannerParams(d_s_m=0.2, d_i_m=0.1)
+    with pytest.raises(ParameterError):
+        PlannerParams(xi_m=float("nan"))
+    with pytest.raises(ParameterError, match="unknown parameter"):
+        PlannerParams().with_strings(["bogus=1"])
+    assert PlannerParams().with_strings(["xi=0.03", "d_i=0.2"]).d_i_m == 0.2
+
+
+def test_qp_respects_rows_and_relaxes_infeasible_problems():
+    dq_des = np.array([1.0, 0.0])
+    G = np.array([[1.0, 0.0]])
+    h = np.array([0.2])
+    lb, ub = -np.ones(2), np.ones(2)
+    sol = solve_step(dq_des, G, h, lb, ub)
+    assert not sol.relaxed and sol.dq[0] == pytest.approx(0.2, abs=1e-6)
+    # x <= -0.5 and -x <= -0.5 (x >= 0.5): infeasible; the relaxed step is finite and flagged.
+    G2 = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    sol2 = solve_step(dq_des, G2, np.array([-0.5, -0.5]), lb, ub)
+    assert sol2.relaxed and np.all(np.isfinite(sol2.dq)) and sol2.max_violation > 0
+
+
+def test_joint_limit_damper_and_bounds():
+    damper = JointLimitDamper(np.array([-1.0]), np.array([1.0]), 0.05, 0.1, 0.01)
+    G, h = damper.rows(np.array([0.95]))  # 5 cm from the upper limit
+    assert G.shape == (1, 1) and G[0, 0] == 1 and h[0] == pytest.approx(0.05 * (0.05 - 0.01) / 0.09)
+    lb, ub = step_bounds(np.array([0.99]), np.array([-1.0]), np.array([1.0]), 0.1)
+    assert ub[0] == pytest.approx(0.01) and lb[0] == -0.1
+
+
+def test_damped_pseudo_inverse_is_finite_when_singular():
+    J = np.zeros((3, 7))
+    assert np.all(damped_pinv_step(J, np.ones(3), 1e-4) == 0)
+    J = np.random.default_rng(0).normal(size=(3, 7))
+    dx = np.array([0.01, 0.0, -0.02])
+    assert np.allclose(J @ damped_pinv_step(J, dx, 1e-12), dx, atol=1e-9)  # eq. 8
+
+
+def test_blend_follows_eq_7():
+    g = np.array([1.0, 0.0])
+    s = np.array([0.0, 1.0])
+    assert np.allclose(blend(g, np.array([1.0]), [s]), g)  # at d_i: the goal step
+    assert np.allclose(blend(g, np.array([0.0]), [s]), s)  # at d_s: the facet switch
+    assert np.allclose(blend(g, np.array([0.5, 1.0]), [s, None]), (0.5 * g + 0.5 * s + g) / 2)
+
+
+def test_cost_function_eq_9_to_11():
+    g, h, F = cost(0, 0.5, 1.0)
+    assert (g, h, F) == (0.0, 0.5, 0.5)  # g = 0 when no constraint is active
+    g, h, F = cost(2, 1.7, 1.0)
+    assert g == pytest.approx(math.exp(-0.5)) and h == 1.0 and F == pytest.approx(g + 1)  # h capped at 1
+
+
+def test_zigzag_detector_sees_oscillation_and_stall_but_not_progress():
+    det = ZigZagDetector(window=6, net_ratio=0.15, stall_step_ratio=0.05, step_rad=0.05)
+    a, b = np.zeros(3), np.array([0.05, 0, 0])
+    verdicts = [det.update(a if i % 2 else b, 1.0) for i in range(10)]
+    assert "zigzag" in verdicts
+    det.reset()
+    assert "stall" in [det.update(np.full(3, 1e-5 * i), 1.0) for i in range(10)]
+    det.reset()
+    assert all(det.update(np.full(3, 0.04 * i), 1.0) is None for i in range(20))
+
+
+@pytest.fixture(scope="module")
+def u_trap():
+    return load_problem(SCENES / "u_trap.toml")
+
+
+def test_snapshot_is_immutable(u_trap):
+    st = Stepper(u_trap.world, u_trap.q_start, u_trap.q_goal, params=u_trap.params, method="full")
+    snap = st.step()
+    with pytest.raises(ValueError):
+        snap.q[0] = 1.0
+    with pytest.raises(Exception):
+        snap.mode = "reached"  # type: ignore[misc]
+    assert snap.mode in S.MODES and snap.iteration == 1
+
+
+def test_params_replaced_between_steps_apply_at_next_step(u_trap):
+    st = Stepper(u_trap.world, u_trap.q_start, u_trap.q_goal, params=u_trap.params, method="full")
+    st.step()
+    new = u_trap.params.replace(d_i_m=0.2)
+    t = threading.Thread(target=st.set_params, args=(new,))
+    t.start()
+    t.join()
+    assert st.params.d_i_m == u_trap.params.d_i_m  # not yet: between steps only
+    st.step()
+    assert st.params.d_i_m == 0.2
+
+
+@pytest.mark.parametrize("scene", ["u_trap.toml"])
+def test_constraints_deadlocks_and_full_reaches(scene):
+    from workbench.planner.run import plan
+
+    problem = load_problem(SCENES / scene)
+    baseline = plan(problem, method="constraints")
+    assert not baseline.success and "dead-lock" in baseline.reason
+    full = plan(problem, method="full")
+    assert full.success, full.reason
+    assert full.verification is not None and full.verification.ok
+    assert full.stats["min_clearance_m"] > 0.0
+
+
+def test_apf_fails_on_the_trap(u_trap):
+    from workbench.planner.run import plan
+
+    res = plan(u_trap, method="apf")
+    assert not res.success and res.reason
+
+
+def test_local_graph_has_27_cells_and_picks_a_better_one(u_trap):
+    """Force a graph search at the constraints method's dead-lock position."""
+    from workbench.planner.local_graph import LocalGraph
+
+    st = Stepper(u_trap.world, u_trap.q_start, u_trap.q_goal, params=u_trap.params, method="constraints")
+    st.run()
+    graph = LocalGraph(u_trap.world, u_trap.q_start, u_trap.q_goal)
+    res = graph.search(st.q, u_trap.params.replace(graph_time_budget_s=5.0))
+    level1 = res.levels[0]
+    assert len(level1.cells) == 27 and level1.cells[0].offset == (0, 0, 0)
+    assert res.chosen is not None and res.chosen.F < level1.centre_F
+    free = [c for c in level1.cells[1:] if c.usable]
+    if res.levels[-1].level == 1:  # the choice is the minimum F, ties to the smaller h
+        assert (res.chosen.F, res.chosen.h) == min((c.F, c.h) for c in free)
+
+
+def test_invalid_start_is_reported_not_crashed(tmp_path):
+    from workbench.errors import InvalidProblem
+    from workbench.planner.run import plan
+
+    scene = (SCENES / "u_trap.toml").read_text().replace(
+        "[start]\nposition = [0.50, -0.30, 0.25]", "[start]\nposition = [0.50, 0.0, 0.25]")
+    path = tmp_path / "bad_start.toml"
+    path.write_text(scene)
+    problem = load_problem(path)
+    assert not problem.start.valid and "collision" in problem.start.reason()
+    with pytest.raises(InvalidProblem, match="start"):
+        plan(problem, method="full")

@@ -1,0 +1,114 @@
+"""Every scene loads; every malformed case gets one clear line naming file, field and value (exit 2)."""
+
+import subprocess
+import sys
+
+import pytest
+
+from workbench.cli import main
+from workbench.errors import RobotError, SceneError
+from workbench.problem import load_problem, load_scene
+from workbench.scene.toml_format import dump_scene_toml, load_scene_toml
+
+from conftest import ROOT, SCENES
+
+GOOD = """
+name = "t"
+[robot]
+name = "panda"
+[[obstacles]]
+name = "box"
+shape = "box"
+size = [0.1, 0.1, 0.1]
+position = [0.5, 0.0, 0.2]
+[[obstacles]]
+name = "cone"
+shape = "mesh"
+mesh = "cone.obj"
+position = [0.4, 0.3, 0.2]
+[start]
+joints = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+[goal]
+position = [0.4, -0.2, 0.4]
+rpy = [3.14159265, 0.0, 0.0]
+"""
+
+
+@pytest.mark.parametrize("path", sorted(SCENES.glob("*.toml")), ids=lambda p: p.name)
+def test_every_scene_loads_with_valid_start_and_goal(path):
+    problem = load_problem(path)
+    assert problem.start.valid, problem.start.reason()
+    assert problem.goal.valid, problem.goal.reason()
+
+
+def _write(tmp_path, text, name="s.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    (tmp_path / "cone.obj").write_bytes((ROOT / "assets" / "cone.obj").read_bytes())
+    return p
+
+
+def test_good_scene_with_mesh_and_ik_goal(tmp_path):
+    problem = load_problem(_write(tmp_path, GOOD))
+    assert problem.valid and len(problem.scene.obstacles) == 2
+
+
+def test_scene_round_trips_through_toml(tmp_path):
+    scene = load_scene(_write(tmp_path, GOOD))
+    again = tmp_path / "again.toml"
+    again.write_text(dump_scene_toml(scene, base_dir=tmp_path))
+    back = load_scene_toml(again)
+    assert back.obstacles == scene.obstacles and back.start == scene.start and back.robot == scene.robot
+    assert back.goal.ee_position == scene.goal.ee_position
+    assert back.goal.ee_quat_xyzw == pytest.approx(scene.goal.ee_quat_xyzw)
+
+
+BAD = [
+    ("syntax", GOOD.replace('name = "t"', 'name = "t'), "", "TOML syntax error"),
+    ("missing start", GOOD.split("[start]")[0] + "[goal]\njoints = [0,0,0,-1,0,1,0]\n", "start", "missing"),
+    ("wrong type", GOOD.replace("size = [0.1, 0.1, 0.1]", 'size = "big"'), "obstacles[0].size", "list"),
+    ("negative size", GOOD.replace("size = [0.1, 0.1, 0.1]", "size = [0.1, -0.1, 0.1]"), "obstacles[0].size[1]",
+     "positive"),
+    ("nan", GOOD.replace("position = [0.5, 0.0, 0.2]", "position = [0.5, nan, 0.2]"), "obstacles[0].position[1]",
+     "finite"),
+    ("d_s >= d_i", GOOD + "[params]\nd_s = 0.2\nd_i = 0.1\n", "params", "d_s"),
+    ("missing mesh", GOOD.replace('mesh = "cone.obj"', 'mesh = "nope.obj"'), "obstacles[1].mesh", "does not exist"),
+    ("unknown field", GOOD.replace('name = "box"', 'name = "box"\ncolour = "red"'), "obstacles[0].colour",
+     "unknown field"),
+    ("unknown shape", GOOD.replace('shape = "box"', 'shape = "torus"'), "obstacles[0].shape", "unknown shape"),
+    ("wrong joint count", GOOD.replace("joints = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]", "joints = [0.0]"),
+     "start.joints", "expected 7"),
+]
+
+
+@pytest.mark.parametrize("label,text,field,words", BAD, ids=[b[0] for b in BAD])
+def test_malformed_scene_names_file_field_and_value(tmp_path, label, text, field, words):
+    path = _write(tmp_path, text)
+    with pytest.raises(SceneError) as err:
+        load_problem(path)
+    message = str(err.value)
+    assert str(path) in message and field in message and words in message
+    assert "\n" not in message
+
+
+def test_unknown_robot_is_a_clear_error(tmp_path):
+    path = _write(tmp_path, GOOD.replace('name = "panda"', 'name = "r2d2"'))
+    with pytest.raises(RobotError, match="unknown robot 'r2d2'"):
+        load_problem(path)
+
+
+@pytest.mark.parametrize("label,text,field,words", BAD[:4], ids=[b[0] for b in BAD[:4]])
+def test_malformed_scene_exit_status_2_without_traceback(tmp_path, label, text, field, words):
+    path = _write(tmp_path, text)
+    out = tmp_path / "out.json"
+    proc = subprocess.run([sys.executable, "-m", "workbench.cli", "plan", str(path), "--out", str(out)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_start_outside_limits_is_reported(tmp_path, capsys):
+    path = _write(tmp_path, GOOD.replace("joints = [0.0, -0.785", "joints = [9.0, -0.785"))
+    assert main(["check", str(path)]) == 1
+    assert "outside joint limits" in capsys.readouterr().out
