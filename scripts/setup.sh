@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Create .venv and install the workbench with its test dependencies. Safe to run again.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+  "$PY" -m venv .venv
+fi
+.venv/bin/python -m pip install --quiet --upgrade pip
+.venv/bin/python -m pip install --quiet -e '.[test]'
+echo "workbench installed in .venv ($(.venv/bin/python -c 'import workbench; print(workbench.__version__)'))"
