@@ -125,7 +125,7 @@ def test_params_replaced_between_steps_apply_at_next_step(u_trap):
     assert st.params.d_i_m == 0.2
 
 
-@pytest.mark.parametrize("scene", ["u_trap.toml"])
+@pytest.mark.parametrize("scene", ["u_trap.toml", "paper_insertion.toml"])
 def test_constraints_deadlocks_and_full_reaches(scene):
     from workbench.planner.run import plan
 
@@ -173,3 +173,32 @@ def test_invalid_start_is_reported_not_crashed(tmp_path):
     assert not problem.start.valid and "collision" in problem.start.reason()
     with pytest.raises(InvalidProblem, match="start"):
         plan(problem, method="full")
+
+
+def test_zigzag_detector_sees_slow_cycles_as_no_progress():
+    det = ZigZagDetector(window=4, net_ratio=0.0, stall_step_ratio=0.0, step_rad=0.05, progress_window=20,
+                         progress_min_rad=0.05)
+    # A cycle of period 30 in the distance to the goal: moving all the time, never getting closer.
+    verdicts = [det.update(np.array([0.05 * i, 0, 0]), 1.0 + 0.2 * math.sin(2 * math.pi * i / 30))
+                for i in range(120)]
+    assert "no progress" in verdicts
+
+
+def test_constraints_are_counted_per_body_not_per_geometry(u_trap):
+    from workbench.planner.local_graph import count_constraints
+    from workbench.proximity import active_pairs
+
+    world = u_trap.world
+    st = Stepper(world, u_trap.q_start, u_trap.q_goal, params=u_trap.params, method="constraints")
+    st.run()  # stalls against the U: the hand and its fingers near the back wall
+    pairs = active_pairs(world, st.q, u_trap.params.d_i_m)
+    k = count_constraints(world, pairs.pair)
+    bodies = {(int(world.geom_parent[world.pair_geoms[r, 0]]), int(world.pair_geoms[r, 1])) for r in pairs.pair}
+    assert 0 < k == len(bodies) < len(pairs)
+
+
+def test_lookahead_method_reaches_the_trap_goal(u_trap):
+    from workbench.planner.run import plan
+
+    res = plan(u_trap, method="lookahead")
+    assert res.success, res.reason

@@ -137,8 +137,15 @@ def damped_pinv_step(J: np.ndarray, dx: np.ndarray, damping: float) -> np.ndarra
 
 
 def facet_switch_steps(vectors: FacetVectors, pairs: PairSet, rows: np.ndarray, facet_step_m: float,
-                       damping: float) -> list[np.ndarray | None]:
-    """dq_i (eq. 8) for each pair of ``rows`` from its chosen V_i, None for a pair without facet vectors."""
+                       damping: float, *, step_rad: float, dq_goal: np.ndarray | None = None,
+                       null_space_weight: float = 0.0) -> list[np.ndarray | None]:
+    """dq_i for each pair of ``rows`` from its chosen V_i, None for a pair without facet vectors.
+
+    dq_i = J^+ dx_i (eq. 8), rescaled so its largest joint moves ``step_rad`` (the scale of the goal step it
+    is blended with), plus ``null_space_weight`` x the goal step projected on the null space of J,
+    (I - J^+ J) dq_g: motion that does not move the witness point, so switching one constraint does not stop
+    the rest of the task (with weight 0, eq. 8 exactly).
+    """
     out: list[np.ndarray | None] = [None] * len(rows)
     sel = np.flatnonzero(vectors.chosen)
     if sel.size == 0:
@@ -154,6 +161,11 @@ def facet_switch_steps(vectors: FacetVectors, pairs: PairSet, rows: np.ndarray, 
     except np.linalg.LinAlgError:
         return out
     dq = np.einsum("kin,ki->kn", J, y)  # J^T (J J^T + damping I)^-1 dx
+    dq *= step_rad / np.maximum(np.abs(dq).max(axis=1, keepdims=True), 1e-12)
+    if dq_goal is not None and null_space_weight > 0:
+        Jg = np.einsum("kin,n->ki", J, dq_goal)
+        yg = np.linalg.solve(A, Jg[:, :, None])[:, :, 0]
+        dq += null_space_weight * (dq_goal[None, :] - np.einsum("kin,ki->kn", J, yg))
     for k, row in zip(ks, dq):
         if np.all(np.isfinite(row)):
             out[where[int(k)]] = row

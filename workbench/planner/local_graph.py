@@ -25,6 +25,7 @@ import itertools
 import math
 import time
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -75,6 +76,19 @@ class GraphSearch:
     elapsed_s: float
 
 
+def count_constraints(world: World, pair_rows: np.ndarray) -> int:
+    """Active constraints at a cell: one per (robot body, other object) in influence. A Panda hand carries nine
+    collision geometries (hand, finger boxes) on one body; counting geometries would count one obstacle
+    near the hand nine times and saturate g = exp(-zeta/k) everywhere."""
+    if len(pair_rows) == 0:
+        return 0
+    g1 = world.pair_geoms[pair_rows, 0]
+    body = np.where(g1 == (world.payload_geom if world.payload_geom is not None else -2), -1, world.geom_parent[g1])
+    other = world.pair_geoms[pair_rows, 1]
+    other_body = np.where(world.pair_obstacle[pair_rows] >= 0, other, -100 - world.geom_parent[other])
+    return len(set(zip(body.tolist(), other_body.tolist())))
+
+
 def cost(k: int, h_raw: float, zeta: float) -> tuple[float, float, float]:
     """(g, h, F) of eq. 9-11 for k active constraints and the unclipped h ratio."""
     g = math.exp(-zeta / k) if k > 0 else 0.0  # eq. 10
@@ -83,7 +97,12 @@ def cost(k: int, h_raw: float, zeta: float) -> tuple[float, float, float]:
 
 
 class LocalGraph:
-    def __init__(self, world: World, q_init: np.ndarray, q_goal: np.ndarray):
+    def __init__(self, world: World, q_init: np.ndarray, q_goal: np.ndarray,
+                 accept: "Callable[[Cell], bool] | None" = None, max_accept_checks: int = 6):
+        """``accept`` (None in the paper's method) may veto a candidate sub-goal; at most
+        ``max_accept_checks`` candidates are checked per level."""
+        self.accept = accept
+        self.max_accept_checks = max_accept_checks
         self.world = world
         self.q_init = np.asarray(q_init, float)
         self.q_goal = np.asarray(q_goal, float)
@@ -93,7 +112,7 @@ class LocalGraph:
     def evaluate(self, q: np.ndarray, params: PlannerParams) -> tuple[int, float, float, float, float]:
         """(k, min distance, g, h, F) at configuration q."""
         pairs = active_pairs(self.world, q, params.d_i_m, features=False)
-        k = len(pairs)
+        k = count_constraints(self.world, pairs.pair)
         g, h, F = cost(k, float(np.linalg.norm(self.q_goal - q)) / self.norm0, params.zeta)
         return k, pairs.min_distance, g, h, F
 
@@ -108,12 +127,13 @@ class LocalGraph:
     def _cell(self, offset, position, seed_q, R_keep, params: PlannerParams, tabu: list[np.ndarray],
               spacing: float) -> Cell:
         robot = self.world.robot
-        if any(np.linalg.norm(position - t) < 0.5 * spacing for t in tabu):
+        if any(np.linalg.norm(position - t) < params.graph_tabu_radius_m for t in tabu):
             return Cell(offset, position, None, TABU, 0, 0.0, 1.0, math.inf, math.nan)
         # Position-only IK whose redundancy is pulled toward the goal configuration (the cell's q then also
         # lowers h); the current orientation is the fallback.
+        pull = np.clip(self.q_goal - seed_q, -params.graph_goal_pull_rad, params.graph_goal_pull_rad)
         res = solve_ik(robot, position, None, q_init=seed_q, data=self._data, restarts=0, max_iterations=60,
-                       position_tol_m=1e-3, posture_weight=params.graph_goal_pull, q_posture=self.q_goal)
+                       position_tol_m=1e-3, posture_weight=0.3, q_posture=seed_q + pull)
         if not res.success:
             res = solve_ik(robot, position, R_keep, q_init=seed_q, data=self._data, restarts=0, max_iterations=60,
                            position_tol_m=1e-3, orientation_tol_rad=2e-2)
@@ -165,8 +185,10 @@ class LocalGraph:
                 if off == (0, 0, 0):
                     continue
                 cells.append(self._cell(off, p0 + spacing * np.array(off), q, R_keep, params, tabu, spacing))
-            good = [i for i, c in enumerate(cells) if better(c)]
-            chosen = min(good, key=lambda i: key(cells[i])) if good else None
+            good = sorted((i for i, c in enumerate(cells) if better(c)), key=lambda i: key(cells[i]))
+            if self.accept is not None:
+                good = [i for i in good[: self.max_accept_checks] if self.accept(cells[i])][:1]
+            chosen = good[0] if good else None
             return cells, chosen, time.perf_counter() > deadline
         # Bigger, finer graph: best-first (A*) expansion from the centre through collision-free cells.
         cells: list[Cell] = []
@@ -175,6 +197,7 @@ class LocalGraph:
         open_list: list[tuple[float, float, int, int]] = []
         parent_q = {(0, 0, 0): np.array(q)}
         frontier = [(0, 0, 0)]
+        checks = 0
         while True:
             for origin in frontier:
                 for d in itertools.product((-1, 0, 1), repeat=3):
@@ -194,5 +217,10 @@ class LocalGraph:
                 return cells, None, False
             _, _, _, idx = heapq.heappop(open_list)
             if better(cells[idx]):
-                return cells, idx, False
+                if self.accept is None:
+                    return cells, idx, False
+                if checks < self.max_accept_checks:
+                    checks += 1
+                    if self.accept(cells[idx]):
+                        return cells, idx, False
             frontier = [cells[idx].offset]

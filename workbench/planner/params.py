@@ -9,7 +9,7 @@ from typing import Any, Mapping
 
 from workbench.errors import ParameterError
 
-METHODS = ("full", "constraints", "apf")
+METHODS = ("full", "constraints", "apf", "lookahead")
 QP_SOLVERS = ("piqp", "daqp")
 
 
@@ -31,19 +31,27 @@ class PlannerParams:
     joint_xi_rad: float = 0.05  # rad per iteration
     # Two-displacement step (eq. 7-8)
     facet_step_m: float = 0.03  # length of the facet-switch displacement dx_i at the witness point, m
+    facet_null_space_goal: float = 1.0  # weight of the goal step in the null space of J added to dq_i (0: eq. 8)
     jacobian_damping: float = 1e-4  # lambda^2 in J^T (J J^T + lambda^2 I)^-1 (eq. 8), m^2
     # Zig-zag / stall detection (section 3.1)
     zigzag_window: int = 12  # iterations remembered
     zigzag_net_ratio: float = 0.15  # dead-lock when net motion over the window < ratio x path travelled
     stall_step_ratio: float = 0.05  # stall when the mean step is below ratio x step_rad
+    progress_window: int = 80  # dead-lock when the distance to the target has not improved in this many steps
+    progress_min_rad: float = 0.05  # ... by at least this much
     # Local graph (section 3.2-3.4)
     graph_cell_m: float = 0.06  # spacing of the 3x3x3 graph around the end-effector, m
     graph_max_level: int = 3  # level L has (2L+1)^3 cells, bigger extent and finer spacing
     graph_time_budget_s: float = 1.0  # per dead-lock
-    graph_goal_pull: float = 0.6  # null-space pull of a cell's IK toward q_f (0: stay near the dead-lock posture)
+    graph_tabu_radius_m: float = 0.03  # cells this close to an earlier dead-lock or sub-goal are skipped
+    graph_goal_pull_rad: float = 0.25  # a cell's IK redundancy moves at most this far toward q_f (rad/joint)
     subgoal_tolerance_rad: float = 0.03  # sub-goal reached when max |q - q_sub| is below this
     subgoal_max_iterations: int = 150  # give up on a sub-goal after this many iterations
     max_deadlocks: int = 60
+    # lookahead (beyond the paper): a candidate sub-goal must let the constraints method progress from it
+    lookahead_iterations: int = 25  # length of the trial run from a candidate cell
+    lookahead_progress: float = 0.2  # required progress toward q_f, as a fraction of iterations x step_rad
+    lookahead_candidates: int = 6  # candidates tried per graph level
     # APF (Khatib) baseline
     apf_eta: float = 0.002  # repulsive gain, m^3 per iteration
     # Solver

@@ -9,6 +9,9 @@ Methods:
   full         The paper's method: eq. 7-8 blend with the facet-switch step, zig-zag detection (3.1), the local
                graph with A* (3.2-3.4), sub-goals, back to the real goal once a sub-goal is reached.
   apf          Khatib's potential field (see ``apf.py``). A dead-lock or a collision ends it.
+  lookahead    Beyond the paper: ``full``, except that a candidate sub-goal is accepted only if a short trial
+               run of the constraints method from it toward q_f makes progress (the cell is "dead-lock free"
+               in the sense of section 3.2, tested rather than assumed). Measured beside ``full``.
 """
 
 from __future__ import annotations
@@ -61,7 +64,10 @@ class Stepper:
         self.subgoal: np.ndarray | None = None
         self._subgoal_since = 0
         self._tabu: list[np.ndarray] = []
-        self._graph = LocalGraph(world, self.q_start, self.q_goal)
+        self._graph = LocalGraph(world, self.q_start, self.q_goal,
+                                 accept=self._lookahead_ok if method == "lookahead" else None,
+                                 max_accept_checks=params.lookahead_candidates)
+        self._deadlock_q: np.ndarray | None = None
         self._t_start: float | None = None
         self.plan_time_s = 0.0
         self.iteration_times_ms: list[float] = []
@@ -88,7 +94,8 @@ class Stepper:
     def _configure(self) -> None:
         p = self._params
         self.detector = ZigZagDetector(window=p.zigzag_window, net_ratio=p.zigzag_net_ratio,
-                                       stall_step_ratio=p.stall_step_ratio, step_rad=p.step_rad)
+                                       stall_step_ratio=p.stall_step_ratio, step_rad=p.step_rad,
+                                       progress_window=p.progress_window, progress_min_rad=p.progress_min_rad)
         # A pair already closer than d_s at the start or the goal gets half that clearance as its own security
         # distance, so the start is feasible and the goal reachable (documented in docs/planner.md).
         d_start = self.world.distances(self.q_start)[: self.world.n_pairs]
@@ -154,7 +161,7 @@ class Stepper:
             try:
                 sol = solve_step(dq_goal, G, h, lb, ub, solver=p.qp_solver)
                 timings["qp"] = (time.perf_counter() - tq) * 1e3
-                if self.method == "full" and len(pairs):
+                if self.method in ("full", "lookahead") and len(pairs):
                     # Eq. 7 over the active constraints, read as the damper rows that bind at the goal step's
                     # solution (the constraints that block it); the pairs the goal step leaves alone keep dq_g.
                     tf = time.perf_counter()
@@ -163,10 +170,9 @@ class Stepper:
                     if rows.size:
                         alphas = alpha(pairs.d[rows], d_s[rows], p.d_i_m)
                         vectors = facet_vectors(self.world, pairs, rows)
-                        switch = facet_switch_steps(vectors, pairs, rows, p.facet_step_m, p.jacobian_damping)
-                        # Both displacements of eq. 7 at the scale of one step: the largest joint moves step_rad.
-                        switch = [None if s is None else s * (p.step_rad / max(float(np.max(np.abs(s))), 1e-12))
-                                  for s in switch]
+                        switch = facet_switch_steps(vectors, pairs, rows, p.facet_step_m, p.jacobian_damping,
+                                                    step_rad=p.step_rad, dq_goal=dq_goal,
+                                                    null_space_weight=p.facet_null_space_goal)
                         dq_des = blend(dq_goal, alphas, switch)  # eq. 7
                         timings["facet"] = (time.perf_counter() - tf) * 1e3
                         tq = time.perf_counter()
@@ -205,7 +211,7 @@ class Stepper:
                                   f"sub-goal not reached in {p.subgoal_max_iterations} iterations", self._ee()))
         graph_view = None
         if verdict is not None:
-            if self.method != "full":
+            if self.method not in ("full", "lookahead"):
                 events.append(S.Event(self.iteration, "deadlock", f"dead-lock detected ({verdict})", self._ee()))
                 return self._finish(S.FAILED, f"dead-lock ({verdict})", events, t0, pairs, vectors, dq)
             self.deadlocks += 1
@@ -217,6 +223,7 @@ class Stepper:
             tg = time.perf_counter()
             remaining = p.time_budget_s - (tg - self._t_start)
             budget = min(p.graph_time_budget_s, max(remaining, 0.0))
+            self._deadlock_q = self.q.copy()
             result = self._graph.search(self.q, p, tabu=self._tabu, deadline=tg + budget)
             timings["graph"] = (time.perf_counter() - tg) * 1e3
             self.graph_searches_ms.append(timings["graph"])
@@ -237,6 +244,17 @@ class Stepper:
                                   tuple(float(x) for x in result.chosen.position)))
             mode = S.GRAPH_SEARCH
         return self._record(mode, pairs, vectors, graph_view, events, dq, timings, t0)
+
+    def _lookahead_ok(self, cell) -> bool:
+        """A trial run of the constraints method from the cell toward q_f must make progress."""
+        p = self._params
+        trial = Stepper(self.world, cell.q, self.q_goal, params=p.replace(max_iterations=p.lookahead_iterations),
+                        method="constraints")
+        trial.run()
+        if trial.snapshot.mode == S.REACHED:
+            return True
+        gain = float(np.linalg.norm(self._deadlock_q - self.q_goal) - np.linalg.norm(trial.q - self.q_goal))
+        return gain > p.lookahead_progress * p.lookahead_iterations * p.step_rad
 
     def run(self, *, callback=None) -> S.Snapshot:
         """Step until the plan ends; ``callback(snapshot)`` after every step."""
@@ -270,6 +288,7 @@ class Stepper:
                                    self._ee())]
         if pairs is None:
             pairs = active_pairs(self.world, self.q, self._params.d_i_m, features=False)
+        self.min_clearance_m = min(self.min_clearance_m, pairs.min_distance)
         return self._record(mode, pairs, vectors, graph_view, events, dq, {}, t0, reason)
 
     def _snapshot(self, mode, pairs: PairSet, vectors: FacetVectors | None, graph_view, events, step, timings,

@@ -3,7 +3,9 @@ dead-lock.
 
 Over the last ``window`` steps: a *stall* is a mean step below ``stall_step_ratio`` x step_rad (the robot does not
 move); a *zig-zag* is a net displacement below ``net_ratio`` x the path travelled (the robot moves back and forth,
-the successive variations of q being "practically the same").
+the successive variations of q being "practically the same"). A slower oscillation, whose period is longer
+than the window, is caught by the *progress* test: over the last ``progress_window`` steps the distance to the
+target has not come below its best value before them by ``progress_min_rad``.
 """
 
 from __future__ import annotations
@@ -14,7 +16,12 @@ import numpy as np
 
 
 class ZigZagDetector:
-    def __init__(self, *, window: int, net_ratio: float, stall_step_ratio: float, step_rad: float):
+    def __init__(self, *, window: int, net_ratio: float, stall_step_ratio: float, step_rad: float,
+                 progress_window: int = 0, progress_min_rad: float = 0.0):
+        self.progress_window = progress_window
+        self.progress_min_rad = progress_min_rad
+        self._dist: deque[float] = deque(maxlen=max(progress_window, 1) + 1)
+        self._best_before = float("inf")
         self.window = window
         self.net_ratio = net_ratio
         self.stall_step_ratio = stall_step_ratio
@@ -23,10 +30,20 @@ class ZigZagDetector:
 
     def reset(self) -> None:
         self._qs.clear()
+        self._dist.clear()
+        self._best_before = float("inf")
 
     def update(self, q: np.ndarray, distance_to_target_rad: float) -> str | None:
         """Add a configuration; returns "stall", "zigzag" or None."""
         self._qs.append(np.array(q, dtype=float))
+        if self.progress_window > 0:
+            if len(self._dist) == self._dist.maxlen:
+                self._best_before = min(self._best_before, self._dist[0])
+            self._dist.append(distance_to_target_rad)
+            if (len(self._dist) == self._dist.maxlen and np.isfinite(self._best_before)
+                    and min(self._dist) > self._best_before - self.progress_min_rad
+                    and distance_to_target_rad >= self.step_rad):
+                return "no progress"
         if len(self._qs) <= self.window:
             return None
         qs = np.array(self._qs)

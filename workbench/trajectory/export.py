@@ -113,6 +113,7 @@ def write_atomic(path: str | Path, text: str) -> Path:
             f.write(text)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600; an export is meant to be read by others
         os.replace(tmp, path)
     except BaseException:
         try:

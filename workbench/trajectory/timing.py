@@ -15,6 +15,7 @@ import numpy as np
 from workbench.errors import TrajectoryError
 
 MIN_SEGMENT_RAD = 1e-9
+MIN_GRID_POINTS = 5
 
 
 @dataclass(frozen=True)
@@ -44,11 +45,10 @@ def time_parameterize(path: np.ndarray, v_max: np.ndarray, a_max: np.ndarray, *,
     if len(path) == 1:
         z = np.zeros((1, n))
         return TimedPath(path, z, z.copy(), np.zeros(1))
+    if len(path) < MIN_GRID_POINTS:  # TOPP-RA needs a grid: split a lone segment into equal straight pieces
+        path = np.linspace(path[0], path[-1], MIN_GRID_POINTS)
     ss = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-    if len(path) == 2:  # a straight segment: a spline of two points is a line
-        spline = ta.SplineInterpolator(ss, path, bc_type="natural")
-    else:
-        spline = ta.SplineInterpolator(ss, path)
+    spline = ta.SplineInterpolator(ss, path)
     v = safety * np.asarray(v_max, float)
     a = safety * np.asarray(a_max, float)
     ta.setup_logging("WARNING")
