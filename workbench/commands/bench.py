@@ -1,15 +1,173 @@
-"""`workbench bench` (not implemented yet)."""
+"""`workbench bench PROBLEMS...`: benchmark methods over many problems (CSV, JSON, Markdown, plots).
+
+PROBLEMS are scene .toml files, MotionBenchMaker .json files (every family, or those of --families) and single
+``PATH#FAMILY/INDEX`` problems. One task is one problem with one method, run in a worker process (``--workers``)
+or on a Dask cluster (``--cluster``). A problem whose start or goal is invalid under our collision model is
+reported ``valid=false`` with the reason, apart from failures, and not run. Writes into --out: results.csv,
+results.jsonl (every row with its details), summary.json, summary.md, success_rate.png, time_distribution.png
+(and floor.json, floor.md with --floor). Exit status 0 when the run completed (whatever the success rates).
+"""
 
 from __future__ import annotations
 
 import argparse
+import shlex
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
 
 from workbench.errors import WorkbenchError
 
+DEFAULT_METHODS = "full,constraints,apf,rrtconnect"
+PARTIAL_EVERY_S = 60.0  # results.csv / results.jsonl are rewritten this often while the run goes on
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("rest", nargs="*")
+    parser.add_argument("problems", nargs="+", metavar="PROBLEMS",
+                        help="scene .toml files, MotionBenchMaker .json files, or PATH#FAMILY/INDEX")
+    parser.add_argument("--methods", default=DEFAULT_METHODS,
+                        help=f"comma-separated methods (default {DEFAULT_METHODS})")
+    parser.add_argument("--families", default=None,
+                        help="comma-separated MotionBenchMaker families to take from the .json files (default all)")
+    parser.add_argument("--limit", type=int, default=None, metavar="N", help="first N problems of each family")
+    parser.add_argument("--time-limit", type=float, default=10.0, metavar="S",
+                        help="seconds per problem: our planner's time_budget_s and OMPL's solve time (default 10)")
+    parser.add_argument("--workers", type=int, default=1, metavar="N", help="local worker processes (default 1)")
+    parser.add_argument("--cluster", default=None, metavar="ADDRESS",
+                        help="run the tasks on a Dask distributed scheduler, e.g. tcp://host:8786 (the problem "
+                             "files must be at the same absolute paths on the workers)")
+    parser.add_argument("--out", default="bench-out", metavar="DIR", help="output directory (default bench-out/)")
+    parser.add_argument("--set", dest="assignments", action="append", default=[], metavar="NAME=VALUE",
+                        help="override a planner parameter for every problem (repeatable)")
+    parser.add_argument("--seed", type=int, default=1,
+                        help="base seed of RRTConnect (each problem's seed derives from it; default 1)")
+    parser.add_argument("--floor", action="store_true",
+                        help="also measure the per-iteration cost of full vs the floor on the paper scenes and the "
+                             "proximity micro-benchmark (in this process, before the tasks)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    parser.add_argument("--no-plots", action="store_true", help=argparse.SUPPRESS)
+
+
+def _split(text: str | None) -> list[str]:
+    return [s.strip() for s in (text or "").split(",") if s.strip()]
+
+
+def _floor_scenes(problems: list[str]) -> list[str]:
+    from workbench.problem import SCENES_DIR
+
+    given = [p for p in problems if "#" not in p and p.lower().endswith(".toml")]
+    if given:
+        return given
+    return [str(p) for p in sorted(SCENES_DIR.glob("*.toml"))]
+
+
+def _source_state() -> dict[str, str | None]:
+    """The commit checked out and a digest of the package's sources as the workers will import them (the
+    working tree may differ from the commit): which code produced a results directory."""
+    import hashlib
+
+    root = Path(__file__).resolve().parents[2]
+    digest = hashlib.sha256()
+    for path in sorted((root / "workbench").rglob("*.py")):
+        digest.update(str(path.relative_to(root)).encode() + b"\0" + path.read_bytes() + b"\0")
+    head = None
+    try:
+        ref = (root / ".git" / "HEAD").read_text(encoding="utf-8").strip()
+        if ref.startswith("ref: "):
+            ref_path = root / ".git" / ref[5:]
+            head = ref_path.read_text(encoding="utf-8").strip() if ref_path.exists() else ref[5:]
+        else:
+            head = ref
+    except OSError:
+        pass
+    return {"git_head": head, "source_sha256": digest.hexdigest()[:16]}
 
 
 def run(args: argparse.Namespace) -> int:
-    raise WorkbenchError("bench is not implemented yet")
+    from workbench.bench.report import write_report
+    from workbench.bench.runner import METHODS, Progress, describe, expand_problems, make_tasks, run_tasks
+    from workbench.planner.params import PlannerParams
+
+    methods = _split(args.methods)
+    if not methods:
+        raise WorkbenchError("--methods: no method given")
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown:
+        raise WorkbenchError(f"--methods: unknown method {', '.join(map(repr, unknown))} (one of {', '.join(METHODS)})")
+    methods = list(dict.fromkeys(methods))
+    if not (args.time_limit > 0):
+        raise WorkbenchError("--time-limit must be a positive number of seconds")
+    if args.workers < 1:
+        raise WorkbenchError("--workers must be at least 1")
+    if args.limit is not None and args.limit < 1:
+        raise WorkbenchError("--limit must be a positive integer")
+    PlannerParams().with_strings(args.assignments)  # a bad --set fails here, not in every task
+
+    refs = expand_problems(args.problems, families=_split(args.families) or None, limit=args.limit)
+    if not refs:
+        raise WorkbenchError("no problems to run")
+    tasks = make_tasks(refs, methods, time_limit_s=args.time_limit, assignments=args.assignments, seed=args.seed)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    started = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    t0 = time.perf_counter()
+    meta = {"command": "workbench bench " + " ".join(shlex.quote(a) for a in sys.argv[2:])
+            if len(sys.argv) > 1 and sys.argv[1] == "bench" else None,
+            "methods": methods, "time_limit_s": args.time_limit, "workers": None if args.cluster else args.workers,
+            "cluster": args.cluster, "parameters": list(args.assignments), "seed": args.seed, "started": started,
+            "problems": len(refs), "tasks": len(tasks)}
+    import platform
+    meta["host"] = platform.node()
+    meta.update(_source_state())
+    log = sys.stderr
+    where = f"cluster {args.cluster}" if args.cluster else f"{args.workers} worker(s)"
+    print(f"workbench bench: {describe(tasks)}; {where}"
+          f"; time limit {args.time_limit:g} s; writing {out}/", file=log, flush=True)
+
+    floor = None
+    if args.floor:
+        from workbench.bench.floor import run_floor
+
+        scenes = _floor_scenes(list(args.problems))
+        print(f"workbench bench: floor on {len(scenes)} scene(s) and the proximity micro-benchmark...", file=log,
+              flush=True)
+        floor = run_floor(scenes, time_limit_s=args.time_limit, assignments=args.assignments)
+
+    from workbench.bench.report import results_csv, results_jsonl, write_atomic
+
+    progress = Progress(len(tasks), log, enabled=not args.no_progress)
+    done_rows: list[dict] = []
+    last_partial = [time.monotonic()]
+
+    def on_row(row: dict) -> None:
+        done_rows.append(row)
+        progress.update(row)
+        now = time.monotonic()
+        if now - last_partial[0] >= PARTIAL_EVERY_S:
+            rows = sorted(done_rows, key=lambda r: r["order"])
+            write_atomic(out / "results.csv", results_csv(rows))
+            write_atomic(out / "results.jsonl", results_jsonl(rows))
+            last_partial[0] = now
+
+    try:
+        rows = run_tasks(tasks, workers=args.workers, cluster=args.cluster, on_row=on_row)
+    except KeyboardInterrupt:
+        progress.close()
+        rows = sorted(done_rows, key=lambda r: r["order"])
+        meta.update(elapsed_s=time.perf_counter() - t0, interrupted=True)
+        write_report(out, rows, meta=meta, floor=floor, plots=not args.no_plots)
+        print(f"workbench bench: interrupted; {len(rows)} of {len(tasks)} rows written to {out}/", file=log)
+        raise
+    progress.close()
+    meta["elapsed_s"] = time.perf_counter() - t0
+    files = write_report(out, rows, meta=meta, floor=floor, plots=not args.no_plots)
+
+    n_valid = sum(1 for r in rows if r["valid"] is True)
+    n_ok = sum(1 for r in rows if r["success"])
+    n_invalid = sum(1 for r in rows if r["valid"] is False)
+    print(f"workbench bench: {len(rows)} rows, {n_ok} solved, {n_valid} valid, {n_invalid} invalid "
+          f"(not run), {meta['elapsed_s']:.1f} s; wrote {', '.join(sorted(files))} to {out}/", file=log)
+    print((out / "summary.md").read_text(encoding="utf-8").split("## Failure reasons")[0].rstrip())
+    sys.stdout.flush()
+    return 0

@@ -1,0 +1,380 @@
+"""Benchmark output: results.csv, results.jsonl, summary.json, summary.md and PNG plots, all written atomically.
+
+Accounting, per family and method:
+  problems   rows (one per problem)
+  valid      start and goal collision-free and within limits under our collision model
+  invalid    start or goal invalid: reported with the reason, not run, not counted as failures
+  errors     the problem could not even be loaded (counted as attempted and failed)
+  success rate = solved / (valid + errors)
+  times and path lengths are over the solved problems only.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import re
+import tempfile
+from collections import Counter, OrderedDict
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+
+COLUMNS = ("family", "index", "method", "valid", "success", "reason", "time_s", "iterations", "deadlocks",
+           "subgoals", "path_length_rad", "min_clearance_m")
+METHOD_ORDER = ("full", "constraints", "apf", "rrtconnect")
+
+
+# ---------------------------------------------------------------------------------------------- files
+def _file_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (a temporary file, then a rename), with the usual umask-based mode
+    (``mkstemp`` alone would leave 0600)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, _file_mode())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+    return path
+
+
+def write_atomic(path: str | Path, text: str) -> Path:
+    return write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def _cell(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        if math.isnan(v):
+            return ""
+        return f"{v:.6g}"
+    return str(v)
+
+
+def results_csv(rows: Sequence[dict[str, Any]]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(COLUMNS)
+    for r in rows:
+        w.writerow([_cell(r.get(c)) for c in COLUMNS])
+    return buf.getvalue()
+
+
+def read_results_csv(path: str | Path) -> list[dict[str, Any]]:
+    """The CSV back as rows with typed values (for tests and re-reporting)."""
+    out = []
+    with open(path, newline="", encoding="utf-8") as f:
+        for rec in csv.DictReader(f):
+            row: dict[str, Any] = dict(rec)
+            for k in ("valid", "success"):
+                row[k] = {"true": True, "false": False}.get(rec[k])
+            for k in ("time_s", "path_length_rad", "min_clearance_m"):
+                row[k] = float(rec[k]) if rec[k] else None
+            for k in ("iterations", "deadlocks", "subgoals"):
+                row[k] = int(rec[k]) if rec[k] else None
+            out.append(row)
+    return out
+
+
+def _jsonable(o: Any) -> Any:
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, dict):
+        return {str(k): _jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_jsonable(v) for v in o]
+    if hasattr(o, "item") and callable(o.item):  # numpy scalar
+        return _jsonable(o.item())
+    return o
+
+
+def results_jsonl(rows: Sequence[dict[str, Any]]) -> str:
+    return "".join(json.dumps(_jsonable(r), allow_nan=False) + "\n" for r in rows)
+
+
+# ---------------------------------------------------------------------------------------------- summary
+def reason_class(reason: str) -> str:
+    """A failure reason without its per-problem details, for counting."""
+    r = (reason or "").strip()
+    if not r:
+        return "unknown"
+    if r.startswith("reached, but the dense verifier rejected"):
+        return "reached, but the dense verifier rejected the path"
+    if r.startswith("error loading the problem"):
+        m = re.match(r"error loading the problem: (\w+)", r)
+        return "error loading the problem" + (f": {m.group(1)}" if m else "")
+    if r.startswith("error"):
+        m = re.match(r"error: (\w+)", r)
+        return "error" + (f": {m.group(1)}" if m else "")
+    if r.startswith("QP infeasible"):
+        return "QP infeasible"
+    targets = re.findall(r"(?:^|; )(start|goal) (in collision|outside joint limits|end-effector pose unreachable)", r)
+    if targets:  # an invalid problem: "start in collision (...); goal outside joint limits: ..."
+        return "; ".join(f"{label} {kind}" for label, kind in targets)
+    r = re.sub(r"\s*\([^()]*\d[^()]*\)", "", r)  # "(panda_link7 / can, -2.1 mm)", "(60)", "(10 s)"
+    return r
+
+
+def percentile(values: Sequence[float], q: float) -> float | None:
+    v = sorted(values)
+    if not v:
+        return None
+    k = (len(v) - 1) * q / 100.0
+    lo, hi = math.floor(k), math.ceil(k)
+    return v[lo] + (v[hi] - v[lo]) * (k - lo)
+
+
+def _stats(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    valid = [r for r in rows if r.get("valid") is True]
+    invalid = [r for r in rows if r.get("valid") is False]
+    unknown = [r for r in rows if r.get("valid") is None]
+    attempted = valid + unknown
+    solved = [r for r in attempted if r.get("success")]
+    times = [float(r["time_s"]) for r in solved if r.get("time_s") is not None]
+    lengths = [float(r["path_length_rad"]) for r in solved if r.get("path_length_rad") is not None]
+    fails = Counter(reason_class(r.get("reason", "")) for r in attempted if not r.get("success"))
+    inv = Counter(reason_class(r.get("reason", "")) for r in invalid)
+    return {
+        "problems": len(rows),
+        "valid": len(valid),
+        "invalid": len(invalid),
+        "errors_before_validity": len(unknown),
+        "solved": len(solved),
+        "success_rate": (len(solved) / len(attempted)) if attempted else None,
+        "time_median_s": percentile(times, 50),
+        "time_p95_s": percentile(times, 95),
+        "time_mean_s": (sum(times) / len(times)) if times else None,
+        "path_length_median_rad": percentile(lengths, 50),
+        "failure_reasons": dict(fails.most_common()),
+        "invalid_reasons": dict(inv.most_common()),
+    }
+
+
+def _ordered_methods(rows: Iterable[dict[str, Any]]) -> list[str]:
+    present = list(OrderedDict.fromkeys(r["method"] for r in rows))
+    return [m for m in METHOD_ORDER if m in present] + [m for m in present if m not in METHOD_ORDER]
+
+
+def summarize(rows: Sequence[dict[str, Any]], *, meta: dict[str, Any] | None = None) -> dict[str, Any]:
+    families = list(OrderedDict.fromkeys(r["family"] for r in rows))
+    methods = _ordered_methods(rows)
+    per: dict[str, dict[str, Any]] = {}
+    for f in families:
+        per[f] = {}
+        for m in methods:
+            sel = [r for r in rows if r["family"] == f and r["method"] == m]
+            if sel:
+                per[f][m] = _stats(sel)
+    overall = {m: _stats([r for r in rows if r["method"] == m]) for m in methods}
+    return {"meta": meta or {}, "families": families, "methods": methods, "per_family": per, "overall": overall}
+
+
+def _fmt_time(s: float | None) -> str:
+    if s is None:
+        return "–"
+    if s < 1e-3:
+        return f"{s * 1e6:.0f} µs"
+    if s < 1:
+        return f"{s * 1e3:.1f} ms"
+    return f"{s:.2f} s"
+
+
+def _fmt(v: float | None, spec: str = ".2f") -> str:
+    return "–" if v is None else format(v, spec)
+
+
+def summary_markdown(summary: dict[str, Any], *, floor_md: str | None = None) -> str:
+    meta = summary.get("meta", {})
+    lines = ["# Benchmark summary", ""]
+    if meta:
+        for k in ("command", "time_limit_s", "workers", "cluster", "started", "elapsed_s", "host", "parameters",
+                  "git_head", "source_sha256"):
+            if meta.get(k) not in (None, "", [], {}):
+                v = meta[k]
+                if k == "elapsed_s":
+                    v = f"{v:.0f} s"
+                lines.append(f"- {k.replace('_', ' ')}: `{v}`" if k == "command" else f"- {k.replace('_', ' ')}: {v}")
+        lines.append("")
+    lines += ["Success rate over valid problems (start and goal collision-free under our collision model); "
+              "times (planning only: the stepper run, or OMPL solve + simplify) and path lengths (joint space) "
+              "over solved problems.", ""]
+    header = ("| family | method | valid / problems | solved | success rate | median time | p95 time | "
+              "median path length |")
+    lines += [header, "|---|---|---|---|---|---|---|---|"]
+    for f in summary["families"]:
+        for m, s in summary["per_family"][f].items():
+            rate = "–" if s["success_rate"] is None else f"{100 * s['success_rate']:.1f} %"
+            valid = f"{s['valid']} / {s['problems']}"
+            if s["errors_before_validity"]:
+                valid += f" (+{s['errors_before_validity']} not loadable)"
+            lines.append(f"| {f} | {m} | {valid} | {s['solved']} | {rate} | {_fmt_time(s['time_median_s'])} | "
+                         f"{_fmt_time(s['time_p95_s'])} | {_fmt(s['path_length_median_rad'])} rad |")
+    if len(summary["families"]) > 1:
+        for m, s in summary["overall"].items():
+            rate = "–" if s["success_rate"] is None else f"{100 * s['success_rate']:.1f} %"
+            lines.append(f"| **all** | {m} | {s['valid']} / {s['problems']} | {s['solved']} | {rate} | "
+                         f"{_fmt_time(s['time_median_s'])} | {_fmt_time(s['time_p95_s'])} | "
+                         f"{_fmt(s['path_length_median_rad'])} rad |")
+    lines += ["", "## Failure reasons", ""]
+    for f in summary["families"]:
+        lines.append(f"### {f}")
+        lines.append("")
+        any_line = False
+        for m, s in summary["per_family"][f].items():
+            if s["failure_reasons"]:
+                any_line = True
+                reasons = "; ".join(f"{n} × {r}" for r, n in s["failure_reasons"].items())
+                lines.append(f"- {m}: {reasons}")
+        if not any_line:
+            lines.append("- none")
+        inv = Counter()
+        n_inv = 0
+        for s in summary["per_family"][f].values():
+            n_inv = max(n_inv, s["invalid"])
+            if not inv:
+                inv.update(s["invalid_reasons"])
+        if n_inv:
+            lines.append(f"- invalid (not run, apart from failures): {n_inv} problems: "
+                         + "; ".join(f"{n} × {r}" for r, n in inv.most_common()))
+        lines.append("")
+    if floor_md:
+        lines += [floor_md.strip(), ""]
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------- plots
+_COLORS = {"full": "#1f77b4", "constraints": "#ff7f0e", "apf": "#2ca02c", "rrtconnect": "#d62728"}
+
+
+def _savefig(fig, path: Path) -> None:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120, bbox_inches="tight")
+    write_bytes_atomic(path, buf.getvalue())
+
+
+def plot_success(summary: dict[str, Any], path: str | Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    families, methods = summary["families"], summary["methods"]
+    fig, ax = plt.subplots(figsize=(max(5.0, 1.6 * len(families) * max(1, len(methods)) / 2), 3.8))
+    width = 0.8 / max(1, len(methods))
+    for k, m in enumerate(methods):
+        xs, ys = [], []
+        for i, f in enumerate(families):
+            s = summary["per_family"][f].get(m)
+            if s is None or s["success_rate"] is None:
+                continue
+            xs.append(i + (k - (len(methods) - 1) / 2) * width)
+            ys.append(100 * s["success_rate"])
+        bars = ax.bar(xs, ys, width=width * 0.95, label=m, color=_COLORS.get(m))
+        for b, y in zip(bars, ys):
+            ax.text(b.get_x() + b.get_width() / 2, y + 1, f"{y:.0f}", ha="center", va="bottom", fontsize=7)
+    labels = []
+    for f in families:
+        n = max((s["valid"] for s in summary["per_family"][f].values()), default=0)
+        labels.append(f"{f}\n({n} valid)")
+    ax.set_xticks(range(len(families)), labels)
+    ax.set_ylim(0, 109)
+    ax.set_ylabel("success rate over valid problems (%)")
+    ax.set_title("Success rate per family and method")
+    ax.legend(fontsize=8, ncols=len(methods), loc="upper center", bbox_to_anchor=(0.5, -0.18), frameon=False)
+    ax.grid(axis="y", alpha=0.3)
+    path = Path(path)
+    _savefig(fig, path)
+    plt.close(fig)
+    return path
+
+
+def plot_times(rows: Sequence[dict[str, Any]], summary: dict[str, Any], path: str | Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    families, methods = summary["families"], summary["methods"]
+    fig, ax = plt.subplots(figsize=(max(5.0, 1.6 * len(families) * max(1, len(methods)) / 2), 3.8))
+    width = 0.8 / max(1, len(methods))
+    rng = np.random.default_rng(0)
+    handles = {}
+    for k, m in enumerate(methods):
+        for i, f in enumerate(families):
+            t = [r["time_s"] for r in rows if r["family"] == f and r["method"] == m and r.get("success")
+                 and r.get("valid") is not False and r.get("time_s")]
+            if not t:
+                continue
+            x = i + (k - (len(methods) - 1) / 2) * width
+            ax.boxplot([t], positions=[x], widths=width * 0.8, showfliers=False, manage_ticks=False,
+                       medianprops={"color": "black"}, boxprops={"color": _COLORS.get(m, "grey")},
+                       whiskerprops={"color": _COLORS.get(m, "grey")}, capprops={"color": _COLORS.get(m, "grey")})
+            h = ax.scatter(x + rng.uniform(-0.3, 0.3, len(t)) * width, t, s=5, alpha=0.45,
+                           color=_COLORS.get(m), label=m)
+            handles.setdefault(m, h)
+    ax.set_yscale("log")
+    ax.set_xticks(range(len(families)), families)
+    ax.set_xlim(-0.6, len(families) - 0.4)
+    ax.set_ylabel("planning time of solved problems (s, log)")
+    ax.set_title("Planning time distribution")
+    if handles:
+        ax.legend(list(handles.values()), list(handles), fontsize=8, ncols=len(handles), loc="upper center",
+                  bbox_to_anchor=(0.5, -0.12), frameon=False, markerscale=3)
+    ax.grid(axis="y", alpha=0.3, which="both")
+    path = Path(path)
+    _savefig(fig, path)
+    plt.close(fig)
+    return path
+
+
+# ---------------------------------------------------------------------------------------------- all at once
+def write_report(out: str | Path, rows: Sequence[dict[str, Any]], *, meta: dict[str, Any] | None = None,
+                 floor: dict[str, Any] | None = None, plots: bool = True) -> dict[str, Path]:
+    """Every output file into ``out``; returns {name: path}."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    files: dict[str, Path] = {}
+    files["results.csv"] = write_atomic(out / "results.csv", results_csv(rows))
+    files["results.jsonl"] = write_atomic(out / "results.jsonl", results_jsonl(rows))
+    summary = summarize(rows, meta=meta)
+    floor_md = None
+    if floor is not None:
+        from workbench.bench.floor import floor_markdown
+
+        summary["floor"] = floor
+        floor_md = floor_markdown(floor)
+        files["floor.json"] = write_atomic(out / "floor.json", json.dumps(_jsonable(floor), indent=1,
+                                                                          allow_nan=False))
+        files["floor.md"] = write_atomic(out / "floor.md", floor_md)
+    files["summary.json"] = write_atomic(out / "summary.json", json.dumps(_jsonable(summary), indent=1,
+                                                                          allow_nan=False))
+    files["summary.md"] = write_atomic(out / "summary.md", summary_markdown(summary, floor_md=floor_md))
+    if plots and rows:
+        files["success_rate.png"] = plot_success(summary, out / "success_rate.png")
+        files["time_distribution.png"] = plot_times(rows, summary, out / "time_distribution.png")
+    return files

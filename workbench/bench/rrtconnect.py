@@ -1,0 +1,171 @@
+"""OMPL RRTConnect in joint space, the sampling-based baseline of the benchmark.
+
+The validity checker is the world's own collision model (``World.in_collision``: the same convex-hull robot,
+obstacles and self-collision pairs as our planner). Motions are checked by OMPL's discrete motion validator at
+a resolution of ``RESOLUTION_FRACTION`` of the space's extent (see there for the choice). After ``solve`` the
+path is shortcut with ``simplifySolution``; it is then time-parameterised and checked by the same
+``build_document`` + ``verify_document`` pair as our methods: only a path the dense verifier accepts counts.
+
+Every OMPL object lives inside ``plan_rrtconnect`` so that none is alive at interpreter exit (nanobind prints
+"leaked" warnings for objects still referenced by module globals then).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from workbench.planner.params import PlannerParams
+from workbench.problem import Problem
+from workbench.trajectory.export import build_document
+from workbench.trajectory.verify import Verification, verify_document
+
+# Motion-check resolution, a fraction of the space extent (the Panda's 7-D joint box: about 13 rad). At 0.005
+# (0.065 rad, up to 6 cm of finger travel between checks) the dense verifier rejected 7-13 of 45 MBM paths
+# (thin contacts at the fingers missed between checks); at 0.001 (0.013 rad) 0-2 of 45, for 2-3x the time.
+RESOLUTION_FRACTION = 0.001
+DENSE_STEP_RAD = 0.05  # path sampling for min_clearance_m and the trajectory: the largest joint step of our planner
+
+
+@dataclass
+class RRTResult:
+    success: bool
+    reason: str
+    stats: dict[str, Any]
+    path: np.ndarray | None
+    document: dict[str, Any] | None
+    verification: Verification | None
+
+
+def _quiet_ompl() -> None:
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LogLevel.LOG_WARN)
+
+
+def densify(path: np.ndarray, max_step_rad: float) -> np.ndarray:
+    """The path with extra points so that no joint moves more than ``max_step_rad`` between two points."""
+    out = [path[0]]
+    for a, b in zip(path[:-1], path[1:]):
+        n = max(1, int(np.ceil(np.max(np.abs(b - a)) / max_step_rad)))
+        for s in range(1, n + 1):
+            out.append(a + (b - a) * (s / n))
+    return np.array(out)
+
+
+def plan_rrtconnect(problem: Problem, *, time_limit_s: float, params: PlannerParams | None = None,
+                    verify: bool = True, seed: int | None = None,
+                    resolution: float | None = None) -> RRTResult:
+    """Plan ``problem`` with RRTConnect within ``time_limit_s`` seconds of ``solve``."""
+    from ompl import base as ob
+    from ompl import geometric as og
+
+    problem.require_valid()
+    _quiet_ompl()
+    if seed is not None:
+        # Re-seeding OMPL's seed generator makes the next planner's samples (and the simplifier's) a function of
+        # the seed, also after other plans in this process; OMPL logs an error saying otherwise, muted here.
+        from ompl import util as ou
+        ou.setLogLevel(ou.LogLevel.LOG_NONE)
+        try:
+            ou.RNG.setSeed(max(1, int(seed)))
+        finally:
+            ou.setLogLevel(ou.LogLevel.LOG_WARN)
+    world = problem.world
+    robot = world.robot
+    n = int(world.model.nq)
+    space = ob.RealVectorStateSpace(n)
+    bounds = ob.RealVectorBounds(n)
+    for i in range(n):
+        bounds.setLow(i, float(robot.q_lower[i]))
+        bounds.setHigh(i, float(robot.q_upper[i]))
+    space.setBounds(bounds)
+    ss = og.SimpleSetup(space)
+    checks = [0]
+    q_buf = np.zeros(n)
+
+    def is_valid(state) -> bool:
+        checks[0] += 1
+        for i in range(n):
+            q_buf[i] = state[i]
+        return not bool(world.in_collision(q_buf))  # a Python bool: numpy.bool_ raises bad_cast in solve
+
+    ss.setStateValidityChecker(is_valid)
+    si = ss.getSpaceInformation()
+    si.setStateValidityCheckingResolution(float(resolution or RESOLUTION_FRACTION))
+    start, goal = space.allocState(), space.allocState()
+    for i in range(n):
+        start[i] = float(problem.q_start[i])
+        goal[i] = float(problem.q_goal[i])
+    ss.setStartAndGoalStates(start, goal)
+    planner = og.RRTConnect(si)
+    ss.setPlanner(planner)
+
+    t0 = time.perf_counter()
+    status = ss.solve(float(time_limit_s))
+    solve_s = time.perf_counter() - t0
+    status_text = str(status)
+    exact = bool(status) and bool(ss.haveExactSolutionPath())
+    stats: dict[str, Any] = {"mode": "reached" if exact else "failed", "solve_time_s": solve_s,
+                             "ompl_status": status_text, "iterations": 0, "deadlocks": 0, "subgoals": 0}
+    try:
+        pd = ob.PlannerData(si)
+        ss.getPlannerData(pd)
+        stats["iterations"] = int(pd.numVertices())  # tree vertices of both trees
+    except Exception:  # noqa: BLE001  (not bound in every version)
+        pass
+    path_arr = None
+    simplify_s = 0.0
+    if exact:
+        t1 = time.perf_counter()
+        ss.simplifySolution()
+        simplify_s = time.perf_counter() - t1
+        path = ss.getSolutionPath()
+        path_arr = np.array([[path.getState(k)[i] for i in range(n)] for k in range(path.getStateCount())])
+    stats["validity_checks"] = checks[0]
+    stats["simplify_time_s"] = simplify_s
+    stats["plan_time_s"] = solve_s + simplify_s
+    # Drop every OMPL object before returning (see the module docstring).
+    del planner, ss, si, space, bounds, start, goal, status
+
+    if path_arr is None:
+        stats.update(path_length_rad=None, waypoints=0, min_clearance_m=None, success=False)
+        if "Approximate" in status_text:
+            reason = f"only an approximate solution within the time limit ({time_limit_s:g} s)"
+        elif "Timeout" in status_text or "Exact" in status_text:
+            reason = f"no solution within the time limit ({time_limit_s:g} s)"
+        else:
+            reason = f"OMPL: {status_text}"
+        stats["reason"] = reason
+        return RRTResult(False, reason, stats, None, None, None)
+
+    stats["path_length_rad"] = float(np.linalg.norm(np.diff(path_arr, axis=0), axis=1).sum())
+    stats["waypoints"] = len(path_arr)
+    dense = densify(path_arr, DENSE_STEP_RAD)
+    stats["min_clearance_m"] = float(min(world.clearance(q)[0] for q in dense))
+    params = params or problem.params
+    t2 = time.perf_counter()
+    # The trajectory goes through the densified path: TOPP-RA's grid is the waypoints (two waypoints give it no
+    # room to accelerate), and the spline through sparse corners would stray from the segments OMPL checked.
+    document = build_document(world=world, path=dense, method="rrtconnect", params=params,
+                              source=problem.scene.source, q_start=problem.q_start, q_goal=problem.q_goal,
+                              events=[], statistics=stats)
+    stats["time_parameterization_s"] = time.perf_counter() - t2
+    last = document["joint_trajectory"]["points"][-1]["time_from_start"]
+    stats["duration_s"] = last["sec"] + 1e-9 * last["nanosec"]
+    reason = "goal reached"
+    verification = None
+    success = True
+    if verify:
+        t3 = time.perf_counter()
+        verification = verify_document(document)
+        stats["verify_time_s"] = time.perf_counter() - t3
+        if not verification.ok:
+            success = False
+            reason = "reached, but the dense verifier rejected the path: " + verification.summary()
+    stats["success"] = success
+    stats["reason"] = reason
+    return RRTResult(success, reason, stats, path_arr, document, verification)
