@@ -125,7 +125,7 @@ def test_params_replaced_between_steps_apply_at_next_step(u_trap):
     assert st.params.d_i_m == 0.2
 
 
-@pytest.mark.parametrize("scene", ["u_trap.toml", "paper_insertion.toml"])
+@pytest.mark.parametrize("scene", ["u_trap.toml", "paper_insertion.toml", "paper_bar.toml"])
 def test_constraints_deadlocks_and_full_reaches(scene):
     from workbench.planner.run import plan
 
