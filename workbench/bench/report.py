@@ -15,12 +15,12 @@ import csv
 import io
 import json
 import math
-import os
 import re
-import tempfile
 from collections import Counter, OrderedDict
 from pathlib import Path
 from typing import Any, Iterable, Sequence
+
+from workbench.atomic import write_atomic, write_bytes_atomic  # noqa: F401
 
 
 COLUMNS = ("family", "index", "method", "valid", "success", "reason", "time_s", "iterations", "deadlocks",
@@ -29,38 +29,6 @@ METHOD_ORDER = ("full", "constraints", "apf", "rrtconnect")
 
 
 # ---------------------------------------------------------------------------------------------- files
-def _file_mode() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
-def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (a temporary file, then a rename), with the usual umask-based mode
-    (``mkstemp`` alone would leave 0600)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, _file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
-
-
-def write_atomic(path: str | Path, text: str) -> Path:
-    return write_bytes_atomic(path, text.encode("utf-8"))
-
-
 def _cell(v: Any) -> str:
     if v is None:
         return ""

@@ -29,6 +29,7 @@ from typing import Callable
 
 import numpy as np
 
+from workbench.geometry.shapes import pose_from_se3
 from workbench.ik import solve_ik
 from workbench.planner.params import PlannerParams
 from workbench.proximity import active_pairs
@@ -152,7 +153,6 @@ class LocalGraph:
         tabu = list(tabu or [])
         M = self.world.ee_pose(q)
         p0 = np.array(M.translation)
-        from workbench.geometry.shapes import pose_from_se3
         R_keep = np.array(pose_from_se3(M).quat_xyzw)
         k0, d0, g0, h0, F0 = self.evaluate(q, params)
         levels: list[GraphLevel] = []

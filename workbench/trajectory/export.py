@@ -7,13 +7,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from workbench.atomic import write_atomic  # noqa: F401  (re-exported: the writers' entry point)
 from workbench.geometry.shapes import _mesh_hull_points
 from workbench.planner.params import PlannerParams
 from workbench.scene.model import Shape
@@ -101,24 +99,3 @@ def _finite(o: Any) -> Any:
 
 def dumps(document: dict[str, Any]) -> str:
     return json.dumps(_finite(json.loads(json.dumps(document, default=_json_default))), indent=1, allow_nan=False)
-
-
-def write_atomic(path: str | Path, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically: a crash leaves the old file or none, never half a file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600; an export is meant to be read by others
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return path
