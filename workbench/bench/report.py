@@ -25,7 +25,7 @@ from workbench.atomic import write_atomic, write_bytes_atomic  # noqa: F401
 
 COLUMNS = ("family", "index", "method", "valid", "success", "reason", "time_s", "iterations", "deadlocks",
            "subgoals", "path_length_rad", "min_clearance_m")
-METHOD_ORDER = ("full", "constraints", "apf", "rrtconnect")
+METHOD_ORDER = ("full", "lookahead", "constraints", "apf", "rrtconnect")
 
 
 # ---------------------------------------------------------------------------------------------- files
@@ -235,7 +235,7 @@ def summary_markdown(summary: dict[str, Any], *, floor_md: str | None = None) ->
 
 
 # ---------------------------------------------------------------------------------------------- plots
-_COLORS = {"full": "#1f77b4", "constraints": "#ff7f0e", "apf": "#2ca02c", "rrtconnect": "#d62728"}
+_COLORS = {"full": "#1f77b4", "lookahead": "#9467bd", "constraints": "#ff7f0e", "apf": "#2ca02c", "rrtconnect": "#d62728"}
 
 
 def _savefig(fig, path: Path) -> None:

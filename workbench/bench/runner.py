@@ -28,8 +28,10 @@ from typing import Any, Callable, Iterable, Sequence
 
 from workbench.errors import WorkbenchError
 
-METHODS = ("full", "constraints", "apf", "rrtconnect")
-OUR_METHODS = ("full", "constraints", "apf")
+from workbench.planner.params import METHODS as PLANNER_METHODS
+
+METHODS = PLANNER_METHODS + ("rrtconnect",)
+OUR_METHODS = PLANNER_METHODS
 SCENE_FAMILY = "scenes"  # the family of problems given as single scene files
 _PROBLEM_CACHE_SIZE = 2  # problems kept per worker thread
 
