@@ -73,6 +73,8 @@ BAD = [
      "finite"),
     ("d_s >= d_i", GOOD + "[params]\nd_s = 0.2\nd_i = 0.1\n", "params", "d_s"),
     ("missing mesh", GOOD.replace('mesh = "cone.obj"', 'mesh = "nope.obj"'), "obstacles[1].mesh", "does not exist"),
+    ("mesh outside", GOOD.replace('mesh = "cone.obj"', 'mesh = "../../../../etc/hostname"'), "obstacles[1].mesh",
+     "leaves the scene's folder"),
     ("unknown field", GOOD.replace('name = "box"', 'name = "box"\ncolour = "red"'), "obstacles[0].colour",
      "unknown field"),
     ("unknown shape", GOOD.replace('shape = "box"', 'shape = "torus"'), "obstacles[0].shape", "unknown shape"),

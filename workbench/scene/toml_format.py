@@ -54,13 +54,19 @@ def _pose(f: Fields) -> Pose:
 
 
 def _resolve_mesh(f: Fields, base_dir: Path, assets_root: Path | None) -> str:
+    """A mesh path relative to the scene file, else to assets/. It must stay inside one of those two folders:
+    a scene never reads files from elsewhere on the machine."""
     raw = f.string("mesh")
-    candidate = (base_dir / raw).resolve() if not Path(raw).is_absolute() else Path(raw).resolve()
-    if not candidate.exists() and assets_root is not None:
-        candidate = (assets_root / raw).resolve()
-    if not candidate.is_file():
-        raise f.error("mesh", "mesh file does not exist", raw)
-    return str(candidate)
+    roots = [base_dir.resolve()] + ([assets_root.resolve()] if assets_root is not None else [])
+    for root in roots:
+        candidate = (root / raw).resolve()
+        if not candidate.is_relative_to(root):
+            continue
+        if candidate.is_file():
+            return str(candidate)
+    if all(not (root / raw).resolve().is_relative_to(root) for root in roots):
+        raise f.error("mesh", "path leaves the scene's folder and assets/", raw)
+    raise f.error("mesh", "mesh file does not exist", raw)
 
 
 def shape_from_fields(f: Fields, base_dir: Path, assets_root: Path | None, *, extra: tuple[str, ...] = ()) -> Shape:
@@ -178,6 +184,18 @@ def _fmt(v: Any) -> str:
     raise TypeError(type(v))
 
 
+def _mesh_reference(mesh: Path, base_dir: Path | None) -> str:
+    """How a saved scene names its mesh: relative to the scene's folder when inside it, else to the project's
+    assets/ (the loader's second root), else absolute (which the loader then refuses, naming the field)."""
+    from workbench.problem import ASSETS_DIR
+
+    mesh = mesh.resolve()
+    for root in ([base_dir.resolve()] if base_dir is not None else []) + [ASSETS_DIR.resolve()]:
+        if mesh.is_relative_to(root):
+            return str(mesh.relative_to(root))
+    return str(mesh)
+
+
 def _shape_lines(shape: Shape, pose: Pose, base_dir: Path | None) -> list[str]:
     lines = [f"shape = {_fmt(shape.kind)}"]
     if shape.kind == "box":
@@ -187,13 +205,7 @@ def _shape_lines(shape: Shape, pose: Pose, base_dir: Path | None) -> list[str]:
     elif shape.kind == "cylinder":
         lines += [f"radius = {_fmt(shape.radius)}", f"length = {_fmt(shape.length)}"]
     else:
-        mesh = shape.mesh or ""
-        if base_dir is not None:
-            try:
-                mesh = str(Path(mesh).resolve().relative_to(base_dir.resolve()))
-            except ValueError:
-                import os
-                mesh = os.path.relpath(Path(mesh).resolve(), base_dir.resolve())
+        mesh = _mesh_reference(Path(shape.mesh or ""), base_dir)
         lines += [f"mesh = {_fmt(mesh)}", f"scale = {_fmt(shape.scale)}"]
     lines += [f"position = {_fmt(pose.position)}", f"quat_xyzw = {_fmt(pose.quat_xyzw)}"]
     return lines
