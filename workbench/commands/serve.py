@@ -1,15 +1,24 @@
-"""`workbench serve` (not implemented yet)."""
+"""`workbench serve`: the browser workbench (viser) on http://127.0.0.1:8080."""
 
 from __future__ import annotations
 
 import argparse
 
-from workbench.errors import WorkbenchError
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("rest", nargs="*")
+    parser.add_argument("--scene", metavar="PROBLEM", default=None,
+                        help="scene to open: a file (name in scenes/ or a path), or PATH#FAMILY/INDEX for a "
+                             "MotionBenchMaker problem (default: scenes/paper_insertion.toml, else u_trap.toml)")
+    parser.add_argument("--host", default="127.0.0.1",
+                        help="address to listen on (default 127.0.0.1; anything else is reachable from the network)")
+    parser.add_argument("--port", type=int, default=8080,
+                        help="port (default 8080; when it is busy the next free one is used and printed)")
+    parser.add_argument("--export-dir", default="exports", metavar="DIR",
+                        help="where Export, Save scene and uploads write files (default ./exports)")
 
 
 def run(args: argparse.Namespace) -> int:
-    raise WorkbenchError("serve is not implemented yet")
+    from workbench.gui import serve
+
+    serve(scene=args.scene, host=args.host, port=args.port, export_dir=args.export_dir)
+    return 0

@@ -1,0 +1,334 @@
+"""Robot, ghost, payload, obstacle and floor rendering.
+
+Geometry comes from pinocchio: the robot's *visual* model gives one viser mesh per geometry object, and every frame
+moves each mesh to its ``oMg`` placement from ``pin.updateGeometryPlacements``. That pinocchio call lives in
+``VisualPlacements``, which only the planner thread uses; the view classes here only push poses and colours to viser.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import pinocchio as pin
+import trimesh
+import viser
+
+from workbench.geometry.shapes import display_mesh, se3
+from workbench.robot import Robot
+from workbench.scene.model import Obstacle, Payload
+
+START_RGB = (60, 190, 110)
+GOAL_RGB = (70, 130, 255)
+INVALID_RGB = (235, 40, 40)
+GHOST_OPACITY = 0.35
+OBSTACLE_RGB = (150, 160, 185)
+OBSTACLE_OPACITY = 0.45
+PAYLOAD_RGB = (230, 160, 40)
+GIZMO_SCALE = 0.14
+
+
+@dataclass(frozen=True)
+class VisualGeometry:
+    """One displayable geometry of the robot (or the payload), in its own frame."""
+
+    name: str
+    vertices: np.ndarray  # (V, 3) float32, m
+    faces: np.ndarray  # (F, 3) uint32
+    glb: bytes  # the same mesh with its material colours, for the solid robot
+    rgb: tuple[int, int, int]  # representative colour
+    hull_vertices: np.ndarray  # (H, 3) float32: convex hull, for the translucent ghosts (far fewer triangles)
+    hull_faces: np.ndarray  # (G, 3) uint32
+
+
+@dataclass(frozen=True)
+class Placements:
+    """World poses of every displayed geometry: ``wxyz`` (N, 4), ``position`` (N, 3)."""
+
+    wxyz: np.ndarray
+    position: np.ndarray
+
+
+def _wxyz(rotation: np.ndarray) -> np.ndarray:
+    x, y, z, w = pin.Quaternion(np.asarray(rotation)).coeffs()
+    return np.array([w, x, y, z], dtype=float)
+
+
+def wxyz_from_se3(m: pin.SE3) -> np.ndarray:
+    return _wxyz(m.rotation)
+
+
+# ---------------------------------------------------------------------------------------------- geometry loading
+def _primitive_mesh(geom) -> trimesh.Trimesh | None:
+    kind = type(geom).__name__
+    if kind == "Box":
+        return trimesh.creation.box(extents=2.0 * np.asarray(geom.halfSide))
+    if kind == "Sphere":
+        return trimesh.creation.icosphere(subdivisions=2, radius=float(geom.radius))
+    if kind == "Cylinder":
+        return trimesh.creation.cylinder(radius=float(geom.radius), height=2.0 * float(geom.halfLength), sections=24)
+    if kind == "Capsule":
+        return trimesh.creation.capsule(height=2.0 * float(geom.halfLength), radius=float(geom.radius))
+    return None
+
+
+def _mesh_with_colours(path: str, scale: np.ndarray, fallback_rgba: np.ndarray) -> trimesh.Trimesh:
+    """Load a mesh file (``.dae``, ``.stl``, ``.obj``...) as one mesh with per-face material colours."""
+    scene = trimesh.load(path, force="scene")
+    parts = []
+    for node in scene.graph.nodes_geometry:
+        transform, geometry_name = scene.graph[node]
+        sub = scene.geometry[geometry_name]
+        if not isinstance(sub, trimesh.Trimesh) or len(sub.faces) == 0:
+            continue
+        rgba = None
+        try:
+            material = sub.visual.material  # type: ignore[union-attr]
+            rgba = np.asarray(material.main_color, dtype=np.uint8)
+        except AttributeError:
+            try:
+                if sub.visual.kind == "face" or sub.visual.kind == "vertex":  # type: ignore[union-attr]
+                    rgba = np.asarray(sub.visual.face_colors[0], dtype=np.uint8)  # type: ignore[union-attr]
+            except (AttributeError, IndexError):
+                rgba = None
+        if rgba is None:
+            rgba = np.asarray(np.clip(fallback_rgba * 255, 0, 255), dtype=np.uint8)
+        part = trimesh.Trimesh(np.asarray(sub.vertices), np.asarray(sub.faces), process=True)
+        part.apply_transform(transform)
+        part.visual = trimesh.visual.ColorVisuals(part, face_colors=np.tile(rgba, (len(part.faces), 1)))
+        parts.append(part)
+    if not parts:
+        raise ValueError(f"{path}: no triangles")
+    mesh = trimesh.util.concatenate(parts) if len(parts) > 1 else parts[0]
+    mesh.apply_scale(np.asarray(scale, dtype=float))
+    return mesh
+
+
+def _visual(name: str, mesh: trimesh.Trimesh) -> VisualGeometry:
+    try:
+        fc = np.asarray(mesh.visual.face_colors)[:, :3]  # type: ignore[union-attr]
+        rgb = tuple(int(c) for c in np.median(fc, axis=0))
+    except (AttributeError, IndexError):
+        rgb = (220, 220, 220)
+    glb = mesh.export(file_type="glb")
+    try:
+        hull = mesh.convex_hull
+    except Exception:  # degenerate (flat) geometry: show it as it is
+        hull = mesh
+    return VisualGeometry(name, np.asarray(mesh.vertices, dtype=np.float32), np.asarray(mesh.faces, dtype=np.uint32),
+                          glb, rgb, np.asarray(hull.vertices, dtype=np.float32),  # type: ignore[arg-type]
+                          np.asarray(hull.faces, dtype=np.uint32))
+
+
+_CACHE: dict[tuple, tuple[VisualGeometry, ...]] = {}
+_CACHE_LOCK = threading.Lock()
+
+
+def robot_visuals(robot: Robot) -> tuple[VisualGeometry, ...]:
+    """One ``VisualGeometry`` per object of the robot's visual model (same order); cached per robot."""
+    key = (robot.name, robot.urdf_path, len(robot.visual_model.geometryObjects), id(robot.visual_model))
+    with _CACHE_LOCK:
+        if key in _CACHE:
+            return _CACHE[key]
+    out = []
+    for g in robot.visual_model.geometryObjects:
+        mesh = None
+        if g.meshPath and os.path.isfile(g.meshPath):
+            try:
+                mesh = _mesh_with_colours(g.meshPath, np.asarray(g.meshScale), np.asarray(g.meshColor))
+            except (ValueError, OSError, KeyError, IndexError, AttributeError):
+                mesh = None
+        if mesh is None:
+            mesh = _primitive_mesh(g.geometry)
+            if mesh is not None:
+                rgba = np.asarray(np.clip(np.asarray(g.meshColor) * 255, 0, 255), dtype=np.uint8)
+                mesh.visual = trimesh.visual.ColorVisuals(mesh, face_colors=np.tile(rgba, (len(mesh.faces), 1)))
+        if mesh is None:  # unknown geometry type: a small placeholder keeps the indices aligned
+            mesh = trimesh.creation.icosphere(subdivisions=1, radius=0.01)
+        out.append(_visual(g.name, mesh))
+    result = tuple(out)
+    with _CACHE_LOCK:
+        _CACHE[key] = result
+    return result
+
+
+def payload_visual(payload: Payload) -> VisualGeometry:
+    mesh = display_mesh(payload.shape)
+    rgba = np.array([*PAYLOAD_RGB, 255], dtype=np.uint8)
+    mesh.visual = trimesh.visual.ColorVisuals(mesh, face_colors=np.tile(rgba, (len(mesh.faces), 1)))
+    return _visual(payload.name, mesh)
+
+
+# ---------------------------------------------------------------------------------------------- kinematics (planner thread)
+class VisualPlacements:
+    """Placements of the visual geometry (+ payload) for a configuration. Planner thread only: pinocchio work."""
+
+    def __init__(self, *, robot: Robot, payload: Payload | None):
+        self.robot = robot
+        self.model = robot.model
+        self.vmodel = robot.visual_model
+        self.data = robot.model.createData()
+        self.gdata = pin.GeometryData(self.vmodel)
+        self.payload_in_ee = se3(payload.pose) if payload is not None else None
+
+    def __call__(self, q: np.ndarray) -> Placements:
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateGeometryPlacements(self.model, self.data, self.vmodel, self.gdata)
+        poses = [self.gdata.oMg[i] for i in range(len(self.vmodel.geometryObjects))]
+        if self.payload_in_ee is not None:
+            pin.updateFramePlacement(self.model, self.data, self.robot.ee_frame_id)
+            poses.append(self.data.oMf[self.robot.ee_frame_id] * self.payload_in_ee)
+        wxyz = np.array([_wxyz(m.rotation) for m in poses]).reshape(-1, 4)
+        position = np.array([np.asarray(m.translation) for m in poses]).reshape(-1, 3)
+        return Placements(wxyz, position)
+
+    def ee_pose(self, q: np.ndarray) -> pin.SE3:
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return pin.SE3(self.data.oMf[self.robot.ee_frame_id])
+
+
+# ---------------------------------------------------------------------------------------------- viser views
+class RobotView:
+    """One robot drawn as one viser mesh per visual geometry: ``solid`` (material colours) or a translucent ghost."""
+
+    def __init__(self, server: viser.ViserServer, *, root: str, geometries: Sequence[VisualGeometry],
+                 ghost_rgb: tuple[int, int, int] | None = None, opacity: float = GHOST_OPACITY):
+        self.root = root
+        self.geometries = tuple(geometries)
+        self.ghost_rgb = ghost_rgb
+        self._rgb = ghost_rgb
+        self.handles: list[viser.MeshHandle | viser.GlbHandle] = []
+        for k, g in enumerate(self.geometries):
+            name = f"{root}/g{k}"
+            if ghost_rgb is None:
+                self.handles.append(server.scene.add_glb(name, g.glb, cast_shadow=False, receive_shadow=False))
+            else:
+                self.handles.append(server.scene.add_mesh_simple(
+                    name, g.hull_vertices, g.hull_faces, color=ghost_rgb, opacity=opacity, cast_shadow=False,
+                    receive_shadow=False, flat_shading=True))
+        self.updates = 0
+
+    def set_placements(self, placements: Placements) -> None:
+        n = min(len(self.handles), len(placements.position))
+        for k in range(n):
+            h = self.handles[k]
+            h.wxyz = placements.wxyz[k]
+            h.position = placements.position[k]
+        self.updates += 1
+
+    def set_rgb(self, rgb: tuple[int, int, int]) -> None:
+        if self.ghost_rgb is None or rgb == self._rgb:
+            return
+        self._rgb = rgb
+        for h in self.handles:
+            h.color = rgb  # type: ignore[union-attr]
+
+    @property
+    def rgb(self) -> tuple[int, int, int] | None:
+        return self._rgb
+
+    def set_visible(self, visible: bool) -> None:
+        for h in self.handles:
+            h.visible = visible
+
+    def remove(self) -> None:
+        for h in self.handles:
+            h.remove()
+        self.handles = []
+
+
+class GhostView:
+    """A start or goal ghost: a translucent robot plus a transform gizmo at the end-effector."""
+
+    def __init__(self, server: viser.ViserServer, *, which: str, geometries: Sequence[VisualGeometry],
+                 rgb: tuple[int, int, int]):
+        self.which = which
+        self.rgb = rgb
+        self.robot = RobotView(server, root=f"/ghosts/{which}", geometries=geometries, ghost_rgb=rgb)
+        self.gizmo: viser.TransformControlsHandle = server.scene.add_transform_controls(
+            f"/ghosts/{which}_gizmo", scale=GIZMO_SCALE, depth_test=False, line_width=2.0)
+        self.label: viser.LabelHandle = server.scene.add_label(f"/ghosts/{which}_gizmo/label", which,
+                                                               position=(0.0, 0.0, 0.05), font_screen_scale=0.8)
+        self.valid = True
+
+    def update(self, *, placements: Placements | None, valid: bool, ee_wxyz: np.ndarray | None,
+               ee_position: np.ndarray | None, move_gizmo: bool) -> None:
+        if placements is not None:
+            self.robot.set_placements(placements)
+        self.valid = valid
+        self.robot.set_rgb(self.rgb if valid else INVALID_RGB)
+        self.label.text = self.which if valid else f"{self.which}: invalid"
+        if move_gizmo and ee_position is not None and ee_wxyz is not None:
+            self.gizmo.position = ee_position
+            self.gizmo.wxyz = ee_wxyz
+
+    def set_gizmo_visible(self, visible: bool) -> None:
+        self.gizmo.visible = visible
+
+    def remove(self) -> None:
+        self.robot.remove()
+        self.label.remove()
+        self.gizmo.remove()
+
+
+class ObstacleView:
+    """A translucent obstacle mesh parented to its own transform gizmo (moving the gizmo moves the mesh)."""
+
+    def __init__(self, server: viser.ViserServer, *, index: int, obstacle: Obstacle):
+        self.name = obstacle.name
+        m = se3(obstacle.pose)
+        self.gizmo: viser.TransformControlsHandle = server.scene.add_transform_controls(
+            f"/obstacles/o{index}", scale=0.7 * GIZMO_SCALE, depth_test=False, line_width=1.5,
+            position=np.asarray(m.translation), wxyz=wxyz_from_se3(m))
+        mesh = display_mesh(obstacle.shape)
+        self.mesh: viser.MeshHandle = server.scene.add_mesh_simple(
+            f"/obstacles/o{index}/mesh", np.asarray(mesh.vertices, dtype=np.float32),
+            np.asarray(mesh.faces, dtype=np.uint32), color=OBSTACLE_RGB, opacity=OBSTACLE_OPACITY, flat_shading=True,
+            cast_shadow=False, receive_shadow=False)
+        self.label: viser.LabelHandle = server.scene.add_label(f"/obstacles/o{index}/label", obstacle.name,
+                                                               font_screen_scale=0.7, visible=False)
+
+    def set_gizmo_visible(self, visible: bool) -> None:
+        self.gizmo.visible = visible
+        self.label.visible = visible
+
+    def remove(self) -> None:
+        self.label.remove()
+        self.mesh.remove()
+        self.gizmo.remove()
+
+
+class SceneView:
+    """Everything static or kinematic in the 3D scene: floor, obstacles, the robot and the two ghosts."""
+
+    def __init__(self, server: viser.ViserServer):
+        self.server = server
+        self.floor: viser.GridHandle = server.scene.add_grid(
+            "/floor", width=3.0, height=3.0, cell_size=0.1, section_size=0.5, plane="xy",
+            cell_color=(205, 205, 205), section_color=(150, 150, 150), shadow_opacity=0.0)
+        self.robot: RobotView | None = None
+        self.ghosts: dict[str, GhostView] = {}
+        self.obstacles: list[ObstacleView] = []
+        self._geometry_key: tuple | None = None
+
+    def build_robot(self, *, geometries: Sequence[VisualGeometry], key: tuple) -> bool:
+        """(Re)create the robot and ghost meshes when the robot (or payload) changed; True if rebuilt."""
+        if key == self._geometry_key and self.robot is not None:
+            return False
+        if self.robot is not None:
+            self.robot.remove()
+        for g in self.ghosts.values():
+            g.remove()
+        self.robot = RobotView(self.server, root="/robot", geometries=geometries)
+        self.ghosts = {"start": GhostView(self.server, which="start", geometries=geometries, rgb=START_RGB),
+                       "goal": GhostView(self.server, which="goal", geometries=geometries, rgb=GOAL_RGB)}
+        self._geometry_key = key
+        return True
+
+    def build_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+        for o in self.obstacles:
+            o.remove()
+        self.obstacles = [ObstacleView(self.server, index=i, obstacle=o) for i, o in enumerate(obstacles)]
