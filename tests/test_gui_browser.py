@@ -191,7 +191,9 @@ def test_slider_change_reaches_running_planner(page, workbench):
     assert not stepper.done or stepper.iteration > workbench.planner.param_log[-1][1], \
         f"the change must reach the planner while it runs ({stepper.snapshot.mode} {stepper.iteration} {workbench.planner.param_log})"
     assert workbench.stepper is stepper
-    assert workbench.planner.param_latency_steps and workbench.planner.param_latency_steps[-1] <= 2
+    # The planner thread records the latency just after the step that applied the change: wait for it.
+    assert workbench.wait_for(lambda: bool(workbench.planner.param_latency_steps), timeout=5)
+    assert workbench.planner.param_latency_steps[-1] <= 2
     # Put it back for the following tests (through the API: the page answers slowly while planning).
     workbench.pause()
     workbench.set_params(d_i=before)

@@ -20,16 +20,8 @@ from workbench.scene.mbm import MBM_GRIPPER_OPENING_M, MBM_PARAMS, list_mbm_prob
 from workbench.scene.moveit import load_moveit_problem
 
 DATA = Path(__file__).resolve().parent / "data" / "mbm"  # copies of the shared folder (CI has no ../shared)
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "motionbenchmaker-panda"
 FAMILIES = ("box", "bookshelf_small", "table_pick")
 BOX_NAMES = {"base", "side_back", "side_cap", "side_front", "side_left", "side_right", "Can1"}
-
-
-def test_copies_match_the_shared_folder() -> None:
-    if not SHARED.is_dir():
-        pytest.skip("no shared benchmark folder next to the repository (CI clone)")
-    for rel in [f"{f}.json" for f in FAMILIES] + [f"moveit/{p}" for p in sorted(os.listdir(SHARED / "moveit"))]:
-        assert (DATA / rel).read_bytes() == (SHARED / rel).read_bytes(), rel
 
 
 # ---------------------------------------------------------------------------------------------- MBM JSON

@@ -6,7 +6,7 @@ import sys
 import pytest
 
 from workbench.cli import main
-from workbench.errors import RobotError, SceneError
+from workbench.errors import SceneError
 from workbench.problem import load_problem, load_scene
 from workbench.scene.toml_format import dump_scene_toml, load_scene_toml
 
@@ -95,8 +95,9 @@ def test_malformed_scene_names_file_field_and_value(tmp_path, label, text, field
 
 def test_unknown_robot_is_a_clear_error(tmp_path):
     path = _write(tmp_path, GOOD.replace('name = "panda"', 'name = "r2d2"'))
-    with pytest.raises(RobotError, match="unknown robot 'r2d2'"):
+    with pytest.raises(SceneError, match="unknown robot 'r2d2'") as err:
         load_problem(path)
+    assert str(path) in str(err.value) and "robot.name" in str(err.value)
 
 
 @pytest.mark.parametrize("label,text,field,words", BAD[:4], ids=[b[0] for b in BAD[:4]])

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from workbench.errors import InvalidProblem, SceneError
+from workbench.errors import InvalidProblem, RobotError, SceneError
 from workbench.ik import solve_ik
 from workbench.planner.params import PlannerParams
 from workbench.scene.model import Scene, Target
@@ -126,7 +126,11 @@ def load_problem(spec: str | Path, *, params: PlannerParams | None = None, scene
     """Load a problem and resolve start and goal (IK for pose targets). Never raises for an invalid start or
     goal: the returned checks say what is wrong (``require_valid`` raises ``InvalidProblem``)."""
     scene = scene or load_scene(spec)
-    world = World.from_scene(scene)
+    try:
+        world = World.from_scene(scene)
+    except RobotError as exc:  # the robot a scene names: report it against the scene's file and field
+        raise SceneError(scene.source, "robot.urdf" if scene.robot.urdf else "robot.name", str(exc),
+                         show_value=False) from None
     start = resolve_target(world, scene.start, "start", scene.source)
     goal = resolve_target(world, scene.goal, "goal", scene.source, q_seed=start.q)
     base = params or PlannerParams()
