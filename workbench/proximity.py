@@ -45,25 +45,27 @@ class PairSet:
 def point_jacobians(world: World, joints: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Linear Jacobians (N, 3, nv) of world points fixed on the bodies of ``joints`` (after computeJointJacobians).
 
-    J_p = J_v - [p - o_j]x J_w, with J_v, J_w the joint's Jacobian in LOCAL_WORLD_ALIGNED.
+    J_p = J_v - [p - o_j]x J_w, with J_v, J_w the joint's Jacobian in LOCAL_WORLD_ALIGNED; one binding call per
+    distinct joint, the rest in numpy. Rows of joint 0 (the world) are zero.
     """
     model, data = world.model, world.data
-    nv = model.nv
-    out = np.zeros((len(joints), 3, nv))
-    cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    for k, j in enumerate(joints):
-        j = int(j)
-        if j == 0:
-            continue
-        if j not in cache:
-            cache[j] = (pin.getJointJacobian(model, data, j, _LWA), np.array(data.oMi[j].translation))
-        J6, o = cache[j]
-        r = points[k] - o
-        Jv, Jw = J6[:3], J6[3:]
-        # [r]x Jw, written out: row x = r_y Jw_z - r_z Jw_y, ...
-        out[k, 0] = Jv[0] - (r[1] * Jw[2] - r[2] * Jw[1])
-        out[k, 1] = Jv[1] - (r[2] * Jw[0] - r[0] * Jw[2])
-        out[k, 2] = Jv[2] - (r[0] * Jw[1] - r[1] * Jw[0])
+    n = len(joints)
+    out = np.zeros((n, 3, model.nv))
+    moving = np.flatnonzero(joints > 0)
+    if moving.size == 0:
+        return out
+    uniq, inverse = np.unique(joints[moving], return_inverse=True)
+    J6 = np.empty((len(uniq), 6, model.nv))
+    origin = np.empty((len(uniq), 3))
+    for u, j in enumerate(uniq):
+        J6[u] = pin.getJointJacobian(model, data, int(j), _LWA)
+        origin[u] = data.oMi[int(j)].translation
+    Jv, Jw = J6[inverse, :3], J6[inverse, 3:]
+    r = points[moving] - origin[inverse]  # (m, 3)
+    rx, ry, rz = r[:, 0, None], r[:, 1, None], r[:, 2, None]
+    out[moving, 0] = Jv[:, 0] - (ry * Jw[:, 2] - rz * Jw[:, 1])
+    out[moving, 1] = Jv[:, 1] - (rz * Jw[:, 0] - rx * Jw[:, 2])
+    out[moving, 2] = Jv[:, 2] - (rx * Jw[:, 1] - ry * Jw[:, 0])
     return out
 
 

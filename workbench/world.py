@@ -126,6 +126,8 @@ class World:
         obs_R = np.array([o.rotation for o in self.obstacle_info]).reshape(n, 3, 3)
         obs_t = np.array([o.translation for o in self.obstacle_info]).reshape(n, 3)
         obs_half = np.array([o.half for o in self.obstacle_info]).reshape(n, 3)
+        self.obs_rotation, self.obs_translation, self.obs_half = obs_R, obs_t, obs_half  # per obstacle
+        self.obs_is_box = np.array([o.is_box for o in self.obstacle_info], dtype=bool)
         g1, g2 = self.pair_geoms[:, 0], self.pair_geoms[:, 1]
         obs_pairs = np.flatnonzero(self.pair_obstacle >= 0)
         rr_pairs = np.flatnonzero(self.pair_obstacle < 0)

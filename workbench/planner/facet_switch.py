@@ -50,6 +50,8 @@ class FacetVectors:
 _BOX_AXIS = np.array([0, 0, 1, 1, 2, 2])
 _BOX_SIGN = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0])
 _BOX_TOL_M = 1e-4
+_FACE_AXIS = np.eye(3, dtype=np.int8)[_BOX_AXIS]  # (6, 3) one-hot axis of each face
+_OTHER_AXIS = (1 - _FACE_AXIS).T.astype(np.int8)  # (3, 6): 1 where the face's axis differs
 
 
 def _box_vectors(p_local: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -67,13 +69,8 @@ def _box_vectors(p_local: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.
         gap = np.abs(p_local[:, _BOX_AXIS] - _BOX_SIGN[None, :] * half[:, _BOX_AXIS])
         on[none_on, np.argmin(gap[none_on], axis=1)] = True
     # Adjacent facets: share an edge with a facet containing the point = a different axis; minus those containing it.
-    axis_on = np.zeros((K, 3), dtype=bool)
-    for f in range(6):
-        axis_on[:, _BOX_AXIS[f]] |= on[:, f]
-    neighbour = np.zeros((K, 6), dtype=bool)
-    for f in range(6):
-        others = [a for a in range(3) if a != _BOX_AXIS[f]]
-        neighbour[:, f] = axis_on[:, others].any(axis=1)
+    axis_on = (on.astype(np.int8) @ _FACE_AXIS) > 0  # (K, 3): axes of the facets containing the point
+    neighbour = (axis_on.astype(np.int8) @ _OTHER_AXIS) > 0  # (K, 6): facet on another axis than one of those
     return V, neighbour & ~on
 
 
@@ -81,22 +78,21 @@ def facet_vectors(world: World, pairs: PairSet, rows: np.ndarray) -> FacetVector
     """The V_i of the obstacle pairs ``rows`` (robot/robot pairs and smooth obstacles have none)."""
     out_pair, out_facet, out_v = [], [], []
     rows = np.asarray(rows, dtype=int)
-    boxes = [k for k in rows if world.obstacle_info[int(pairs.obstacle[k])].is_box]
-    if boxes:
-        b = np.array(boxes)
-        infos = [world.obstacle_info[int(pairs.obstacle[k])] for k in boxes]
-        R = np.array([i.rotation for i in infos])
-        t = np.array([i.translation for i in infos])
-        half = np.array([i.half for i in infos])
+    obstacle = pairs.obstacle[rows]
+    is_box = world.obs_is_box[obstacle]
+    if is_box.any():
+        b = rows[is_box]
+        o = obstacle[is_box]
+        R, t, half = world.obs_rotation[o], world.obs_translation[o], world.obs_half[o]
         p_local = np.einsum("kji,kj->ki", R, pairs.p2[b] - t)
         V_local, mask = _box_vectors(p_local, half)
         kk, ff = np.nonzero(mask)
         out_pair.append(b[kk])
         out_facet.append(ff)
         out_v.append(np.einsum("kij,kj->ki", R[kk], V_local[kk, ff]))
-    for k in rows:
+    for k in rows[~is_box]:
         info = world.obstacle_info[int(pairs.obstacle[k])]
-        if info.is_box or info.polytope is None:
+        if info.polytope is None:
             continue
         R, t = info.rotation, info.translation
         x2_local = R.T @ (pairs.p2[k] - t)
@@ -179,7 +175,6 @@ def blend(dq_goal: np.ndarray, alphas: np.ndarray, dq_switch: list[np.ndarray | 
     """
     if len(dq_switch) == 0:
         return dq_goal
-    total = np.zeros_like(dq_goal)
-    for a, dqi in zip(alphas, dq_switch):
-        total += dq_goal if dqi is None else a * dq_goal + (1.0 - a) * dqi
-    return total / len(dq_switch)
+    S = np.array([dq_goal if dqi is None else dqi for dqi in dq_switch])  # a None row gives dq_g either way
+    a = np.asarray(alphas, dtype=float)[:, None]
+    return (a * dq_goal + (1.0 - a) * S).mean(axis=0)
