@@ -202,3 +202,10 @@ def test_lookahead_method_reaches_the_trap_goal(u_trap):
 
     res = plan(u_trap, method="lookahead")
     assert res.success, res.reason
+
+
+def test_qp_refuses_non_finite_rows():
+    from workbench.errors import NoSolutionFound
+
+    with pytest.raises(NoSolutionFound, match="non-finite"):
+        solve_step(np.ones(2), np.array([[np.nan, 0.0]]), np.array([0.1]), -np.ones(2), np.ones(2))

@@ -36,6 +36,9 @@ def _solve(P, qv, G, h, lb, ub, solver: str) -> np.ndarray | None:
 def solve_step(dq_des: np.ndarray, G: np.ndarray, h: np.ndarray, lb: np.ndarray, ub: np.ndarray,
                *, solver: str = "piqp", feasibility_tol: float = 1e-6) -> StepSolution:
     nv = dq_des.shape[0]
+    if not (np.all(np.isfinite(G)) and np.all(np.isfinite(h))):
+        # A solver may silently drop a NaN row; a constraint must never vanish that way.
+        raise NoSolutionFound("non-finite constraint row (numerical fault upstream)")
     dq_des = np.nan_to_num(dq_des, nan=0.0, posinf=0.0, neginf=0.0)
     dq_des = np.clip(dq_des, lb, ub)
     if G.shape[0] == 0:
