@@ -6,51 +6,18 @@ puts the planner in the state it needs. Chromium missing is a failure, not a ski
 
 from __future__ import annotations
 
-import socket
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from browser_support import SCENE, browser, workbench  # noqa: F401  (pytest fixtures)
 from playwright.sync_api import expect
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                  "--use-gl=swiftshader", "--enable-unsafe-swiftshader"]
 ARTIFACTS = Path(__file__).resolve().parent.parent / "artifacts"
-SCENE = "u_trap.toml"
 TIMEOUT_MS = 30_000
-
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-@pytest.fixture(scope="module")
-def workbench(tmp_path_factory):
-    from workbench.gui import Workbench
-
-    wb = Workbench(scene=SCENE, host="127.0.0.1", port=_free_port(), export_dir=tmp_path_factory.mktemp("exports"))
-    wb.start()
-    yield wb
-    wb.stop()
-
-
-@pytest.fixture(scope="module")
-def browser():
-    if not CHROMIUM.is_file():
-        pytest.fail(f"{CHROMIUM} is missing: install Debian's chromium (apt-get install chromium)", pytrace=False)
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_FLAGS, headless=True)
-        yield b
-        b.close()
 
 
 FRAME_RATE_JS = """ms => new Promise(done => { let n = 0; const t0 = performance.now();

@@ -14,21 +14,16 @@ from __future__ import annotations
 import collections
 import math
 import random
-import socket
 import threading
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from browser_support import SCENE, browser, workbench  # noqa: F401  (pytest fixtures)
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
-CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                  "--use-gl=swiftshader", "--enable-unsafe-swiftshader"]
-SCENE = "u_trap.toml"
 TIMEOUT_MS = 30_000
 N_CLIENTS = 3
 MIN_EVENTS = 1000
@@ -48,12 +43,6 @@ SLIDERS = {"xi": ("xi_m", 0.001, 0.10, 0.001), "d_i": ("d_i_m", 0.02, 0.40, 0.00
 
 # ---------------------------------------------------------------------------------------------- helpers (copied
 # from tests/test_gui_browser.py, not imported)
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 FRAME_RATE_JS = """ms => new Promise(done => { let n = 0; const t0 = performance.now();
   function tick() { n++; if (performance.now() - t0 < ms) requestAnimationFrame(tick);
                     else done(1000 * n / (performance.now() - t0)); }
@@ -172,28 +161,6 @@ class Monitor:
 
 
 # ---------------------------------------------------------------------------------------------- fixtures
-@pytest.fixture(scope="module")
-def workbench(tmp_path_factory):
-    from workbench.gui import Workbench
-
-    wb = Workbench(scene=SCENE, host="127.0.0.1", port=_free_port(), export_dir=tmp_path_factory.mktemp("exports"))
-    wb.start()
-    yield wb
-    wb.stop()
-
-
-@pytest.fixture(scope="module")
-def browser():
-    if not CHROMIUM.is_file():
-        pytest.fail(f"{CHROMIUM} is missing: install Debian's chromium (apt-get install chromium)", pytrace=False)
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_FLAGS, headless=True)
-        yield b
-        b.close()
-
-
 # ---------------------------------------------------------------------------------------------- the client
 BATCH_JS = """async ([acts, gap]) => {
   const setter = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set;
@@ -241,8 +208,8 @@ class Client:
     def fill(self, label: str, text: str) -> None:
         self.numbers[label].fill(text)
 
-    def click(self, name: str) -> None:
-        self.buttons[name].click(force=True)
+    def click(self, name: str, *, timeout_ms: float | None = None) -> None:
+        self.buttons[name].click(force=True, timeout=timeout_ms)
 
     def choose(self, combo: str, options) -> str | None:
         """Pick an option other than the current one; returns it (None if already on the only option)."""
@@ -448,7 +415,9 @@ def test_three_clients_thousand_random_events(browser, workbench, monkeypatch):
     wb.reset()
     wb.sync()
     assert wb.planner.spec == SCENE and wb.planner.method == "full"
-    clients[1].click("Plan")  # a hidden-canvas client: the rendering one may take seconds to act
+    # A hidden-canvas client: the rendering one may take seconds to act. After the storm a page can still be
+    # working through queued scene updates on this CPU-only machine, so its click may wait longer.
+    clients[1].click("Plan", timeout_ms=4 * TIMEOUT_MS)
     snap = wb.wait_done(timeout=90)
     final_mode = snap.mode
     for c in clients:  # every page still answers and shows the outcome
