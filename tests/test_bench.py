@@ -9,6 +9,7 @@ import os
 from pathlib import Path
 
 import pytest
+from conftest import colliding_start_toml
 
 from workbench.bench import report as R
 from workbench.bench.runner import Progress, Task, expand_problems, make_tasks, run_task, run_tasks, task_seed
@@ -21,25 +22,8 @@ BOX = str(DATA / "box.json")
 U_TRAP = str(ROOT / "scenes" / "u_trap.toml")
 METHODS = ["full", "constraints", "apf", "rrtconnect"]
 KEY = ("family", "index", "method", "valid", "success")
-READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]  # rad
 
-# A box around the Panda's shoulder (z = 0.333 m does not move with q): the start is in collision.
-COLLIDING_TOML = f"""
-format = 1
-name = "shoulder-in-a-box"
-
-[[obstacles]]
-name = "crate"
-shape = "box"
-size = [0.3, 0.3, 0.2]
-position = [0.0, 0.0, 0.333]
-
-[start]
-joints = {READY}
-
-[goal]
-joints = [0.3, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
-"""
+COLLIDING_TOML = colliding_start_toml(goal=[0.3, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 
 
 def _bench(argv: list[str], capsys: pytest.CaptureFixture[str] | None = None) -> int:

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import READY, colliding_start_toml
 
 from workbench.cli import main
 
@@ -16,25 +17,8 @@ DATA = Path(__file__).resolve().parent / "data" / "mbm"
 BOX1 = f"{DATA / 'box.json'}#box/1"
 KEYS = {"problem", "robot", "dof", "joint_names", "ee_frame", "obstacles", "payload", "pairs", "start", "goal"}
 TARGET_KEYS = {"q", "valid", "reason", "in_limits", "in_collision", "clearance_m", "closest_pair"}
-READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]  # rad
 
-# A box around the Panda's first links (the shoulder at z = 0.333 m does not move with q): start in collision.
-COLLIDING_TOML = f"""
-format = 1
-name = "shoulder-in-a-box"
-
-[[obstacles]]
-name = "crate"
-shape = "box"
-size = [0.3, 0.3, 0.2]
-position = [0.0, 0.0, 0.333]
-
-[start]
-joints = {READY}
-
-[goal]
-joints = {READY}
-"""
+COLLIDING_TOML = colliding_start_toml()
 
 
 def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
