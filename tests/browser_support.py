@@ -6,6 +6,7 @@ Import the fixtures into a test module with ``from browser_support import browse
 from __future__ import annotations
 
 import socket
+import time
 from pathlib import Path
 
 import pytest
@@ -44,3 +45,24 @@ def browser():
         b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_FLAGS, headless=True)
         yield b
         b.close()
+
+
+FRAME_RATE_JS = """ms => new Promise(done => { let n = 0; const t0 = performance.now();
+  function tick() { n++; if (performance.now() - t0 < ms) requestAnimationFrame(tick);
+                    else done(1000 * n / (performance.now() - t0)); }
+  requestAnimationFrame(tick); })"""
+
+
+def wait_settled(page, *, min_fps: float, timeout_s: float = 40.0, required: bool = True) -> float:
+    """Wait until the page renders at ``min_fps``: on SwiftShader the first seconds after loading the meshes crawl
+    (shader compilation, buffer uploads) and every Playwright action waits for animation frames. Returns the last
+    measured rate; raises when ``required`` and the rate was never reached."""
+    end = time.monotonic() + timeout_s
+    fps = 0.0
+    while time.monotonic() < end:
+        fps = float(page.evaluate(FRAME_RATE_JS, 500))
+        if fps >= min_fps:
+            return fps
+    if required:
+        raise AssertionError(f"the page never rendered at {min_fps} frames/s (last {fps:.1f})")
+    return fps

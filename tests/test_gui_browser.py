@@ -11,31 +11,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from browser_support import SCENE, browser, workbench  # noqa: F401  (pytest fixtures)
+from browser_support import SCENE, browser, wait_settled, workbench  # noqa: F401  (pytest fixtures)
 from playwright.sync_api import expect
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 ARTIFACTS = Path(__file__).resolve().parent.parent / "artifacts"
 TIMEOUT_MS = 30_000
-
-
-FRAME_RATE_JS = """ms => new Promise(done => { let n = 0; const t0 = performance.now();
-  function tick() { n++; if (performance.now() - t0 < ms) requestAnimationFrame(tick);
-                    else done(1000 * n / (performance.now() - t0)); }
-  requestAnimationFrame(tick); })"""
-
-
-def wait_settled(page, *, min_fps: float = 8.0, timeout_s: float = 40.0) -> float:
-    """Wait until the page renders at ``min_fps``: on SwiftShader the first seconds after loading the meshes crawl
-    (shader compilation, buffer uploads) and every Playwright action waits for animation frames."""
-    end = time.monotonic() + timeout_s
-    fps = 0.0
-    while time.monotonic() < end:
-        fps = float(page.evaluate(FRAME_RATE_JS, 500))
-        if fps >= min_fps:
-            return fps
-    raise AssertionError(f"the page never rendered at {min_fps} frames/s (last {fps:.1f})")
 
 
 def _open(browser, url: str, *, settle: bool = True):
@@ -45,7 +27,7 @@ def _open(browser, url: str, *, settle: bool = True):
     page.wait_for_selector("canvas")
     page.get_by_text("Mode:").first.wait_for()
     if settle:
-        wait_settled(page)
+        wait_settled(page, min_fps=8.0)
     return page
 
 

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from browser_support import SCENE, browser, workbench  # noqa: F401  (pytest fixtures)
+from browser_support import SCENE, browser, wait_settled, workbench  # noqa: F401  (pytest fixtures)
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
@@ -43,22 +43,6 @@ SLIDERS = {"xi": ("xi_m", 0.001, 0.10, 0.001), "d_i": ("d_i_m", 0.02, 0.40, 0.00
 
 # ---------------------------------------------------------------------------------------------- helpers (copied
 # from tests/test_gui_browser.py, not imported)
-FRAME_RATE_JS = """ms => new Promise(done => { let n = 0; const t0 = performance.now();
-  function tick() { n++; if (performance.now() - t0 < ms) requestAnimationFrame(tick);
-                    else done(1000 * n / (performance.now() - t0)); }
-  requestAnimationFrame(tick); })"""
-
-
-def wait_settled(page, *, min_fps: float = 5.0, timeout_s: float = 40.0) -> float:
-    end = time.monotonic() + timeout_s
-    fps = 0.0
-    while time.monotonic() < end:
-        fps = float(page.evaluate(FRAME_RATE_JS, 500))
-        if fps >= min_fps:
-            return fps
-    return fps  # a slow page is not a failure here: the load test measures robustness, not speed
-
-
 def row_of(page, label: str):
     """The row (label + control) of the GUI element whose label text is exactly ``label``."""
     lab = page.locator(f"xpath=//label[normalize-space(.)='{label}']")
@@ -256,7 +240,7 @@ def test_three_clients_thousand_random_events(browser, workbench, monkeypatch):
 
     t_setup = time.perf_counter()
     clients = [Client(browser, wb.url, render=(i == 0)) for i in range(N_CLIENTS)]
-    fps = [wait_settled(c.page) if c.render else 0.0 for c in clients]
+    fps = [wait_settled(c.page, min_fps=5.0, required=False) if c.render else 0.0 for c in clients]
     assert wb.wait_for(lambda: len(wb.server.get_clients()) >= N_CLIENTS, timeout=30)
     setup_s = time.perf_counter() - t_setup
     wb.sync()
