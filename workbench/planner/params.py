@@ -8,8 +8,9 @@ from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
 from workbench.errors import ParameterError
+from workbench.planner.methods import method_names
 
-METHODS = ("full", "constraints", "apf", "lookahead")
+METHODS = method_names()  # the registry of workbench/planner/methods.py
 QP_SOLVERS = ("piqp", "daqp")
 
 

@@ -14,6 +14,7 @@ import numpy as np
 
 from workbench.planner.params import PlannerParams
 from workbench.planner.snapshot import REACHED, Snapshot
+from workbench.planner.methods import make_stepper
 from workbench.planner.stepper import Stepper
 from workbench.problem import Problem
 from workbench.trajectory.export import build_document
@@ -59,7 +60,7 @@ def plan(problem: Problem, *, method: str = "full", params: PlannerParams | None
          callback: Callable[[Snapshot], None] | None = None, verify: bool = True) -> PlanResult:
     problem.require_valid()
     params = params or problem.params
-    stepper = Stepper(problem.world, problem.q_start, problem.q_goal, params=params, method=method)
+    stepper = make_stepper(problem.world, problem.q_start, problem.q_goal, params=params, method=method)
     run_stepper(stepper, callback=callback)
     return finish(problem, stepper, method=method, verify=verify)
 

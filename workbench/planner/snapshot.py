@@ -40,18 +40,23 @@ class VectorView:
 
 @dataclass(frozen=True)
 class CellView:
-    offset: tuple[int, int, int]
-    position: np.ndarray
-    status: str
-    k: int
-    g: float
-    h: float
-    F: float
+    offset: tuple[int, int, int]  # integer grid offset from the dead-lock cell, in units of ``spacing_m``
+    position: np.ndarray  # end-effector target, world, m
+    status: str  # free, collision, unreachable, tabu, centre
+    k: int  # active constraints at the cell (eq. 10)
+    g: float  # eq. 10
+    h: float  # eq. 11
+    F: float  # eq. 9 (inf unless free)
     chosen: bool
+    level: int = 1  # the graph level that evaluated the cell
+    min_distance_m: float = float("nan")
 
 
 @dataclass(frozen=True)
 class GraphView:
+    """One local-graph search (section 3.2-3.4). ``cells`` holds the centre and every cell evaluated, over all
+    levels (level 1 first: the paper's 26 neighbours); ``level`` is the last level searched."""
+
     level: int
     spacing_m: float
     centre: np.ndarray
@@ -59,6 +64,40 @@ class GraphView:
     cells: tuple[CellView, ...]
     reason: str
     elapsed_ms: float
+    iteration: int = 0  # the iteration that built the graph
+    extent_m: float = 0.0  # half-width of the region searched, m
+    path: tuple[int, ...] = ()  # A* path, indices into ``cells``, from the centre to the chosen cell
+
+    @property
+    def level1(self) -> tuple[CellView, ...]:
+        """The paper's 26 neighbour cells of the first level (the centre excluded)."""
+        return tuple(c for c in self.cells if c.level == 1 and c.status != "centre")
+
+
+@dataclass(frozen=True)
+class DetectorView:
+    """The dead-lock detector's figures at one iteration (section 3.1 and its additions)."""
+
+    window: int  # iterations remembered
+    path_rad: float  # path travelled over the window, rad
+    net_rad: float  # net displacement over the window, rad
+    mean_step_rad: float
+    no_progress_iterations: int  # iterations since the distance to the target last improved
+    same_constraints_iterations: int  # iterations with an unchanged set of active constraints
+    verdict: str | None  # "stall", "zigzag", "no progress", "same constraints", ... or None
+
+
+@dataclass(frozen=True)
+class EscapeView:
+    """What a method beyond the paper remembers (drawn live by the GUI): sub-goal configurations (ghost arms),
+    remembered dead-locks, and a tree or roadmap of constraints-method runs (end-effector positions)."""
+
+    subgoals_q: tuple[np.ndarray, ...] = ()  # configurations, rad
+    deadlocks: tuple[tuple[float, float, float], ...] = ()  # end-effector positions, m
+    nodes: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (K, 3) end-effector positions, m
+    edges: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), int))  # (E, 2) node indices
+    node_tree: np.ndarray = field(default_factory=lambda: np.zeros(0, int))  # (K,) 0 start tree, 1 goal tree
+    stage: str = ""  # what the method is doing now
 
 
 @dataclass(frozen=True)
@@ -97,6 +136,13 @@ class Snapshot:
     step_rad: float  # norm of this iteration's dq
     timings_ms: dict = field(default_factory=dict)  # proximity, facet, qp, graph, total
     reason: str = ""  # why the plan ended (reached / failed)
+    pair_binding: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # (N,) row binds at the goal-step QP
+    pair_switched: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # (N,) pair enters the eq. 7 blend
+    vec_weight: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (M,) eq. 7 weight (1 - alpha)/N of V_i's pair
+    detector: DetectorView | None = None
+    graph_iteration: int = 0  # iteration of the graph in ``graph`` (0: no graph this iteration)
+    escape: EscapeView | None = None  # methods beyond the paper only
+    method: str = ""
 
     @property
     def done(self) -> bool:
@@ -105,6 +151,10 @@ class Snapshot:
     @property
     def n_active(self) -> int:
         return len(self.pair_names)
+
+    @property
+    def is_graph_iteration(self) -> bool:
+        return self.graph is not None
 
     @property
     def pairs(self) -> tuple[PairView, ...]:

@@ -1,0 +1,66 @@
+"""Methods as compositions of parts chosen once: a displacement (what the step QP is asked to follow) and an
+unblocking (what happens at a dead-lock). ``make_stepper`` is the one place that turns a method name into a
+stepper; the command line, the benchmark and the GUI all call it.
+
+| method      | displacement            | unblocking                      | source                         |
+|-------------|-------------------------|---------------------------------|--------------------------------|
+| constraints | goal (eq. 2, 3, 6)      | none: a dead-lock ends the plan | section 2.1                    |
+| facet       | goal + facet switch     | none                            | section 2.2 (ablation)         |
+| full        | goal + facet switch     | local graph + A* sub-goals      | sections 2-3, the paper        |
+| apf         | potential field         | none                            | Khatib, the classic baseline   |
+| lookahead   | goal + facet switch     | local graph, trial-run sub-goals| beyond the paper               |
+| escape      | (runs of facet)         | bidirectional tree of runs      | beyond the paper               |
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from workbench.errors import ParameterError
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    name: str
+    displacement: str  # "goal", "facet", "apf"
+    unblocking: str  # "none", "local_graph", "lookahead", or "tree" (a driver of its own)
+    paper: bool  # part of the paper's method (or its ablation), not an addition
+    summary: str
+
+
+REGISTRY: dict[str, MethodSpec] = {
+    "full": MethodSpec("full", "facet", "local_graph", True,
+                       "the paper: eq. 7-8 facet switch, zig-zag detection, local graph with A*, sub-goals"),
+    "constraints": MethodSpec("constraints", "goal", "none", True,
+                              "Faverjon's constraints method alone (section 2.1)"),
+    "facet": MethodSpec("facet", "facet", "none", True,
+                        "constraints method + the two-displacement step (eq. 7-8), no graph (ablation)"),
+    "apf": MethodSpec("apf", "apf", "none", False, "Khatib's artificial potential field (baseline)"),
+    "lookahead": MethodSpec("lookahead", "facet", "lookahead", False,
+                            "beyond the paper: full, whose sub-goals must pass a short trial run"),
+}
+
+
+def method_names() -> tuple[str, ...]:
+    return tuple(REGISTRY)
+
+
+def spec(method: str) -> MethodSpec:
+    try:
+        return REGISTRY[method]
+    except KeyError:
+        raise ParameterError(f"unknown method {method!r} (one of {', '.join(REGISTRY)})") from None
+
+
+def make_stepper(world, q_start: np.ndarray, q_goal: np.ndarray, *, params, method: str = "full"):
+    """A stepper for ``method``: ``step()`` -> Snapshot, ``run()``, ``path``, ``snapshot``, ``set_params``..."""
+    s = spec(method)
+    if s.unblocking == "tree":
+        from workbench.planner.escape import EscapeStepper
+
+        return EscapeStepper(world, q_start, q_goal, params=params, method=method)
+    from workbench.planner.stepper import Stepper
+
+    return Stepper(world, q_start, q_goal, params=params, method=method)
