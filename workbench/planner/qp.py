@@ -3,18 +3,32 @@
 Every solve's status is checked. An infeasible problem (pairs already inside d_s pulling in incompatible
 directions) is relaxed: a slack s >= 0 per row, G dq - s <= h, with cost RELAX_WEIGHT/2 ||s||^2, which is
 always feasible and returns the step that violates the rows least; the caller records a ``qp_relaxed`` event.
+
+The solvers are called directly, not through qpsolvers (whose per-call problem checks and set-up cost more
+than the solve of a 7-variable QP):
+
+  piqp  ``piqp.DenseSolver``, one per (variables, rows) shape and thread, set up once and then ``update()``d:
+        the same solver with the same default settings as ``qpsolvers.solve_problem(..., solver="piqp")``,
+        so it returns the same steps (checked bit for bit on the paper scenes' QPs).
+  daqp  ``daqp.solve`` (dual active set; a one-shot call is already cheaper than piqp's update), the step
+        bounds passed as DAQP's simple bounds. It agrees with piqp to piqp's tolerance (about 1e-4 rad at
+        most on the paper scenes' QPs), so plans may differ in the last digits.
 """
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
-import qpsolvers
 
 from workbench.errors import NoSolutionFound
 
 RELAX_WEIGHT = 1e4
+SOLVERS = ("piqp", "daqp")
+_INF = 1e30  # DAQP's infinity
+_MAX_CACHED = 64  # piqp workspaces kept per thread (one per distinct (variables, rows) shape)
+_local = threading.local()
 
 
 @dataclass(frozen=True)
@@ -25,30 +39,86 @@ class StepSolution:
     max_violation: float  # largest row violation of the returned step (0 unless relaxed), m or rad
 
 
-def _solve(P, qv, G, h, lb, ub, solver: str) -> np.ndarray | None:
-    problem = qpsolvers.Problem(P, qv, G if G.shape[0] else None, h if G.shape[0] else None, lb=lb, ub=ub)
-    sol = qpsolvers.solve_problem(problem, solver=solver)
-    if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
+def _piqp_cache() -> dict:
+    cache = getattr(_local, "piqp", None)
+    if cache is None:
+        cache = _local.piqp = {}
+    return cache
+
+
+def _solve_piqp(P, qv, G, h, lb, ub, key) -> np.ndarray | None:
+    import piqp
+
+    cache = _piqp_cache()
+    solver = cache.get(key)
+    if solver is None:
+        solver = piqp.DenseSolver()
+        solver.settings.verbose = False
+        solver.setup(P, qv, None, None, G, None, h, lb, ub)
+        if len(cache) >= _MAX_CACHED:
+            cache.pop(next(iter(cache)))
+        cache[key] = solver
+    else:  # same shape and the same P for this key: only the data that moves
+        solver.update(c=qv, G=G, h_u=h, x_l=lb, x_u=ub)
+    status = solver.solve()
+    if status != piqp.PIQP_SOLVED:
+        cache.pop(key, None)  # a fresh workspace next time, whatever state the failure left
         return None
-    return np.asarray(sol.x)
+    return np.array(solver.result.x)
+
+
+def _solve_daqp(P, qv, G, h, lb, ub) -> np.ndarray | None:
+    import daqp
+
+    m = G.shape[0]
+    bupper = np.concatenate([ub, h])
+    blower = np.concatenate([lb, np.full(m, -_INF)])
+    x, _, exitflag, _ = daqp.solve(P, qv, G, bupper, blower)
+    if exitflag <= 0:
+        return None
+    return np.asarray(x)
+
+
+def _solve(P, qv, G, h, lb, ub, solver: str, key) -> np.ndarray | None:
+    if solver == "piqp":
+        x = _solve_piqp(P, qv, G, h, lb, ub, key)
+    elif solver == "daqp":
+        x = _solve_daqp(P, qv, G, h, lb, ub)
+    else:
+        raise NoSolutionFound(f"unknown QP solver {solver!r} (one of {', '.join(SOLVERS)})")
+    if x is None or not np.all(np.isfinite(x)):
+        return None
+    return x
+
+
+_EYE: dict[int, np.ndarray] = {}
+
+
+def _eye(n: int) -> np.ndarray:
+    e = _EYE.get(n)
+    if e is None:
+        e = _EYE[n] = np.eye(n)  # never written (DAQP wants a writable buffer)
+    return e
 
 
 def solve_step(dq_des: np.ndarray, G: np.ndarray, h: np.ndarray, lb: np.ndarray, ub: np.ndarray,
                *, solver: str = "piqp", feasibility_tol: float = 1e-6) -> StepSolution:
     nv = dq_des.shape[0]
-    if not (np.all(np.isfinite(G)) and np.all(np.isfinite(h))):
+    if not (np.isfinite(G).all() and np.isfinite(h).all()):
         # A solver may silently drop a NaN row; a constraint must never vanish that way.
         raise NoSolutionFound("non-finite constraint row (numerical fault upstream)")
-    dq_des = np.nan_to_num(dq_des, nan=0.0, posinf=0.0, neginf=0.0)
+    if not np.isfinite(dq_des).all():
+        dq_des = np.nan_to_num(dq_des, nan=0.0, posinf=0.0, neginf=0.0)
     dq_des = np.clip(dq_des, lb, ub)
-    if G.shape[0] == 0:
+    m = G.shape[0]
+    if m == 0:
         return StepSolution(dq_des, False, "none", 0.0)
-    P = np.eye(nv)
-    x = _solve(P, -dq_des, G, h, lb, ub, solver)
-    if x is not None and np.all(G @ x - h <= feasibility_tol):
+    G = np.ascontiguousarray(G, dtype=float)
+    h = np.ascontiguousarray(h, dtype=float)
+    x = _solve(_eye(nv), -dq_des, G, h, lb, ub, solver, ("step", nv, m))
+    if x is not None and (G @ x - h <= feasibility_tol).all():
         return StepSolution(np.clip(x, lb, ub), False, solver, 0.0)
     # Relaxation: variables [dq, s].
-    m = G.shape[0]
     P2 = np.zeros((nv + m, nv + m))
     P2[:nv, :nv] = np.eye(nv)
     P2[nv:, nv:] = RELAX_WEIGHT * np.eye(m)
@@ -56,7 +126,7 @@ def solve_step(dq_des: np.ndarray, G: np.ndarray, h: np.ndarray, lb: np.ndarray,
     G2 = np.hstack([G, -np.eye(m)])
     lb2 = np.concatenate([lb, np.zeros(m)])
     ub2 = np.concatenate([ub, np.full(m, 1e6)])
-    x2 = _solve(P2, q2, G2, h, lb2, ub2, solver)
+    x2 = _solve(P2, q2, G2, h, lb2, ub2, solver, ("relax", nv, m))
     if x2 is None:
         raise NoSolutionFound(f"QP ({solver}) found no step even after relaxation ({m} rows)")
     dq = np.clip(x2[:nv], lb, ub)

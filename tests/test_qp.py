@@ -1,0 +1,45 @@
+"""The step QP called directly (piqp DenseSolver reused, daqp): same answers as qpsolvers, status checked."""
+
+import numpy as np
+import pytest
+import qpsolvers
+
+from workbench.planner.qp import SOLVERS, solve_step
+
+
+def _random_qp(rng, m):
+    G = rng.normal(size=(m, 7))
+    h = rng.uniform(0.0, 0.05, m)  # dq = 0 is feasible
+    return rng.normal(scale=0.05, size=7), G, h, np.full(7, -0.05), np.full(7, 0.05)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_direct_solvers_match_qpsolvers(solver):
+    rng = np.random.default_rng(0)
+    for trial in range(60):
+        dq_des, G, h, lb, ub = _random_qp(rng, int(rng.integers(1, 25)))
+        sol = solve_step(dq_des, G, h, lb, ub, solver=solver)
+        ref = qpsolvers.solve_qp(np.eye(7), -np.clip(dq_des, lb, ub), G, h, lb=lb, ub=ub, solver="daqp")
+        assert not sol.relaxed
+        assert np.allclose(sol.dq, ref, atol=1e-4 if solver == "piqp" else 1e-9), trial
+        assert np.all(G @ sol.dq - h <= 1e-6)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_reused_workspace_survives_an_infeasible_problem(solver):
+    """The same shape solved feasible, infeasible (relaxed), then feasible again: the cache holds no stale state."""
+    lb, ub = np.full(7, -0.05), np.full(7, 0.05)
+    G = np.zeros((2, 7))
+    G[0, 0], G[1, 0] = 1.0, -1.0
+    a = solve_step(np.full(7, 0.01), G, np.array([0.1, 0.1]), lb, ub, solver=solver)
+    b = solve_step(np.full(7, 0.01), G, np.array([-1.0, -1.0]), lb, ub, solver=solver)
+    c = solve_step(np.full(7, 0.01), G, np.array([0.1, 0.1]), lb, ub, solver=solver)
+    assert not a.relaxed and b.relaxed and not c.relaxed
+    assert b.max_violation > 0.9 and np.all(np.isfinite(b.dq))
+    assert np.allclose(a.dq, c.dq, atol=1e-6) and np.allclose(a.dq, 0.01, atol=1e-5)
+
+
+def test_no_rows_and_non_finite_inputs():
+    lb, ub = np.full(3, -0.1), np.full(3, 0.1)
+    sol = solve_step(np.array([0.5, -0.05, np.nan]), np.zeros((0, 3)), np.zeros(0), lb, ub)
+    assert sol.solver == "none" and np.allclose(sol.dq, [0.1, -0.05, 0.0])
