@@ -151,13 +151,15 @@ def test_local_graph_has_27_cells_and_picks_a_better_one(u_trap):
 
     st = Stepper(u_trap.world, u_trap.q_start, u_trap.q_goal, params=u_trap.params, method="constraints")
     st.run()
-    graph = LocalGraph(u_trap.world, u_trap.q_start, u_trap.q_goal)
+    graph = LocalGraph(u_trap.world, u_trap.q_start, u_trap.q_goal, d_s_pair=st.d_s_pair)
     res = graph.search(st.q, u_trap.params.replace(graph_time_budget_s=5.0))
-    level1 = res.levels[0]
-    assert len(level1.cells) == 27 and level1.cells[0].offset == (0, 0, 0)
-    assert res.chosen is not None and res.chosen.F < level1.centre_F
-    free = [c for c in level1.cells[1:] if c.usable]
-    if res.levels[-1].level == 1:  # the choice is the minimum F, ties to the smaller h
+    assert len(res.level1) == 26 and res.centre.offset == (0, 0, 0)
+    assert {c.offset for c in res.level1} | {(0, 0, 0)} == {(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1)
+                                                           for c in (-1, 0, 1)}
+    assert res.chosen is not None and res.chosen.F < res.centre.F
+    assert res.path and res.path[-1] is res.chosen
+    if res.level == 1:  # the choice is the minimum F, ties to the smaller h
+        free = [c for c in res.level1 if c.usable]
         assert (res.chosen.F, res.chosen.h) == min((c.F, c.h) for c in free)
 
 

@@ -2,20 +2,27 @@
 
 Level 1 is the paper's 3 x 3 x 3 = 27-cell cube centred on the dead-lock position (the centre is cell 14 of the
 paper, offset (0, 0, 0) here), spacing ``graph_cell_m``. Each cell is an end-effector position reached by IK
-(orientation kept, seeded from the dead-lock configuration), tested for collision (a cell closer than d_s to
-anything counts as in collision), and scored
+(seeded from the configuration of the cell it is reached from), joined to that cell by a collision-free straight
+C-space segment, tested for collision by the stepper's own rule (a pair closer than its security distance, the
+per-pair d_s of the stepper), and scored
 
     F = g + h                                   (eq. 9)
     g = exp(-zeta / k), g = 0 when k = 0        (eq. 10, k = active constraints at the cell, d < d_i)
     h = min(1, ||q_f - q|| / ||q_f - q_i||)     (eq. 11)
 
-ties broken by the smaller h. The search stops at the first collision-free cell whose F is below the centre's
-(best-first by F: the A* open list ordered by the cost). When no cell of a level beats the centre, level L + 1
-has (2L + 3)^3 cells with spacing graph_cell_m (L + 2) / (2L + 2): a bigger and finer graph. A time budget
-bounds the whole search; running out is reported as a failure with its reason.
+ties broken by the smaller h. Level 1 evaluates all 26 cells and takes the best one better than the centre.
+When none is, the graph grows (3.2: "a new graph ... is constructed", 3.4: "a bigger graph is developed and a
+deeper search is performed"): level L spans +-L cells, searched best-first (A*: the open list ordered by F, then
+h) from the free cells found so far, every cell evaluated once and reused by the later levels. The search stops
+at the first collision-free cell better than the centre, or when the time budget runs out ("when a given amount
+of time has passed out, the search is stopped and failure is reported"); ``graph_max_level`` (0: none) can cap
+the growth.
 
-One addition to the paper: cells within half a spacing of an earlier dead-lock or sub-goal position are *tabu*
-(skipped), so a search never sends the arm back where it was blocked before.
+The sub-goal is the A* path, not only its last cell: each cell of the path was checked from its parent's
+configuration, so the stepper drives the path cell by cell, each cell a sub-goal (``GraphSearch.path``).
+
+Addition to the paper (``graph_tabu_radius_m``, 0 switches it off): cells this close to an earlier dead-lock or
+sub-goal position are *tabu* (skipped), so a search does not send the arm back where it was blocked before.
 """
 
 from __future__ import annotations
@@ -35,10 +42,11 @@ from workbench.planner.params import PlannerParams
 from workbench.proximity import active_pairs
 from workbench.world import World
 
-SEGMENT_CHECKS = 4
+SEGMENT_CHECKS = 4  # interior points checked on the straight C-space segment between a cell and its parent
 MAX_IK_JUMP_RAD = 1.2  # a cell whose IK solution is this far (max joint) from its seed is not a neighbour
 
 FREE, COLLISION, UNREACHABLE, TABU, CENTRE = "free", "collision", "unreachable", "tabu", "centre"
+_NEIGHBOURS = tuple(d for d in itertools.product((-1, 0, 1), repeat=3) if d != (0, 0, 0))
 
 
 @dataclass(frozen=True)
@@ -52,29 +60,32 @@ class Cell:
     h: float
     F: float
     min_distance_m: float
+    parent: tuple[int, int, int] | None = None  # the cell it was reached from
 
     @property
     def usable(self) -> bool:
         return self.status == FREE
 
-
-@dataclass(frozen=True)
-class GraphLevel:
-    level: int
-    spacing_m: float
-    centre: np.ndarray  # end-effector position of the dead-lock, m
-    centre_F: float
-    cells: tuple[Cell, ...]
-    chosen: int | None  # index into cells
-    elapsed_s: float
+    @property
+    def level(self) -> int:
+        return max(abs(c) for c in self.offset)
 
 
 @dataclass(frozen=True)
 class GraphSearch:
-    levels: tuple[GraphLevel, ...]
+    centre: Cell
+    cells: tuple[Cell, ...]  # every cell evaluated (level 1 first), the centre excluded
     chosen: Cell | None
-    reason: str  # "found", "time budget exhausted", "no better cell up to level L"
+    path: tuple[Cell, ...]  # from the first cell after the centre to the chosen one (empty when none)
+    level: int  # the last level searched
+    spacing_m: float
+    zeta: float  # the zeta used (3.3: possibly increased near the goal)
+    reason: str  # "found", "graph search time budget exhausted", "no cell better ... up to level L", ...
     elapsed_s: float
+
+    @property
+    def level1(self) -> tuple[Cell, ...]:
+        return tuple(c for c in self.cells if c.level == 1)
 
 
 def count_constraints(world: World, pair_rows: np.ndarray) -> int:
@@ -83,11 +94,18 @@ def count_constraints(world: World, pair_rows: np.ndarray) -> int:
     near the hand nine times and saturate g = exp(-zeta/k) everywhere."""
     if len(pair_rows) == 0:
         return 0
+    return len(constraint_keys(world, pair_rows))
+
+
+def constraint_keys(world: World, pair_rows: np.ndarray) -> frozenset:
+    """The set of active constraints as (robot body, other object) keys (see ``count_constraints``)."""
+    if len(pair_rows) == 0:
+        return frozenset()
     g1 = world.pair_geoms[pair_rows, 0]
     body = np.where(g1 == (world.payload_geom if world.payload_geom is not None else -2), -1, world.geom_parent[g1])
     other = world.pair_geoms[pair_rows, 1]
     other_body = np.where(world.pair_obstacle[pair_rows] >= 0, other, -100 - world.geom_parent[other])
-    return len(set(zip(body.tolist(), other_body.tolist())))
+    return frozenset(zip(body.tolist(), other_body.tolist()))
 
 
 def cost(k: int, h_raw: float, zeta: float) -> tuple[float, float, float]:
@@ -97,39 +115,60 @@ def cost(k: int, h_raw: float, zeta: float) -> tuple[float, float, float]:
     return g, h, g + h  # eq. 9
 
 
+def effective_zeta(params: PlannerParams, h: float) -> float:
+    """Section 3.3: "when the robot is close to the goal, it could be necessary to increase zeta". With
+    ``zeta_goal_boost`` b > 0, zeta grows linearly from zeta (at h = zeta_goal_h) to zeta (1 + b) at the goal."""
+    if params.zeta_goal_boost <= 0 or h >= params.zeta_goal_h:
+        return params.zeta
+    return params.zeta * (1.0 + params.zeta_goal_boost * (1.0 - h / params.zeta_goal_h))
+
+
 class LocalGraph:
-    def __init__(self, world: World, q_init: np.ndarray, q_goal: np.ndarray,
+    def __init__(self, world: World, q_init: np.ndarray, q_goal: np.ndarray, *, d_s_pair: np.ndarray | None = None,
                  accept: "Callable[[Cell], bool] | None" = None, max_accept_checks: int = 6):
-        """``accept`` (None in the paper's method) may veto a candidate sub-goal; at most
-        ``max_accept_checks`` candidates are checked per level."""
+        """``d_s_pair`` (m, one per world pair) is the stepper's security distance: a cell is in collision
+        when a pair is closer than its own d_s. ``accept`` (None in the paper's method) may veto a candidate
+        sub-goal; at most ``max_accept_checks`` candidates are checked per search."""
         self.accept = accept
         self.max_accept_checks = max_accept_checks
         self.world = world
         self.q_init = np.asarray(q_init, float)
         self.q_goal = np.asarray(q_goal, float)
         self.norm0 = max(float(np.linalg.norm(self.q_goal - self.q_init)), 1e-9)
+        self.d_s_pair = d_s_pair
         self._data = world.model.createData()
 
-    def evaluate(self, q: np.ndarray, params: PlannerParams) -> tuple[int, float, float, float, float]:
-        """(k, min distance, g, h, F) at configuration q."""
+    def h_ratio(self, q: np.ndarray) -> float:
+        return float(np.linalg.norm(self.q_goal - q)) / self.norm0  # eq. 11 before the cap
+
+    def evaluate(self, q: np.ndarray, params: PlannerParams, zeta: float | None = None
+                 ) -> tuple[int, float, bool, float, float, float]:
+        """(k, min distance m, in collision by the stepper's rule, g, h, F) at configuration q."""
         pairs = active_pairs(self.world, q, params.d_i_m, features=False)
         k = count_constraints(self.world, pairs.pair)
-        g, h, F = cost(k, float(np.linalg.norm(self.q_goal - q)) / self.norm0, params.zeta)
-        return k, pairs.min_distance, g, h, F
+        if len(pairs):
+            d_s = self.d_s_pair[pairs.pair] if self.d_s_pair is not None else params.d_s_m
+            colliding = bool(np.any(pairs.d < d_s))
+        else:
+            colliding = False
+        g, h, F = cost(k, self.h_ratio(q), params.zeta if zeta is None else zeta)
+        return k, pairs.min_distance, colliding, g, h, F
 
     def _segment_free(self, q_a: np.ndarray, q_b: np.ndarray) -> bool:
-        """The straight C-space segment between a cell and its neighbour is collision-free (checked at
+        """The straight C-space segment between a cell and its parent is collision-free (checked at
         SEGMENT_CHECKS interior points): a neighbour in the graph must be reachable, not only free itself."""
         for s in np.linspace(0.0, 1.0, SEGMENT_CHECKS + 2)[1:-1]:
             if self.world.in_collision(q_a + s * (q_b - q_a)):
                 return False
         return True
 
-    def _cell(self, offset, position, seed_q, R_keep, params: PlannerParams, tabu: list[np.ndarray],
-              spacing: float) -> Cell:
+    def _cell(self, offset, position, parent: Cell, R_keep, params: PlannerParams, tabu: list[np.ndarray],
+              zeta: float) -> Cell:
         robot = self.world.robot
-        if any(np.linalg.norm(position - t) < params.graph_tabu_radius_m for t in tabu):
-            return Cell(offset, position, None, TABU, 0, 0.0, 1.0, math.inf, math.nan)
+        seed_q = parent.q
+        if params.graph_tabu_radius_m > 0 and any(np.linalg.norm(position - t) < params.graph_tabu_radius_m
+                                                  for t in tabu):
+            return Cell(offset, position, None, TABU, 0, 0.0, 1.0, math.inf, math.nan, parent.offset)
         # Position-only IK whose redundancy is pulled toward the goal configuration (the cell's q then also
         # lowers h); the current orientation is the fallback.
         pull = np.clip(self.q_goal - seed_q, -params.graph_goal_pull_rad, params.graph_goal_pull_rad)
@@ -138,13 +177,12 @@ class LocalGraph:
         if not res.success:
             res = solve_ik(robot, position, R_keep, q_init=seed_q, data=self._data, restarts=0, max_iterations=60,
                            position_tol_m=1e-3, orientation_tol_rad=2e-2)
-        if not res.success or np.max(np.abs(res.q - seed_q)) > MAX_IK_JUMP_RAD:
-            return Cell(offset, position, None, UNREACHABLE, 0, 0.0, 1.0, math.inf, math.nan)
-        if not self._segment_free(seed_q, res.q):
-            return Cell(offset, position, None, UNREACHABLE, 0, 0.0, 1.0, math.inf, math.nan)
-        k, dmin, g, h, F = self.evaluate(res.q, params)
-        status = COLLISION if dmin < params.d_s_m else FREE
-        return Cell(offset, position, res.q, status, k, g, h, F if status == FREE else math.inf, dmin)
+        if (not res.success or np.max(np.abs(res.q - seed_q)) > MAX_IK_JUMP_RAD
+                or not self._segment_free(seed_q, res.q)):
+            return Cell(offset, position, None, UNREACHABLE, 0, 0.0, 1.0, math.inf, math.nan, parent.offset)
+        k, dmin, colliding, g, h, F = self.evaluate(res.q, params, zeta)
+        status = COLLISION if colliding else FREE
+        return Cell(offset, position, res.q, status, k, g, h, F if status == FREE else math.inf, dmin, parent.offset)
 
     def search(self, q: np.ndarray, params: PlannerParams, *, tabu: list[np.ndarray] | None = None,
                deadline: float | None = None) -> GraphSearch:
@@ -154,73 +192,93 @@ class LocalGraph:
         M = self.world.ee_pose(q)
         p0 = np.array(M.translation)
         R_keep = np.array(pose_from_se3(M).quat_xyzw)
-        k0, d0, g0, h0, F0 = self.evaluate(q, params)
-        levels: list[GraphLevel] = []
-        for level in range(1, params.graph_max_level + 1):
-            tl = time.perf_counter()
-            spacing = params.graph_cell_m * (level + 1) / (2 * level)
-            cells, chosen, out_of_time = self._search_level(level, spacing, p0, q, R_keep, F0, params, tabu,
-                                                            deadline)
-            centre = Cell((0, 0, 0), p0, np.array(q), CENTRE, k0, g0, h0, F0, d0)
-            levels.append(GraphLevel(level, spacing, p0, F0, (centre,) + tuple(cells),
-                                     None if chosen is None else chosen + 1, time.perf_counter() - tl))
-            if chosen is not None:
-                return GraphSearch(tuple(levels), cells[chosen], "found", time.perf_counter() - t0)
-            if out_of_time:
-                return GraphSearch(tuple(levels), None, "graph search time budget exhausted",
-                                   time.perf_counter() - t0)
-        return GraphSearch(tuple(levels), None, f"no cell better than the dead-lock up to level "
-                           f"{params.graph_max_level}", time.perf_counter() - t0)
-
-    def _search_level(self, level, spacing, p0, q, R_keep, F0, params, tabu, deadline):
-        def better(c: Cell) -> bool:
-            return c.usable and c.F < F0
+        zeta = effective_zeta(params, min(1.0, self.h_ratio(q)))
+        k0, d0, _, g0, h0, F0 = self.evaluate(q, params, zeta)
+        centre = Cell((0, 0, 0), p0, np.array(q), CENTRE, k0, g0, h0, F0, d0)
+        spacing = params.graph_cell_m
+        cells: dict[tuple[int, int, int], Cell] = {}
+        cap = params.graph_max_level
 
         def key(c: Cell) -> tuple[float, float]:
             return (c.F, c.h)  # ties go to the smaller h
 
-        if level == 1:  # the paper's 27-cell graph: every cell is evaluated and shown
-            cells = []
-            for off in itertools.product((-1, 0, 1), repeat=3):
-                if off == (0, 0, 0):
-                    continue
-                cells.append(self._cell(off, p0 + spacing * np.array(off), q, R_keep, params, tabu, spacing))
-            good = sorted((i for i, c in enumerate(cells) if better(c)), key=lambda i: key(cells[i]))
-            if self.accept is not None:
-                good = [i for i in good[: self.max_accept_checks] if self.accept(cells[i])][:1]
-            chosen = good[0] if good else None
-            return cells, chosen, time.perf_counter() > deadline
-        # Bigger, finer graph: best-first (A*) expansion from the centre through collision-free cells.
-        cells: list[Cell] = []
-        seen = {(0, 0, 0)}
-        counter = itertools.count()
-        open_list: list[tuple[float, float, int, int]] = []
-        parent_q = {(0, 0, 0): np.array(q)}
-        frontier = [(0, 0, 0)]
-        checks = 0
-        while True:
-            for origin in frontier:
-                for d in itertools.product((-1, 0, 1), repeat=3):
-                    off = (origin[0] + d[0], origin[1] + d[1], origin[2] + d[2])
-                    if off in seen or max(abs(c) for c in off) > level:
-                        continue
-                    seen.add(off)
-                    if time.perf_counter() > deadline:
-                        return cells, None, True
-                    c = self._cell(off, p0 + spacing * np.array(off), parent_q[origin], R_keep, params, tabu,
-                                   spacing)
-                    cells.append(c)
-                    if c.usable:
-                        parent_q[off] = c.q
-                        heapq.heappush(open_list, (c.F, c.h, next(counter), len(cells) - 1))
-            if not open_list:
-                return cells, None, False
-            _, _, _, idx = heapq.heappop(open_list)
-            if better(cells[idx]):
+        def better(c: Cell) -> bool:
+            return c.usable and c.F < F0
+
+        def result(chosen: Cell | None, level: int, reason: str) -> GraphSearch:
+            path: list[Cell] = []
+            c = chosen
+            while c is not None and c.offset != (0, 0, 0):
+                path.append(c)
+                c = cells.get(c.parent) if c.parent != (0, 0, 0) else None
+            return GraphSearch(centre, tuple(cells.values()), chosen, tuple(reversed(path)), level, spacing, zeta,
+                               reason, time.perf_counter() - t0)
+
+        checks = [0]
+
+        def pick(candidates: list[Cell]) -> Cell | None:
+            for c in sorted(candidates, key=key):
                 if self.accept is None:
-                    return cells, idx, False
-                if checks < self.max_accept_checks:
-                    checks += 1
-                    if self.accept(cells[idx]):
-                        return cells, idx, False
-            frontier = [cells[idx].offset]
+                    return c
+                if checks[0] >= self.max_accept_checks:
+                    return None
+                checks[0] += 1
+                if self.accept(c):
+                    return c
+            return None
+
+        def expand(parent: Cell, level: int) -> tuple[list[Cell], bool]:
+            """Evaluate the unseen neighbours of ``parent`` within ``level``; (new cells, pruned by the level)."""
+            new, pruned = [], False
+            for d in _NEIGHBOURS:
+                off = (parent.offset[0] + d[0], parent.offset[1] + d[1], parent.offset[2] + d[2])
+                if off in cells or off == (0, 0, 0):
+                    continue
+                if max(abs(c) for c in off) > level:
+                    pruned = True
+                    continue
+                if time.perf_counter() > deadline:
+                    raise TimeoutError
+                c = self._cell(off, p0 + spacing * np.array(off), parent, R_keep, params, tabu, zeta)
+                cells[off] = c
+                new.append(c)
+            return new, pruned
+
+        counter = itertools.count()
+        open_list: list[tuple[float, float, int, Cell]] = []
+        waiting: list[Cell] = []  # free cells with neighbours beyond the current level
+        level = 1
+        try:
+            # Level 1: the paper's 26 cells, all evaluated, the best better than the centre chosen.
+            new, _ = expand(centre, 1)
+            chosen = pick([c for c in new if better(c)])
+            if chosen is not None:
+                return result(chosen, 1, "found")
+            for c in new:
+                if c.usable:
+                    heapq.heappush(open_list, (c.F, c.h, next(counter), c))
+            # Bigger graphs: best-first growth, one level at a time, everything evaluated so far reused.
+            while True:
+                while open_list:
+                    _, _, _, u = heapq.heappop(open_list)
+                    new, pruned = expand(u, level)
+                    if pruned:
+                        waiting.append(u)
+                    chosen = pick([c for c in new if better(c)])
+                    if chosen is not None:
+                        return result(chosen, level, "found")
+                    for c in new:
+                        if c.usable:
+                            heapq.heappush(open_list, (c.F, c.h, next(counter), c))
+                if not waiting:
+                    return result(None, level, f"no cell better than the dead-lock: every reachable cell "
+                                               f"searched (level {level})")
+                if cap and level >= cap:
+                    return result(None, level, f"no cell better than the dead-lock up to level {cap}")
+                level += 1
+                for u in waiting:
+                    heapq.heappush(open_list, (u.F, u.h, next(counter), u))
+                waiting = []
+        except TimeoutError:
+            return result(None, level, f"graph search time budget exhausted ({params.graph_time_budget_s:g} s, "
+                                       f"level {level}, {len(cells)} cells)")

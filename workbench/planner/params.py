@@ -12,6 +12,21 @@ from workbench.planner.methods import method_names
 
 METHODS = method_names()  # the registry of workbench/planner/methods.py
 QP_SOLVERS = ("piqp", "daqp")
+FACET_READINGS = ("binding", "active")
+# Integer parameters for which 0 means "switched off".
+ZERO_IS_OFF = ("same_constraints_window", "progress_window", "graph_max_level", "subgoal_max_iterations",
+               "max_deadlocks")
+
+# Presets: named groups of parameter values (``--set preset=paper``, the GUI's preset dropdown).
+PRESETS: dict[str, dict[str, Any]] = {
+    "default": {},
+    # The paper's literal reading of everything: eq. 8 as printed (no null-space term), eq. 7 over every pair
+    # within d_i, dead-lock = zig-zag/stall or an unchanged set of active constraints, a graph that grows until
+    # its time budget, and none of our additions (no progress detector, no tabu, no sub-goal abandon, no cap).
+    "paper": {"facet_reading": "active", "facet_null_space_goal": 0.0, "same_constraints_window": 12,
+              "progress_window": 0, "graph_tabu_radius_m": 0.0, "subgoal_max_iterations": 0, "max_deadlocks": 0,
+              "graph_max_level": 0, "zeta_goal_boost": 0.0},
+}
 
 
 @dataclass(frozen=True)
@@ -31,24 +46,29 @@ class PlannerParams:
     joint_d_s_rad: float = 0.01
     joint_xi_rad: float = 0.05  # rad per iteration
     # Two-displacement step (eq. 7-8)
+    facet_reading: str = "binding"  # eq. 7's "active constraints": "binding" QP rows, or "active" (d < d_i, 2.2)
     facet_step_m: float = 0.03  # length of the facet-switch displacement dx_i at the witness point, m
     facet_null_space_goal: float = 1.0  # weight of the goal step in the null space of J added to dq_i (0: eq. 8)
     jacobian_damping: float = 1e-4  # lambda^2 in J^T (J J^T + lambda^2 I)^-1 (eq. 8), m^2
-    # Zig-zag / stall detection (section 3.1)
+    # Dead-lock detection (section 3.1)
     zigzag_window: int = 12  # iterations remembered
     zigzag_net_ratio: float = 0.15  # dead-lock when net motion over the window < ratio x path travelled
     stall_step_ratio: float = 0.05  # stall when the mean step is below ratio x step_rad
-    progress_window: int = 80  # dead-lock when the distance to the target has not improved in this many steps
+    same_constraints_window: int = 0  # 2.2/3.1: dead-lock when the active set is unchanged this long (0: off)
+    # Additions to the paper (each switchable; ``preset=paper`` switches all off)
+    progress_window: int = 80  # dead-lock when the distance to the target has not improved in this many steps (0: off)
     progress_min_rad: float = 0.05  # ... by at least this much
     # Local graph (section 3.2-3.4)
     graph_cell_m: float = 0.06  # spacing of the 3x3x3 graph around the end-effector, m
-    graph_max_level: int = 3  # level L has (2L+1)^3 cells, bigger extent and finer spacing
-    graph_time_budget_s: float = 1.0  # per dead-lock
-    graph_tabu_radius_m: float = 0.03  # cells this close to an earlier dead-lock or sub-goal are skipped
+    graph_max_level: int = 0  # cap on the graph's growth, level L spans +-L cells (0: grow until the time budget)
+    graph_time_budget_s: float = 1.0  # per dead-lock, s (3.4: "when a given amount of time has passed out")
+    graph_tabu_radius_m: float = 0.03  # addition: cells this close to an earlier dead-lock or sub-goal are skipped (0: off)
     graph_goal_pull_rad: float = 0.25  # a cell's IK redundancy moves at most this far toward q_f (rad/joint)
+    zeta_goal_boost: float = 0.0  # 3.3: zeta x (1 + boost (1 - h/zeta_goal_h)) when h < zeta_goal_h (0: off)
+    zeta_goal_h: float = 0.3  # h (eq. 11) below which the robot counts as close to the goal
     subgoal_tolerance_rad: float = 0.03  # sub-goal reached when max |q - q_sub| is below this
-    subgoal_max_iterations: int = 150  # give up on a sub-goal after this many iterations
-    max_deadlocks: int = 60
+    subgoal_max_iterations: int = 150  # addition: give up on a sub-goal after this many iterations (0: never)
+    max_deadlocks: int = 60  # addition: a plan ends after this many dead-locks (0: no cap)
     # lookahead (beyond the paper): a candidate sub-goal must let the constraints method progress from it
     lookahead_iterations: int = 25  # length of the trial run from a candidate cell
     lookahead_progress: float = 0.2  # required progress toward q_f, as a fraction of iterations x step_rad
@@ -70,8 +90,10 @@ class PlannerParams:
                 if v < 0:
                     raise ParameterError(f"parameter {f.name}: must not be negative (got {v!r})")
             elif f.type in ("int", int):
-                if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                    raise ParameterError(f"parameter {f.name}: must be a positive integer (got {v!r})")
+                low = 0 if f.name in ZERO_IS_OFF else 1
+                if isinstance(v, bool) or not isinstance(v, int) or v < low:
+                    what = "a non-negative integer (0: off)" if low == 0 else "a positive integer"
+                    raise ParameterError(f"parameter {f.name}: must be {what} (got {v!r})")
         if self.d_s_m >= self.d_i_m:
             raise ParameterError(f"parameter d_s_m: the security distance must be below d_i_m "
                                  f"(got d_s_m={self.d_s_m!r}, d_i_m={self.d_i_m!r})")
@@ -80,6 +102,8 @@ class PlannerParams:
         for name in ("xi_m", "step_rad", "graph_cell_m", "joint_xi_rad"):
             if getattr(self, name) <= 0:
                 raise ParameterError(f"parameter {name}: must be positive (got {getattr(self, name)!r})")
+        if self.facet_reading not in FACET_READINGS:
+            raise ParameterError(f"parameter facet_reading: {self.facet_reading!r} is not one of {FACET_READINGS}")
         if self.qp_solver not in QP_SOLVERS:
             raise ParameterError(f"parameter qp_solver: unknown solver {self.qp_solver!r} (one of {QP_SOLVERS})")
 
@@ -100,7 +124,14 @@ class PlannerParams:
     def with_mapping(self, mapping: Mapping[str, Any]) -> "PlannerParams":
         """Apply overrides; accepts short names (xi, d_i, d_s, step) as aliases."""
         changes: dict[str, Any] = {}
+        if "preset" in mapping:  # a preset first, explicit values on top of it
+            preset = mapping["preset"]
+            if preset not in PRESETS:
+                raise ParameterError(f"parameter preset: unknown preset {preset!r} (one of {', '.join(PRESETS)})")
+            changes.update(PRESETS[preset])
         for key, value in mapping.items():
+            if key == "preset":
+                continue
             name = ALIASES.get(key, key)
             typ = self.field_type(name)
             if typ is float and isinstance(value, int) and not isinstance(value, bool):
@@ -119,6 +150,9 @@ class PlannerParams:
             if "=" not in text:
                 raise ParameterError(f"--set {text!r}: expected NAME=VALUE")
             key, raw = (s.strip() for s in text.split("=", 1))
+            if key == "preset":
+                mapping[key] = raw
+                continue
             typ = self.field_type(ALIASES.get(key, key))
             try:
                 mapping[key] = typ(raw) if typ is not str else raw
@@ -128,6 +162,14 @@ class PlannerParams:
 
     def as_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+    @classmethod
+    def preset(cls, name: str, base: "PlannerParams | None" = None) -> "PlannerParams":
+        return (base or cls()).with_mapping({"preset": name})
+
+    def changed_from(self, other: "PlannerParams") -> dict[str, Any]:
+        """The parameters whose value differs from ``other`` (e.g. the defaults), for run tables."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) != getattr(other, f.name)}
 
 
 ALIASES = {"xi": "xi_m", "d_i": "d_i_m", "d_s": "d_s_m", "step": "step_rad", "cell": "graph_cell_m",

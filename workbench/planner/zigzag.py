@@ -1,11 +1,15 @@
-"""Zig-zag and stall detection (section 3.1): remember the recent configurations; an oscillation or a stall is a
-dead-lock.
+"""Dead-lock detection (section 3.1): remember the recent configurations; an oscillation or a stall is a dead-lock.
 
 Over the last ``window`` steps: a *stall* is a mean step below ``stall_step_ratio`` x step_rad (the robot does not
 move); a *zig-zag* is a net displacement below ``net_ratio`` x the path travelled (the robot moves back and forth,
-the successive variations of q being "practically the same"). A slower oscillation, whose period is longer
-than the window, is caught by the *progress* test: over the last ``progress_window`` steps the distance to the
-target has not come below its best value before them by ``progress_min_rad``.
+the successive variations of q being "practically the same").
+
+Two more tests, each switched off by a window of 0:
+- *same constraints* (the paper's 2.2 and 3.1: "a dead-lock situation can be detected when the active geometrical
+  constraints remain the same through several iterations"): the set of active constraints has not changed for
+  ``same_constraints_window`` iterations while the distance to the target has not decreased by one step.
+- *no progress* (our addition, for oscillations slower than the window): over the last ``progress_window`` steps
+  the distance to the target has not come below its best value before them by ``progress_min_rad``.
 """
 
 from __future__ import annotations
@@ -14,35 +18,62 @@ from collections import deque
 
 import numpy as np
 
+from workbench.planner.snapshot import DetectorView
+
 
 class ZigZagDetector:
     def __init__(self, *, window: int, net_ratio: float, stall_step_ratio: float, step_rad: float,
-                 progress_window: int = 0, progress_min_rad: float = 0.0):
-        self.progress_window = progress_window
-        self.progress_min_rad = progress_min_rad
-        self._dist: deque[float] = deque(maxlen=max(progress_window, 1) + 1)
-        self._best_before = float("inf")
+                 progress_window: int = 0, progress_min_rad: float = 0.0, same_constraints_window: int = 0):
         self.window = window
         self.net_ratio = net_ratio
         self.stall_step_ratio = stall_step_ratio
         self.step_rad = step_rad
+        self.progress_window = progress_window
+        self.progress_min_rad = progress_min_rad
+        self.same_constraints_window = same_constraints_window
         self._qs: deque[np.ndarray] = deque(maxlen=window + 1)
+        self._dist: deque[float] = deque(maxlen=max(progress_window, 1) + 1)
+        self.reset()
 
     def reset(self) -> None:
         self._qs.clear()
         self._dist.clear()
         self._best_before = float("inf")
+        self._best = float("inf")
+        self._since_best = 0
+        self._active_key: frozenset | None = None
+        self._same_since = 0
+        self._same_start_dist = float("inf")
+        self._figures = (0.0, 0.0, 0.0)
+        self.verdict: str | None = None
 
-    def update(self, q: np.ndarray, distance_to_target_rad: float) -> str | None:
-        """Add a configuration; returns "stall", "zigzag" or None."""
-        self._qs.append(np.array(q, dtype=float))
+    def update(self, q: np.ndarray, distance_to_target_rad: float, active: frozenset | None = None) -> str | None:
+        """Add a configuration (and the set of active constraints there); returns the verdict or None:
+        "stall", "zigzag", "same constraints" or "no progress"."""
+        self.verdict = self._update(np.array(q, dtype=float), float(distance_to_target_rad), active)
+        return self.verdict
+
+    def _update(self, q: np.ndarray, dist: float, active: frozenset | None) -> str | None:
+        self._qs.append(q)
+        if dist < self._best - 1e-9:
+            self._best, self._since_best = dist, 0
+        else:
+            self._since_best += 1
+        final_approach = dist < self.step_rad  # small steps are expected there
+        if self.same_constraints_window > 0 and active is not None:
+            if active and active == self._active_key:
+                self._same_since += 1
+            else:
+                self._active_key, self._same_since, self._same_start_dist = active, 0, dist
+            if (self._same_since >= self.same_constraints_window and not final_approach
+                    and dist > self._same_start_dist - self.step_rad):
+                return "same constraints"
         if self.progress_window > 0:
             if len(self._dist) == self._dist.maxlen:
                 self._best_before = min(self._best_before, self._dist[0])
-            self._dist.append(distance_to_target_rad)
+            self._dist.append(dist)
             if (len(self._dist) == self._dist.maxlen and np.isfinite(self._best_before)
-                    and min(self._dist) > self._best_before - self.progress_min_rad
-                    and distance_to_target_rad >= self.step_rad):
+                    and min(self._dist) > self._best_before - self.progress_min_rad and not final_approach):
                 return "no progress"
         if len(self._qs) <= self.window:
             return None
@@ -50,10 +81,17 @@ class ZigZagDetector:
         steps = np.linalg.norm(np.diff(qs, axis=0), axis=1)
         path = float(steps.sum())
         net = float(np.linalg.norm(qs[-1] - qs[0]))
-        if distance_to_target_rad < self.step_rad:  # final approach: small steps are expected
+        self._figures = (path, net, path / self.window)
+        if final_approach:
             return None
         if path < self.stall_step_ratio * self.step_rad * self.window:
             return "stall"
         if net < self.net_ratio * path:
             return "zigzag"
         return None
+
+    def view(self) -> DetectorView:
+        path, net, mean = self._figures
+        return DetectorView(window=self.window, path_rad=path, net_rad=net, mean_step_rad=mean,
+                            no_progress_iterations=self._since_best, same_constraints_iterations=self._same_since,
+                            verdict=self.verdict)

@@ -1,0 +1,135 @@
+"""The displacement part of a method: the step ``dq`` of one iteration, given the constraint rows.
+
+- ``GoalDisplacement``: the constraints method (section 2.1): the QP of eq. 3 toward the straight line (eq. 6)
+  under the rows.
+- ``FacetSwitchDisplacement``: the two-displacement step (section 2.2): eq. 7 blends the goal step with the
+  facet-switch step dq_i (eq. 8) of every active constraint, and the blend is the QP's desired step, still under
+  every row ("this displacement is used as a subgoal in the optimization method under anti-collision
+  constraints"). Which constraints are "active" is a reading (``facet_reading``): ``"binding"``, the damper rows
+  that bind at the goal-step QP's solution (the constraints that block the goal motion), or ``"active"``, every
+  obstacle pair within d_i as section 2.2 defines them (d < d_i, weighted by alpha), which anticipates.
+- ``PotentialFieldDisplacement``: Khatib's potential field, no QP (the baseline); the step is clipped to the
+  velocity and position bounds only.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from workbench.planner.apf import apf_step
+from workbench.planner.damper import alpha
+from workbench.planner.facet_switch import FacetVectors, blend, facet_switch_steps, facet_vectors
+from workbench.planner.params import PlannerParams
+from workbench.planner.qp import StepSolution, solve_step
+from workbench.proximity import PairSet
+from workbench.world import World
+
+BINDING_TOL_M = 1e-5  # a damper row within this of its bound at the solution is binding
+
+
+@dataclass
+class StepInput:
+    """Everything one iteration's displacement needs, computed once by the stepper."""
+
+    world: World
+    q: np.ndarray
+    pairs: PairSet
+    d_s: np.ndarray  # (N,) security distance of each active pair, m
+    dq_goal: np.ndarray  # eq. 6 toward the current target, rad
+    G: np.ndarray  # stacked rows G dq <= h (the pairs' damper rows first, one per pair)
+    h: np.ndarray
+    lb: np.ndarray  # per-iteration bounds, rad
+    ub: np.ndarray
+    params: PlannerParams
+
+
+@dataclass
+class StepOutput:
+    dq: np.ndarray
+    relaxed: bool = False
+    max_violation: float = 0.0
+    vectors: FacetVectors | None = None
+    binding: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # (N,) per active pair
+    switched: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))  # (N,) pairs in the eq. 7 blend
+    vec_weight: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (M,) eq. 7 weight of each V_i's pair
+    timings_ms: dict = field(default_factory=dict)
+
+
+def _binding(x: StepInput, dq: np.ndarray) -> np.ndarray:
+    n = len(x.pairs)
+    return (x.G[:n] @ dq - x.h[:n]) > -BINDING_TOL_M if n else np.zeros(0, bool)
+
+
+class GoalDisplacement:
+    """Section 2.1: minimise ||dq - dq_goal||^2 under the rows (eq. 3)."""
+
+    constrained = True
+
+    def __call__(self, x: StepInput) -> StepOutput:
+        t = time.perf_counter()
+        sol = solve_step(x.dq_goal, x.G, x.h, x.lb, x.ub, solver=x.params.qp_solver)
+        return StepOutput(sol.dq, sol.relaxed, sol.max_violation, binding=_binding(x, sol.dq),
+                          switched=np.zeros(len(x.pairs), bool), timings_ms={"qp": (time.perf_counter() - t) * 1e3})
+
+
+class FacetSwitchDisplacement:
+    """Section 2.2: eq. 7 over the active constraints, eq. 8 for each, then the QP under every row."""
+
+    constrained = True
+
+    def __call__(self, x: StepInput) -> StepOutput:
+        p = x.params
+        n = len(x.pairs)
+        tq = time.perf_counter()
+        sol: StepSolution | None = None
+        if p.facet_reading == "binding" or n == 0:
+            sol = solve_step(x.dq_goal, x.G, x.h, x.lb, x.ub, solver=p.qp_solver)
+            candidates = _binding(x, sol.dq)
+        else:  # "active": every pair within d_i (section 2.2)
+            candidates = np.ones(n, bool)
+        t_qp = (time.perf_counter() - tq) * 1e3
+        rows = np.flatnonzero(candidates & (x.pairs.obstacle >= 0)) if n else np.zeros(0, int)
+        if rows.size == 0:
+            if sol is None:
+                sol = solve_step(x.dq_goal, x.G, x.h, x.lb, x.ub, solver=p.qp_solver)
+                t_qp = (time.perf_counter() - tq) * 1e3
+            return StepOutput(sol.dq, sol.relaxed, sol.max_violation, binding=_binding(x, sol.dq),
+                              switched=np.zeros(n, bool), timings_ms={"qp": t_qp})
+        tf = time.perf_counter()
+        alphas = alpha(x.pairs.d[rows], x.d_s[rows], p.d_i_m)
+        vectors = facet_vectors(x.world, x.pairs, rows)
+        switch = facet_switch_steps(vectors, x.pairs, rows, p.facet_step_m, p.jacobian_damping, step_rad=p.step_rad,
+                                    dq_goal=x.dq_goal, null_space_weight=p.facet_null_space_goal)
+        dq_des = blend(x.dq_goal, alphas, switch)  # eq. 7
+        switched = np.zeros(n, bool)
+        switched[rows] = [s is not None for s in switch]
+        weight_of_pair = np.zeros(n)
+        weight_of_pair[rows] = (1.0 - alphas) / len(rows)  # the share of dq_i^k in the averaged eq. 7
+        t_facet = (time.perf_counter() - tf) * 1e3
+        tq = time.perf_counter()
+        sol2 = solve_step(dq_des, x.G, x.h, x.lb, x.ub, solver=p.qp_solver)
+        t_qp += (time.perf_counter() - tq) * 1e3
+        if sol is not None and sol2.relaxed and not sol.relaxed:
+            sol2 = sol  # the blend made the problem infeasible: keep the goal step
+        return StepOutput(sol2.dq, sol2.relaxed, sol2.max_violation, vectors=vectors, binding=_binding(x, sol2.dq),
+                          switched=switched, vec_weight=weight_of_pair[vectors.pair],
+                          timings_ms={"qp": t_qp, "facet": t_facet})
+
+
+class PotentialFieldDisplacement:
+    """Khatib's potential field (``apf.py``): no constraint rows, the step clipped to the bounds."""
+
+    constrained = False
+
+    def __call__(self, x: StepInput) -> StepOutput:
+        p = x.params
+        dq = apf_step(x.dq_goal, x.pairs, eta=p.apf_eta, d_i=p.d_i_m, step_rad=p.step_rad)
+        n = len(x.pairs)
+        return StepOutput(np.clip(dq, x.lb, x.ub), binding=np.zeros(n, bool), switched=np.zeros(n, bool),
+                          timings_ms={"qp": 0.0})
+
+
+DISPLACEMENTS = {"goal": GoalDisplacement, "facet": FacetSwitchDisplacement, "apf": PotentialFieldDisplacement}

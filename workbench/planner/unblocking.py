@@ -1,0 +1,104 @@
+"""The unblocking part of a method: what a dead-lock leads to.
+
+- ``NoUnblocking``: the dead-lock ends the plan (constraints, facet, apf).
+- ``LocalGraphUnblocking``: section 3: build the local graph around the end-effector, search it with A*, and
+  hand the stepper the A* path as sub-goals (``local_graph.py``).
+- ``lookahead`` (beyond the paper): the local graph, whose candidate cells must pass a short trial run of the
+  constraints method toward q_f before they are accepted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from workbench.planner import snapshot as S
+from workbench.planner.local_graph import CENTRE, GraphSearch, LocalGraph
+
+if TYPE_CHECKING:
+    from workbench.planner.stepper import Stepper
+
+
+@dataclass(frozen=True)
+class Unblock:
+    """The outcome of an unblocking: sub-goals to drive in order, or a failure reason."""
+
+    subgoals: tuple[np.ndarray, ...]
+    reason: str
+    graph: S.GraphView | None = None
+    search: GraphSearch | None = None
+
+    @property
+    def found(self) -> bool:
+        return bool(self.subgoals)
+
+
+class NoUnblocking:
+    ends_plan = True
+
+    def __init__(self, stepper: "Stepper"):
+        del stepper
+
+    def unblock(self, stepper: "Stepper", verdict: str, deadline: float) -> Unblock:
+        return Unblock((), f"dead-lock ({verdict})")
+
+
+class LocalGraphUnblocking:
+    ends_plan = False
+
+    def __init__(self, stepper: "Stepper", *, lookahead: bool = False):
+        p = stepper.params
+        self.graph = LocalGraph(stepper.world, stepper.q_start, stepper.q_goal, d_s_pair=stepper.d_s_pair,
+                                accept=(lambda cell: _lookahead_ok(stepper, cell)) if lookahead else None,
+                                max_accept_checks=p.lookahead_candidates)
+        self.tabu: list[np.ndarray] = []  # end-effector positions of earlier dead-locks and sub-goals, m
+
+    def unblock(self, stepper: "Stepper", verdict: str, deadline: float) -> Unblock:
+        self.graph.d_s_pair = stepper.d_s_pair  # parameters may have changed since the last search
+        result = self.graph.search(stepper.q, stepper.params, tabu=self.tabu, deadline=deadline)
+        self.tabu.append(np.array(stepper.world.ee_pose(stepper.q).translation))
+        view = graph_view(result, stepper.iteration)
+        if result.chosen is None:
+            return Unblock((), f"dead-lock not escaped: {result.reason}", view, result)
+        self.tabu.append(np.array(result.chosen.position))
+        return Unblock(tuple(np.array(c.q) for c in result.path), "found", view, result)
+
+
+def _lookahead_ok(stepper: "Stepper", cell) -> bool:
+    """A trial run of the constraints method from the cell toward q_f must make progress."""
+    from workbench.planner.stepper import Stepper
+
+    p = stepper.params
+    trial = Stepper(stepper.world, cell.q, stepper.q_goal, params=p.replace(max_iterations=p.lookahead_iterations),
+                    method="constraints")
+    trial.run()
+    if trial.snapshot.mode == S.REACHED:
+        return True
+    gain = float(np.linalg.norm(stepper.q - stepper.q_goal) - np.linalg.norm(trial.q - stepper.q_goal))
+    return gain > p.lookahead_progress * p.lookahead_iterations * p.step_rad
+
+
+def graph_view(result: GraphSearch, iteration: int) -> S.GraphView:
+    chosen_offset = result.chosen.offset if result.chosen is not None else None
+    cells = (result.centre,) + result.cells
+    index = {c.offset: i for i, c in enumerate(cells)}
+    views = tuple(S.CellView(c.offset, S.frozen_array(c.position), c.status, c.k, c.g, c.h, c.F,
+                             c.offset == chosen_offset and c.status != CENTRE, max(1, c.level),
+                             float(c.min_distance_m)) for c in cells)
+    path = (0,) + tuple(index[c.offset] for c in result.path) if result.path else ()
+    extent = result.spacing_m * max((c.level for c in result.cells), default=1)
+    return S.GraphView(result.level, result.spacing_m, S.frozen_array(result.centre.position), result.centre.F,
+                       views, result.reason, result.elapsed_s * 1e3, iteration=iteration, extent_m=extent, path=path)
+
+
+def make_unblocking(kind: str, stepper: "Stepper"):
+    if kind == "none":
+        return NoUnblocking(stepper)
+    if kind == "local_graph":
+        return LocalGraphUnblocking(stepper)
+    if kind == "lookahead":
+        return LocalGraphUnblocking(stepper, lookahead=True)
+    raise ValueError(f"unknown unblocking {kind!r}")
+
