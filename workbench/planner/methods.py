@@ -40,6 +40,8 @@ REGISTRY: dict[str, MethodSpec] = {
     "apf": MethodSpec("apf", "apf", "none", False, "Khatib's artificial potential field (baseline)"),
     "lookahead": MethodSpec("lookahead", "facet", "lookahead", False,
                             "beyond the paper: full, whose sub-goals must pass a short trial run"),
+    "escape": MethodSpec("escape", "goal", "tree", False,
+                         "beyond the paper: bidirectional tree whose edges are constraints-method runs"),
 }
 
 

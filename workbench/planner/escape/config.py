@@ -1,0 +1,47 @@
+"""Parameters of the ``escape`` method (beyond the paper), kept apart from ``PlannerParams`` (owned elsewhere).
+
+Each one can also be set through ``PlannerParams`` once a field named ``escape_<name>`` exists there
+(``from_planner_params`` reads it with a ``getattr`` default), so the GUI and ``--set`` can reach them later.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, fields
+
+
+@dataclass(frozen=True)
+class EscapeParams:
+    # Stage 1: one local run start -> goal (most of the paper's successes are fast)
+    direct_iterations: int = 150  # iteration budget of the first run
+    # Stage 2: bidirectional tree whose edges are constraints-method runs
+    extend_iterations: int = 20  # a run toward a sample: at most this many iterations
+    connect_iterations: int = 60  # a run from the other tree toward the new node
+    node_every: int = 5  # a run adds a tree node every this many iterations (and at its end)
+    stall_window: int = 8  # a run ends when, over this many iterations, ...
+    stall_progress_ratio: float = 0.25  # ... the distance to its target fell by less than ratio x window x step
+    deadlock_bias: float = 0.35  # probability of sampling around a remembered dead-lock (Barraquand-Latombe)
+    deadlock_radius_rad: float = 0.3  # first sampling radius around a dead-lock, rad per joint
+    deadlock_radius_growth: float = 1.5  # the radius grows by this factor each time that dead-lock is used
+    deadlock_merge_rad: float = 0.15  # a new dead-lock this close (max |dq|) to a remembered one is the same one
+    max_total_iterations: int = 200_000  # whole plan (the time budget usually ends it first)
+    # Stage 3: shortcut of the joined path (straight joint segments, checked densely)
+    shortcut_attempts: int = 60  # random shortcuts tried
+    shortcut_time_s: float = 0.05  # at most this much of the plan goes to shortcuts (and the budget's rest)
+    check_resolution_m: float = 0.01  # no robot point moves more than this between two checks of a segment
+    check_margin_m: float = 0.006  # a checked configuration needs this clearance (covers the motion between)
+    facet: bool = False  # use the paper's eq. 7-8 two-displacement step inside runs
+    seed: int = 1
+
+    def replace(self, **changes) -> "EscapeParams":
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def from_planner_params(cls, params, base: "EscapeParams | None" = None) -> "EscapeParams":
+        base = base or cls()
+        changes = {}
+        for f in fields(cls):
+            v = getattr(params, "escape_" + f.name, None)
+            if v is not None:
+                changes[f.name] = v
+        return dataclasses.replace(base, **changes) if changes else base

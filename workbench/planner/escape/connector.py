@@ -1,0 +1,146 @@
+"""The local connector: constraints-method runs (section 2.1 of the paper) from one configuration toward another.
+
+A run is the QP of eq. 3 toward the straight C-space line to its target (eq. 2, 6) under the velocity dampers of
+eq. 4-5, the joint-limit dampers and the velocity limits: the same parts as ``Stepper`` (``active_pairs``,
+``VelocityDamper``, ``JointLimitDamper``, ``solve_step``), without the snapshot and detector overhead, so that a
+tree can afford thousands of short runs. The damper lets a run slide along an obstacle instead of stopping at the
+first contact; a run ends when it reaches its target, when it stops progressing (a dead-lock), when its
+iteration budget is spent, or when a QP had to be relaxed (a relaxed step may violate a damper: never kept).
+
+With ``facet=True`` a run also applies the paper's two-displacement step (eq. 7-8) on the binding rows, as
+``full`` does.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from workbench.errors import NoSolutionFound
+from workbench.planner.constraints import stack
+from workbench.planner.damper import VelocityDamper, alpha
+from workbench.planner.limits import JointLimitDamper, step_bounds
+from workbench.planner.qp import solve_step
+from workbench.planner.task import goal_step
+from workbench.proximity import PairSet, active_pairs
+
+RUNNING, REACHED, STALLED, BUDGET, BLOCKED = "running", "reached", "stalled", "budget", "blocked"
+BINDING_TOL_M = 1e-5
+
+
+class Connector:
+    """Everything a run needs that does not change during a plan (one per problem and parameter set)."""
+
+    def __init__(self, world, q_start: np.ndarray, q_goal: np.ndarray, params, *, facet: bool = False,
+                 stall_window: int = 8, stall_progress_ratio: float = 0.25):
+        self.world = world
+        self.params = params
+        self.facet = facet
+        self.stall_window = int(stall_window)
+        self.stall_progress_ratio = float(stall_progress_ratio)
+        # The same per-pair security distance as Stepper: a pair already closer than d_s at the start or the
+        # goal gets half that clearance, so both ends are feasible (docs/planner.md). Computed once for the real
+        # start and goal, and used by every run of the plan.
+        n = world.n_pairs
+        tight = np.minimum(world.distances(q_start)[:n], world.distances(q_goal)[:n])
+        self.d_s_pair = np.minimum(params.d_s_m, np.maximum(0.5 * tight, 0.0))
+        self.limit_damper = JointLimitDamper(world.robot.q_lower, world.robot.q_upper, params.joint_xi_rad,
+                                             params.joint_d_i_rad, params.joint_d_s_rad)
+        self.lower, self.upper = world.robot.q_lower, world.robot.q_upper
+
+    def run(self, q_from: np.ndarray, q_to: np.ndarray, max_iterations: int) -> "Run":
+        return Run(self, np.array(q_from, float), np.array(q_to, float), int(max_iterations))
+
+
+@dataclass
+class Run:
+    connector: Connector
+    q: np.ndarray
+    target: np.ndarray
+    max_iterations: int
+    path: list = field(default_factory=list)  # configurations visited, the first one included
+    status: str = RUNNING
+    iterations: int = 0
+    relaxed: int = 0
+    min_distance_m: float = float("inf")
+    last_pairs: PairSet | None = None
+    last_dq: np.ndarray | None = None
+    timings_ms: dict = field(default_factory=lambda: {"proximity": 0.0, "facet": 0.0, "qp": 0.0})
+
+    def __post_init__(self):
+        self.path = [self.q.copy()]
+        self._dist = [float(np.linalg.norm(self.q - self.target))]
+        if np.max(np.abs(self.q - self.target)) < self.connector.params.goal_tolerance_rad:
+            self.status = REACHED
+
+    @property
+    def done(self) -> bool:
+        return self.status != RUNNING
+
+    def step(self) -> str:
+        """One iteration; returns the status afterwards."""
+        if self.done:
+            return self.status
+        c = self.connector
+        p = c.params
+        world = c.world
+        tp = time.perf_counter()
+        pairs = active_pairs(world, self.q, p.d_i_m, features=c.facet)
+        self.timings_ms["proximity"] += (time.perf_counter() - tp) * 1e3
+        self.last_pairs = pairs
+        if len(pairs):
+            self.min_distance_m = min(self.min_distance_m, pairs.min_distance)
+        d_s = c.d_s_pair[pairs.pair] if len(pairs) else np.zeros(0)
+        dq_goal = goal_step(self.q, self.target, p.step_rad)
+        tq = time.perf_counter()
+        damper = VelocityDamper(pairs, p.xi_m, p.d_i_m, d_s)
+        G, h, _ = stack([damper, c.limit_damper], self.q, world.model.nv)
+        lb, ub = step_bounds(self.q, c.lower, c.upper, p.step_rad)
+        try:
+            sol = solve_step(dq_goal, G, h, lb, ub, solver=p.qp_solver)
+            if c.facet and len(pairs) and not sol.relaxed:
+                sol = self._facet(sol, pairs, d_s, dq_goal, G, h, lb, ub)
+        except NoSolutionFound:
+            self.status = BLOCKED
+            return self.status
+        self.timings_ms["qp"] += (time.perf_counter() - tq) * 1e3
+        self.iterations += 1
+        if sol.relaxed or not np.all(np.isfinite(sol.dq)):
+            self.relaxed += int(sol.relaxed)
+            self.status = BLOCKED  # a relaxed step may break a damper: the run ends where it stood
+            return self.status
+        self.last_dq = sol.dq
+        self.q = self.q + sol.dq
+        if np.max(np.abs(self.q - self.target)) < p.goal_tolerance_rad:
+            self.q = self.target.copy()
+            self.path.append(self.q.copy())
+            self.status = REACHED
+            return self.status
+        self.path.append(self.q.copy())
+        self._dist.append(float(np.linalg.norm(self.q - self.target)))
+        w = c.stall_window
+        if len(self._dist) > w and self._dist[-1 - w] - self._dist[-1] < c.stall_progress_ratio * w * p.step_rad:
+            self.status = STALLED
+        elif self.iterations >= self.max_iterations:
+            self.status = BUDGET
+        return self.status
+
+    def _facet(self, sol, pairs, d_s, dq_goal, G, h, lb, ub):
+        from workbench.planner.facet_switch import blend, facet_switch_steps, facet_vectors
+
+        p = self.connector.params
+        tf = time.perf_counter()
+        slack = G[: len(pairs)] @ sol.dq - h[: len(pairs)]
+        rows = np.flatnonzero((pairs.obstacle >= 0) & (slack > -BINDING_TOL_M))
+        if not rows.size:
+            return sol
+        alphas = alpha(pairs.d[rows], d_s[rows], p.d_i_m)
+        vectors = facet_vectors(self.connector.world, pairs, rows)
+        switch = facet_switch_steps(vectors, pairs, rows, p.facet_step_m, p.jacobian_damping, step_rad=p.step_rad,
+                                    dq_goal=dq_goal, null_space_weight=p.facet_null_space_goal)
+        dq_des = blend(dq_goal, alphas, switch)
+        self.timings_ms["facet"] += (time.perf_counter() - tf) * 1e3
+        sol2 = solve_step(dq_des, G, h, lb, ub, solver=p.qp_solver)
+        return sol if sol2.relaxed else sol2
