@@ -22,7 +22,7 @@ def exported(tmp_path_factory):
 
 def test_export_is_a_self_contained_joint_trajectory(exported):
     doc = json.loads(exported.read_text())
-    assert doc["format"] == "planning-workbench/trajectory" and doc["version"] == 1
+    assert doc["format"] == "planning-workbench/trajectory" and doc["version"] == 2
     jt = doc["joint_trajectory"]
     assert jt["joint_names"] == doc["robot"]["joint_names"]
     pts = jt["points"]

@@ -1,7 +1,10 @@
 """Run a stepper to the end and package the result: statistics, trajectory document, verification.
 
 A plan counts as a success only when the stepper reached the goal *and* the independent dense verifier
-(``workbench.trajectory.verify``) accepts the time-parameterised trajectory.
+(``workbench.trajectory.verify``) accepts the time-parameterised trajectory: the motion a ROS
+joint_trajectory_controller executes from it (the quintic of each interval) and the straight segments.
+``finish`` is the single path from a reached stepper to a document; the benchmark's RRTConnect peer uses the
+same ``build_document`` + ``verify_document`` pair.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from workbench.errors import TrajectoryError
 from workbench.planner.params import PlannerParams
 from workbench.planner.snapshot import REACHED, Snapshot
 from workbench.planner.methods import make_stepper
@@ -52,6 +56,14 @@ def statistics(stepper: Stepper) -> dict[str, Any]:
     }
 
 
+def executed_motion_stats(verification: Verification) -> dict[str, Any]:
+    """The executed-motion figures the CLI prints and the benchmark summarises (m, rad)."""
+    return {"executed_clearance_m": verification.executed_clearance_m,
+            "executed_deviation_rad": verification.executed_deviation_rad,
+            "executed_deviation_m": verification.executed_deviation_m,
+            "executed_verified": verification.ok}
+
+
 def run_stepper(stepper: Stepper, *, callback: Callable[[Snapshot], None] | None = None) -> None:
     stepper.run(callback=callback)
 
@@ -74,9 +86,14 @@ def finish(problem: Problem, stepper: Stepper, *, method: str, verify: bool = Tr
     reason = snap.reason
     if reached:
         t0 = time.perf_counter()
-        document = build_document(world=problem.world, path=np.array(stepper.path), method=method,
-                                  params=stepper.params, source=problem.scene.source, q_start=problem.q_start,
-                                  q_goal=problem.q_goal, events=stepper.events, statistics=stats)
+        try:
+            document = build_document(world=problem.world, path=np.array(stepper.path), method=method,
+                                      params=stepper.params, source=problem.scene.source, q_start=problem.q_start,
+                                      q_goal=problem.q_goal, events=stepper.events, statistics=stats)
+        except TrajectoryError as exc:  # no timing whose executed motion follows the path: not a success
+            reason = f"reached, but no executable trajectory: {exc}"
+            stats.update(success=False, reason=reason)
+            return PlanResult(False, reason, stats, None, None, stepper)
         stats["time_parameterization_s"] = time.perf_counter() - t0
         traj_points = document["joint_trajectory"]["points"]
         last = traj_points[-1]["time_from_start"]
@@ -85,10 +102,8 @@ def finish(problem: Problem, stepper: Stepper, *, method: str, verify: bool = Tr
             t0 = time.perf_counter()
             verification = verify_document(document)
             stats["verify_time_s"] = time.perf_counter() - t0
-            document["verification"] = {"ok": verification.ok, "checks": verification.checks,
-                                        "resolution_m": verification.resolution_m,
-                                        "collisions": verification.collisions[:20],
-                                        "violations": verification.violations[:20]}
+            document["verification"] = verification.as_dict()
+            stats.update(executed_motion_stats(verification))
             if not verification.ok:
                 reason = "reached, but the dense verifier rejected the path: " + verification.summary()
     success = reached and (verification.ok if verification is not None else not verify)

@@ -70,3 +70,46 @@ def time_parameterize(path: np.ndarray, v_max: np.ndarray, a_max: np.ndarray, *,
     vel[0] = 0.0
     vel[-1] = 0.0
     return TimedPath(path, vel, acc, times)
+
+
+# The executed motion (the controller's quintic through each point's position, velocity and acceleration) must
+# stay this close to the straight segments the planner and the verifier check: joint-space distance, rad. About
+# 1 mm of robot-point motion for the Panda (the verifier measures the metre figure); goals in MotionBenchMaker
+# problems leave 3-5 mm of clearance.
+EXECUTED_DEVIATION_BOUND_RAD = 5e-4
+MAX_REFINEMENT_ROUNDS = 12
+
+
+def executable_timing(path: np.ndarray, v_max: np.ndarray, a_max: np.ndarray, *,
+                      bound_rad: float = EXECUTED_DEVIATION_BOUND_RAD,
+                      max_rounds: int = MAX_REFINEMENT_ROUNDS) -> tuple[TimedPath, np.ndarray]:
+    """Time ``path`` so that the executed quintic stays within ``bound_rad`` of the straight segments.
+
+    Each round times the path with TOP-RA, measures per interval the largest distance between the quintic and
+    its straight segment, and inserts the midpoint of every offending interval and of its two neighbours (a
+    point *on* the checked segment, so the checked path is unchanged; the spline through denser points bends
+    closer to it). Returns the timed path and its per-interval deviation (rad). Raises ``TrajectoryError``
+    if the bound is still exceeded after ``max_rounds`` rounds.
+    """
+    from workbench.trajectory.quintic import deviation_per_interval
+
+    path = dedupe(np.asarray(path, dtype=float))
+    for _ in range(max_rounds + 1):
+        timed = time_parameterize(path, v_max, a_max)
+        dev = deviation_per_interval(timed.positions, timed.velocities, timed.accelerations, timed.times)
+        bad = np.flatnonzero(dev > bound_rad)
+        if bad.size == 0:
+            return timed, dev
+        q = timed.positions
+        split = np.zeros(len(q) - 1, dtype=bool)
+        split[bad] = True
+        split[np.maximum(bad - 1, 0)] = True
+        split[np.minimum(bad + 1, len(split) - 1)] = True
+        rows = [q[0]]
+        for k in range(len(q) - 1):
+            if split[k]:
+                rows.append(0.5 * (q[k] + q[k + 1]))
+            rows.append(q[k + 1])
+        path = np.array(rows)
+    raise TrajectoryError(f"the executed motion stays {float(dev.max()) * 1e3:.2f} mrad from the checked path "
+                          f"after {max_rounds} refinements (bound {bound_rad * 1e3:.2f} mrad)")

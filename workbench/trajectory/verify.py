@@ -1,10 +1,18 @@
-"""Independent dense verification of a trajectory JSON.
+"""Independent dense verification of a trajectory JSON: the motion the file describes, as a robot executes it.
 
-Rebuilds robot, payload and obstacles from the file alone (the URDF it names, pinocchio and coal; none of the
-planner's world or proximity code), then checks every segment between consecutive points at a resolution such
-that no point of the robot or payload moves more than ``resolution_m`` between two checks, with coal's
-collision test (not the planner's distance queries). Also checks joint limits, time stamps and the velocity
-and acceleration limits.
+Rebuilds robot, payload and obstacles from the file alone (its embedded URDF text and collision geometry,
+pinocchio and coal; none of the planner's world or proximity code; a version-1 file without them falls back to
+the URDF path it names). Then checks two curves, each at a resolution such that no point of the robot or
+payload moves more than ``resolution_m`` between two checks, with coal's collision test:
+
+- ``executed``: what a ROS ``joint_trajectory_controller`` executes from points with positions, velocities
+  and accelerations, the quintic of each interval (``workbench.trajectory.quintic``), sampled in time; the
+  clearance kept along it (coal's signed distance) and its largest deviation from the straight segments are
+  measured;
+- ``straight``: the straight joint-space segments between consecutive points (what the planner checked).
+
+Also checks joint limits (at the points and along the executed curve), time stamps, and the velocity and
+acceleration limits (the executed curve's exact peak speed per interval too).
 """
 
 from __future__ import annotations
@@ -24,23 +32,56 @@ from workbench.errors import TrajectoryError
 DEFAULT_RESOLUTION_M = 0.01
 LIMIT_TOL_RAD = 1e-6
 VEL_TOL = 0.05  # segment-average speed may exceed v_max by 5 %: the spline and the straight chord differ slightly
+EXEC_VEL_TOL = 0.02  # the executed quintic's peak speed may exceed v_max by 2 % (points are timed at 98 %)
+REACH_MARGIN = 1.05  # reach bounds are taken at an interval's start configuration: 5 % for the change within it
+CURVES = ("executed", "straight")
+CURVE_TEXT = {"executed": "executed quintic (ROS joint_trajectory_controller: positions, velocities, accelerations)",
+              "straight": "straight segments between the points"}
 
 
 @dataclass
 class Verification:
     ok: bool
-    checks: int
-    segments: int
+    checks: int  # configurations checked, every curve
+    segments: int  # intervals between points
     collisions: list[str] = field(default_factory=list)
     violations: list[str] = field(default_factory=list)
     resolution_m: float = DEFAULT_RESOLUTION_M
+    curves: tuple[str, ...] = CURVES
+    checks_per_curve: dict[str, int] = field(default_factory=dict)
+    executed_clearance_m: float | None = None  # smallest signed distance along the executed curve
+    executed_clearance_pair: str = ""
+    executed_deviation_rad: float | None = None  # largest joint-space distance executed -> straight segment
+    executed_deviation_m: float | None = None  # upper bound of any robot point's displacement for that gap
+
+    def curves_text(self) -> str:
+        return " and ".join(f"{CURVE_TEXT[c]} ({self.checks_per_curve.get(c, 0)} configurations)"
+                            for c in self.curves)
+
+    def measures_text(self) -> str:
+        if self.executed_clearance_m is None:
+            return ""
+        return (f"executed clearance {self.executed_clearance_m * 1e3:.1f} mm ({self.executed_clearance_pair}), "
+                f"deviation from the straight segments {self.executed_deviation_rad * 1e3:.2f} mrad "
+                f"(<= {self.executed_deviation_m * 1e3:.2f} mm of robot-point motion)")
 
     def summary(self) -> str:
+        checked = f"checked {self.curves_text()} at {self.resolution_m * 100:g} cm"
         if self.ok:
-            return (f"OK: {self.segments} segments, {self.checks} configurations checked at {self.resolution_m * 100:g} cm,"
-                    " no collision, limits respected")
+            return (f"OK: {self.segments} intervals; {checked}; no collision, limits respected; "
+                    + self.measures_text())
         problems = self.collisions[:5] + self.violations[:5]
-        return f"FAILED: {len(self.collisions)} collisions, {len(self.violations)} violations; " + "; ".join(problems)
+        return (f"FAILED: {len(self.collisions)} collisions, {len(self.violations)} violations; "
+                + "; ".join(problems) + f" ({checked})")
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"ok": self.ok, "checks": self.checks, "checks_per_curve": dict(self.checks_per_curve),
+                "curves": {c: CURVE_TEXT[c] for c in self.curves}, "resolution_m": self.resolution_m,
+                "executed_clearance_m": self.executed_clearance_m,
+                "executed_clearance_pair": self.executed_clearance_pair,
+                "executed_deviation_rad": self.executed_deviation_rad,
+                "executed_deviation_m": self.executed_deviation_m,
+                "collisions": self.collisions[:20], "violations": self.violations[:20]}
 
 
 def _geometry(d: dict[str, Any]) -> coal.CollisionGeometry:
@@ -51,6 +92,8 @@ def _geometry(d: dict[str, Any]) -> coal.CollisionGeometry:
         return coal.Sphere(float(d["radius"]))
     if kind == "cylinder":
         return coal.Cylinder(float(d["radius"]), float(d["length"]))
+    if kind == "capsule":
+        return coal.Capsule(float(d["radius"]), float(d["length"]))
     if kind == "convex":
         pts = np.asarray(d["vertices"], dtype=float)
         bvh = coal.BVHModelOBBRSS()
@@ -67,31 +110,66 @@ def _se3(position, quat_xyzw) -> pin.SE3:
     return pin.SE3(pin.Quaternion(w, x, y, z).normalized().matrix(), np.asarray(position, dtype=float))
 
 
-def _build(doc: dict[str, Any]):
-    import re
-
-    r = doc["robot"]
-    text = Path(r["urdf"]).read_text(encoding="utf-8")
-    text = re.sub(r'<joint([^>]*)type="continuous"', r'<joint\1type="revolute"', text)  # same joint set as planned
-    model = pin.buildModelFromXML(text)
-    gm = pin.buildGeomFromUrdfString(model, text, pin.COLLISION, package_dirs=r["package_dirs"])
-    locked = r["locked_joints"]
+def _reduce(model: pin.Model, locked: dict[str, Any]) -> tuple[pin.Model, list[int], np.ndarray]:
     q_ref = pin.neutral(model)
     ids = []
     for name, value in locked.items():
+        if not model.existJointName(name):
+            raise TrajectoryError(f"robot.locked_joints: no joint {name!r} in the URDF")
         jid = model.getJointId(name)
         if model.joints[jid].nq == 1:
             q_ref[model.joints[jid].idx_q] = float(value)
         ids.append(jid)
+    return model, ids, q_ref
+
+
+def _robot_from_embedded(r: dict[str, Any]) -> tuple[pin.Model, pin.GeometryModel]:
+    """Kinematics from the embedded URDF text, collision geometry from the embedded hulls: no file needed."""
+    model, ids, q_ref = _reduce(pin.buildModelFromXML(r["urdf_text"]), r["locked_joints"])
+    if ids:
+        model = pin.buildReducedModel(model, ids, q_ref)
+    gm = pin.GeometryModel()
+    for g in r["collision"]:
+        if not model.existJointName(g["parent_joint"]):
+            raise TrajectoryError(f"robot.collision: {g['name']!r} hangs on joint {g['parent_joint']!r}, "
+                                  "which the URDF does not have")
+        placement = _se3(g["placement"]["position"], g["placement"]["quat_xyzw"])
+        gm.addGeometryObject(pin.GeometryObject(g["name"], int(model.getJointId(g["parent_joint"])), placement,
+                                                _geometry(g)))
+    return model, gm
+
+
+def _robot_from_urdf_path(r: dict[str, Any]) -> tuple[pin.Model, pin.GeometryModel]:
+    """Version-1 files: the URDF (and meshes) at the paths of the machine that wrote the file."""
+    import re
+
+    try:
+        text = Path(r["urdf"]).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise TrajectoryError(f"robot.urdf: cannot read {r['urdf']!r} ({exc.strerror}); the file embeds no "
+                              "robot (written before version 2)") from None
+    text = re.sub(r'<joint([^>]*)type="continuous"', r'<joint\1type="revolute"', text)  # same joint set as planned
+    model = pin.buildModelFromXML(text)
+    gm = pin.buildGeomFromUrdfString(model, text, pin.COLLISION, package_dirs=r["package_dirs"])
+    model, ids, q_ref = _reduce(model, r["locked_joints"])
     if ids:
         model, gm = pin.buildReducedModel(model, gm, ids, q_ref)
-    names = [model.names[i] for i in range(1, model.njoints)]
-    if names != r["joint_names"]:
-        raise TrajectoryError(f"joint names in the file {r['joint_names']} do not match the URDF {names}")
     for g in gm.geometryObjects:  # convex hulls, as the file declares
         if hasattr(g.geometry, "buildConvexRepresentation") and not type(g.geometry).__name__.startswith("Convex"):
             g.geometry.buildConvexHull(True, "Qt")
             g.geometry = g.geometry.convex
+    return model, gm
+
+
+def _build(doc: dict[str, Any]):
+    r = doc["robot"]
+    if r.get("urdf_text") and r.get("collision"):
+        model, gm = _robot_from_embedded(r)
+    else:
+        model, gm = _robot_from_urdf_path(r)
+    names = [model.names[i] for i in range(1, model.njoints)]
+    if names != r["joint_names"]:
+        raise TrajectoryError(f"joint names in the file {r['joint_names']} do not match the URDF {names}")
     n_robot = len(gm.geometryObjects)
     ee = model.frames[model.getFrameId(r["ee_frame"])]
     payload_id = None
@@ -113,6 +191,8 @@ def _build(doc: dict[str, Any]):
             if gm.geometryObjects[k].parentJoint != ee.parentJoint:
                 gm.addCollisionPair(pin.CollisionPair(payload_id, k))
     for a, b in r.get("self_collision_pairs", []):
+        if not (gm.existGeometryName(a) and gm.existGeometryName(b)):
+            raise TrajectoryError(f"robot.self_collision_pairs: no geometry {a!r} or {b!r} in the robot")
         gm.addCollisionPair(pin.CollisionPair(gm.getGeometryId(a), gm.getGeometryId(b)))
     return model, gm, movers, payload_id
 
@@ -137,43 +217,57 @@ def _reach_bounds(model, data, gm, gd, q) -> np.ndarray:
     return bounds
 
 
-def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLUTION_M) -> Verification:
+def _read_points(doc: dict[str, Any]):
     try:
-        traj = doc["joint_trajectory"]
-        points = traj["points"]
+        points = doc["joint_trajectory"]["points"]
         q = np.array([p["positions"] for p in points], dtype=float)
         v = np.array([p["velocities"] for p in points], dtype=float)
         a = np.array([p["accelerations"] for p in points], dtype=float)
         t = np.array([p["time_from_start"]["sec"] + 1e-9 * p["time_from_start"]["nanosec"] for p in points])
         r = doc["robot"]
-        lower, upper = np.array(r["position_lower_rad"]), np.array(r["position_upper_rad"])
-        vmax, amax = np.array(r["velocity_max_rad_s"]), np.array(r["acceleration_max_rad_s2"])
+        limits = tuple(np.array(r[k], dtype=float) for k in ("position_lower_rad", "position_upper_rad",
+                                                               "velocity_max_rad_s", "acceleration_max_rad_s2"))
     except (KeyError, TypeError, ValueError) as exc:
         raise TrajectoryError(f"malformed trajectory file: {exc!r}") from None
     if q.ndim != 2 or len(q) == 0 or not np.all(np.isfinite(q)):
         raise TrajectoryError("trajectory has no points or non-finite positions")
-    model, gm, movers, payload_id = _build(doc)
+    if v.shape != q.shape or a.shape != q.shape or t.shape != (len(q),) or not (
+            np.all(np.isfinite(v)) and np.all(np.isfinite(a)) and np.all(np.isfinite(t))):
+        raise TrajectoryError("joint_trajectory.points: every point needs finite positions, velocities, "
+                              "accelerations and time_from_start")
+    return q, v, a, t, limits
+
+
+def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLUTION_M,
+                    curves: tuple[str, ...] = CURVES) -> Verification:
+    """Check ``curves`` (both by default: the executed quintic and the straight segments) densely."""
+    from workbench.trajectory import quintic
+
+    if not (isinstance(resolution_m, (int, float)) and math.isfinite(resolution_m) and resolution_m > 0):
+        raise TrajectoryError(f"--resolution: must be a positive number of metres (got {resolution_m!r})")
+    unknown = [c for c in curves if c not in CURVES]
+    if unknown or not curves:
+        raise TrajectoryError(f"curves: expected some of {CURVES} (got {curves!r})")
+    q, v, a, t, (lower, upper, vmax, amax) = _read_points(doc)
+    model, gm, _movers, _payload_id = _build(doc)
     data, gd = model.createData(), pin.GeometryData(gm)
     violations: list[str] = []
     collisions: list[str] = []
-    names = r["joint_names"]
     for i in np.flatnonzero(np.any(q < lower - LIMIT_TOL_RAD, axis=1) | np.any(q > upper + LIMIT_TOL_RAD, axis=1)):
         violations.append(f"point {i}: outside joint limits")
-    if np.any(np.diff(t) <= 0):
+    dt = np.diff(t)
+    timed_ok = bool(np.all(dt > 0))
+    if not timed_ok:
         violations.append("time stamps are not strictly increasing")
     if np.any(np.abs(v) > vmax * (1 + 1e-6)):
         violations.append(f"velocity above the limit at {int(np.sum(np.any(np.abs(v) > vmax * (1 + 1e-6), axis=1)))} points")
     if np.any(np.abs(a) > amax * (1 + 1e-3)):
         violations.append(f"acceleration above the limit at {int(np.sum(np.any(np.abs(a) > amax * (1 + 1e-3), axis=1)))} points")
-    dt = np.diff(t)
-    if len(dt) and np.all(dt > 0):
+    if len(dt) and timed_ok:
         seg_v = np.abs(np.diff(q, axis=0)) / dt[:, None]
         bad = np.flatnonzero(np.any(seg_v > vmax * (1 + VEL_TOL), axis=1))
         if bad.size:
             violations.append(f"segment speed above the limit on {bad.size} segments (first {int(bad[0])})")
-    checks = 0
-    req = coal.CollisionRequest()
-    del req
 
     def collide(qc: np.ndarray) -> str | None:
         if pin.computeCollisions(model, data, gm, gd, qc, True):
@@ -184,26 +278,82 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
             return "unknown pair"
         return None
 
-    for i in range(len(q)):
-        if i == 0:
-            hit = collide(q[0])
-            checks += 1
-            if hit:
-                collisions.append(f"point 0: {hit}")
-            continue
-        bounds = _reach_bounds(model, data, gm, gd, q[i - 1])
-        dq = q[i] - q[i - 1]
-        travel = float(np.abs(dq) @ bounds) * 1.05 + 1e-12  # upper bound of any point's displacement, m
-        n = max(1, int(math.ceil(travel / resolution_m)))
-        for s in range(1, n + 1):
-            hit = collide(q[i - 1] + dq * (s / n))
-            checks += 1
-            if hit:
-                collisions.append(f"segment {i - 1}->{i} at {s}/{n}: {hit}")
-                break
-    del names
-    return Verification(not collisions and not violations, checks, max(len(q) - 1, 0), collisions, violations,
-                        resolution_m)
+    def clearance(qc: np.ndarray) -> tuple[float, int]:
+        k = int(pin.computeDistances(model, data, gm, gd, qc))
+        return float(gd.distanceResults[k].min_distance), k
+
+    checks = {c: 0 for c in curves}
+    hit = collide(q[0])
+    if hit:
+        collisions.append(f"point 0: {hit}")
+    bounds = [_reach_bounds(model, data, gm, gd, q[i]) for i in range(len(q) - 1)]
+
+    if "straight" in curves:
+        checks["straight"] += 1
+        for i in range(1, len(q)):
+            dq = q[i] - q[i - 1]
+            travel = float(np.abs(dq) @ bounds[i - 1]) * REACH_MARGIN + 1e-12  # bound of any point's motion, m
+            n = max(1, int(math.ceil(travel / resolution_m)))
+            for s in range(1, n + 1):
+                hit = collide(q[i - 1] + dq * (s / n))
+                checks["straight"] += 1
+                if hit:
+                    collisions.append(f"straight segment {i - 1}->{i} at {s}/{n}: {hit}")
+                    break
+
+    exec_clear, exec_pair, dev_rad, dev_m = math.inf, -1, 0.0, 0.0
+    if "executed" in curves and timed_ok:
+        checks["executed"] += 1
+        exec_clear, exec_pair = clearance(q[0])
+        peak_v = np.zeros(len(vmax))
+        for i in range(1, len(q)):
+            T = float(dt[i - 1])
+            c = quintic.coefficients(q[i - 1], v[i - 1], a[i - 1], q[i], v[i], a[i], T)
+            vpk = quintic.max_abs_velocity(c, T)  # rad/s, exact peak per joint on the interval
+            peak_v = np.maximum(peak_v, vpk / vmax)
+            # Any robot point moves at most sum_j bound_j * |dq_j/dt| m/s: samples dt_s apart are <= resolution.
+            travel = float(vpk @ bounds[i - 1]) * REACH_MARGIN * T + 1e-12
+            n = max(1, int(math.ceil(travel / resolution_m)))
+            taus = T * np.arange(1, n + 1) / n
+            qs = quintic.evaluate(c, taus)
+            qs[-1] = q[i]  # the quintic ends on the point exactly; no rounding drift
+            chord = q[i] - q[i - 1]
+            L2 = float(chord @ chord)
+            s_par = np.clip((qs - q[i - 1]) @ chord / L2, 0.0, 1.0) if L2 > 0 else np.zeros(len(qs))
+            gap = np.abs(qs - (q[i - 1] + s_par[:, None] * chord))  # (n, nq) rad, to the closest chord point
+            dev_rad = max(dev_rad, float(np.linalg.norm(gap, axis=1).max()))
+            dev_m = max(dev_m, float((gap @ bounds[i - 1]).max()) * REACH_MARGIN)
+            outside = np.flatnonzero(np.any(qs < lower - LIMIT_TOL_RAD, axis=1) | np.any(qs > upper + LIMIT_TOL_RAD,
+                                                                                          axis=1))
+            if outside.size:
+                violations.append(f"executed interval {i - 1}->{i}: outside joint limits at "
+                                  f"t = {t[i - 1] + taus[outside[0]]:.3f} s")
+            for s, qc in enumerate(qs):
+                checks["executed"] += 1
+                d, k = clearance(qc)
+                if d < exec_clear:
+                    exec_clear, exec_pair = d, k
+                if d <= 0.0 or collide(qc):
+                    hit = collide(qc) or _pair_name(gm, k)
+                    collisions.append(f"executed interval {i - 1}->{i} at t = {t[i - 1] + taus[s]:.3f} s: {hit}")
+                    break
+        if np.any(peak_v > 1 + EXEC_VEL_TOL):
+            j = int(np.argmax(peak_v))
+            violations.append(f"executed speed above the limit: {doc['robot']['joint_names'][j]} peaks at "
+                              f"{peak_v[j] * 100:.0f} % of its limit")
+    executed = "executed" in curves and timed_ok
+    return Verification(
+        not collisions and not violations, sum(checks.values()), max(len(q) - 1, 0), collisions, violations,
+        float(resolution_m), tuple(curves), checks,
+        executed_clearance_m=float(exec_clear) if executed and math.isfinite(exec_clear) else None,
+        executed_clearance_pair=_pair_name(gm, exec_pair) if executed and exec_pair >= 0 else "",
+        executed_deviation_rad=dev_rad if executed else None,
+        executed_deviation_m=dev_m if executed else None)
+
+
+def _pair_name(gm: pin.GeometryModel, k: int) -> str:
+    p = gm.collisionPairs[k]
+    return f"{gm.geometryObjects[p.first].name} / {gm.geometryObjects[p.second].name}"
 
 
 def verify_file(path: str | Path, *, resolution_m: float = DEFAULT_RESOLUTION_M) -> Verification:
@@ -215,5 +365,11 @@ def verify_file(path: str | Path, *, resolution_m: float = DEFAULT_RESOLUTION_M)
     except json.JSONDecodeError as exc:
         raise TrajectoryError(f"{path}: not JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
     if not isinstance(doc, dict) or doc.get("format") != "planning-workbench/trajectory":
-        raise TrajectoryError(f"{path}: format: not a planning-workbench trajectory")
-    return verify_document(doc, resolution_m=resolution_m)
+        raise TrajectoryError(f"{path}: format: not a planning-workbench trajectory (got {doc.get('format')!r})"
+                              if isinstance(doc, dict) else f"{path}: format: not a planning-workbench trajectory")
+    if doc.get("version") not in (1, 2):
+        raise TrajectoryError(f"{path}: version: expected 1 or 2 (got {doc.get('version')!r})")
+    try:
+        return verify_document(doc, resolution_m=resolution_m)
+    except TrajectoryError as exc:
+        raise TrajectoryError(f"{path}: {exc}") from None
