@@ -50,6 +50,7 @@ class CellView:
     chosen: bool
     level: int = 1  # the graph level that evaluated the cell
     min_distance_m: float = float("nan")
+    q: np.ndarray | None = None  # the cell's configuration (IK), rad; None when unreachable or tabu
 
 
 @dataclass(frozen=True)

@@ -86,7 +86,8 @@ def graph_view(result: GraphSearch, iteration: int) -> S.GraphView:
     index = {c.offset: i for i, c in enumerate(cells)}
     views = tuple(S.CellView(c.offset, S.frozen_array(c.position), c.status, c.k, c.g, c.h, c.F,
                              c.offset == chosen_offset and c.status != CENTRE, max(1, c.level),
-                             float(c.min_distance_m)) for c in cells)
+                             float(c.min_distance_m), None if c.q is None else S.frozen_array(c.q))
+                  for c in cells)
     path = (0,) + tuple(index[c.offset] for c in result.path) if result.path else ()
     extent = result.spacing_m * max((c.level for c in result.cells), default=1)
     return S.GraphView(result.level, result.spacing_m, S.frozen_array(result.centre.position), result.centre.F,
