@@ -17,6 +17,7 @@ import pinocchio as pin
 
 from workbench.errors import RobotError
 from workbench.scene.model import RobotSpec
+from workbench.self_collision import SelfCollisionModel, select_self_pairs
 
 # name -> (example-robot-data loader, default tool frame, default finger opening m, accel limits rad/s^2)
 KNOWN_ROBOTS: dict[str, tuple[str, str, float, tuple[float, ...] | None]] = {
@@ -30,6 +31,11 @@ HOME_POSTURES: dict[str, tuple[float, ...]] = {
     "panda": (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785),
     "ur5": (0.0, -1.57, 1.57, -1.57, -1.57, 0.0),
     "ur10": (0.0, -1.57, 1.57, -1.57, -1.57, 0.0),
+    # Upright, elbow bent, hand forward (joint 4 at zero: the xArm's own zero pose is a straight, vertical arm).
+    "xarm7": (0.0, -0.3, 0.0, 0.9, 0.0, 1.2, 0.0),
+    # A ready posture, hand 27 cm in front of the base (joints 2 and 3 have no zero inside their limits and their
+    # lower limits fold the arm onto itself: link 3 / link 6 are in collision there, meshes too).
+    "kinova": (-2.64, 2.9, 1.3, -2.07, 1.4, 0.0),
 }
 GRIPPER_PATTERN = re.compile(r"finger|gripper|knuckle|jaw", re.IGNORECASE)
 CONTINUOUS_LIMIT_RAD = math.pi  # a continuous joint becomes revolute within +-pi
@@ -54,6 +60,8 @@ class Robot:
     urdf_path: str
     package_dirs: tuple[str, ...]
     locked: dict[str, float]  # joint name -> value (m or rad) of every locked joint
+    home: np.ndarray | None = None  # rad, the default posture (see neutral())
+    self_collision: SelfCollisionModel | None = None  # every pair's decision and where the pairs came from
 
     @property
     def nq(self) -> int:
@@ -61,10 +69,9 @@ class Robot:
 
     def neutral(self) -> np.ndarray:
         """The robot's home posture (rad): a ready pose for known arms, else zeros clipped to the limits."""
-        home = HOME_POSTURES.get(self.name)
-        if home is not None and len(home) == self.nq:
-            return np.array(home, dtype=float)
-        return np.clip(np.zeros(self.nq), self.q_lower, self.q_upper)
+        if self.home is not None:
+            return np.array(self.home, dtype=float)
+        return _home_posture(self.name, self.nq, self.q_lower, self.q_upper)
 
     def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
         return bool(np.all(q >= self.q_lower - tol) and np.all(q <= self.q_upper + tol))
@@ -75,6 +82,14 @@ class Robot:
             if not (lo - tol <= v <= hi + tol):
                 out.append(f"{name}={v:.4f} outside [{lo:.4f}, {hi:.4f}]")
         return out
+
+
+def _home_posture(name: str, nq: int, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """A known arm's ready posture, else zeros clipped to the joint limits (rad)."""
+    home = HOME_POSTURES.get(name)
+    if home is not None and len(home) == nq:
+        return np.array(home, dtype=float)
+    return np.clip(np.zeros(nq), lower, upper)
 
 
 def _erd_paths(loader_name: str) -> tuple[str, str | None, str]:
@@ -110,13 +125,86 @@ def _ensure_limits(attrs: str) -> str:
     return f"<limit{attrs}/>"
 
 
-def _convexify(gmodel: pin.GeometryModel) -> None:
-    """Replace mesh geometry by its convex hull (signed distance, ~20x faster than BVH distance)."""
+# A long link whose mesh is far from convex (a tube between two offset joint housings: the UR arms, Kinova's
+# link 2) is hulled in slabs along its longest axis: one hull spans the whole elbow-to-elbow region and collides
+# with links that never touch the mesh (measured in docs/scene-format.md, "Robots"). Compact or convex links (every
+# Panda link, the xArm) keep one hull.
+SPLIT_MIN_LENGTH_M = 0.35  # only links longer than this along their main axis
+SPLIT_MIN_VOLUME_RATIO = 1.25  # ... whose single hull is this much larger than the mesh
+SPLIT_SLAB_M = 0.25  # slab length along the main axis: ceil(length / 0.25 m) pieces
+
+
+def _mesh_arrays(geom) -> tuple[np.ndarray, np.ndarray]:
+    verts = np.asarray(geom.vertices(), dtype=float)
+    tris = np.array([[t[0], t[1], t[2]] for t in (geom.tri_indices(i) for i in range(geom.num_tris))], dtype=int)
+    return verts, tris.reshape(-1, 3)
+
+
+def _hull(points: np.ndarray):
+    import coal
+
+    vec = coal.StdVec_Vec3s()
+    for p in points:
+        vec.append(np.asarray(p, dtype=float))
+    return coal.Convex.convexHull(vec, True, "Qt")
+
+
+def _slab_hulls(geom) -> list:
+    """Convex hulls of the mesh cut in slabs along its main axis (each hull covers its slab of the mesh), or []
+    when one hull fits well enough."""
+    verts, tris = _mesh_arrays(geom)
+    if len(verts) < 8 or len(tris) == 0:
+        return []
+    centred = verts - verts.mean(axis=0)
+    axis = np.linalg.eigh(centred.T @ centred)[1][:, -1]
+    s = centred @ axis
+    length = float(s.max() - s.min())
+    if length <= SPLIT_MIN_LENGTH_M:
+        return []
+    geom.buildConvexHull(True, "Qt")
+    try:
+        ratio = geom.convex.computeVolume() / geom.computeVolume()
+    except RuntimeError:  # an open mesh has no volume: keep one hull
+        return []
+    if not ratio > SPLIT_MIN_VOLUME_RATIO:
+        return []
+    n = int(math.ceil(length / SPLIT_SLAB_M))
+    cuts = np.linspace(s.min(), s.max(), n + 1)
+    edges = np.unique(np.sort(np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]), axis=1), axis=0)
+    sa, sb = s[edges[:, 0]], s[edges[:, 1]]
+    pieces = []
+    for k in range(n):
+        lo, hi = cuts[k], cuts[k + 1]
+        pts = [verts[(s >= lo) & (s <= hi)]]
+        for c in (lo, hi):  # where the mesh's edges cross the slab's faces
+            cross = (np.minimum(sa, sb) < c) & (np.maximum(sa, sb) > c)
+            t = (c - sa[cross]) / (sb[cross] - sa[cross])
+            pts.append(verts[edges[cross, 0]] + t[:, None] * (verts[edges[cross, 1]] - verts[edges[cross, 0]]))
+        points = np.concatenate(pts)
+        if len(points) >= 4:
+            pieces.append(_hull(points))
+    return pieces
+
+
+def _convexify(gmodel: pin.GeometryModel) -> pin.GeometryModel:
+    """Mesh geometry replaced by convex hulls (signed distance, ~20x faster than BVH distance); long non-convex
+    links by one hull per slab, named ``<geometry>.<k>``."""
+    out = pin.GeometryModel()
     for g in gmodel.geometryObjects:
         geom = g.geometry
         if hasattr(geom, "buildConvexRepresentation") and not type(geom).__name__.startswith("Convex"):
+            pieces = _slab_hulls(geom)
+            if pieces:
+                for k, piece in enumerate(pieces):
+                    part = g.copy()
+                    part.name = f"{g.name}.{k}"
+                    part.geometry = piece
+                    out.addGeometryObject(part)
+                continue
             geom.buildConvexHull(True, "Qt")  # a real hull: buildConvexRepresentation keeps the mesh as is
             g.geometry = geom.convex
+        out.addGeometryObject(g.copy())
+    return out
 
 
 def load_robot(spec: RobotSpec | str = "panda") -> Robot:
@@ -134,6 +222,7 @@ def _load_robot_cached(spec: RobotSpec) -> Robot:
                              "or give robot.urdf = PATH)")
         loader_name, default_ee, default_opening, accel = KNOWN_ROBOTS[spec.name]
         urdf_path, srdf_path, package_dir = _erd_paths(loader_name)
+        srdf_path = spec.srdf or (str(Path(srdf_path).resolve()) if srdf_path else None)  # the user's SRDF replaces the shipped one
         package_dirs = [package_dir, str(Path(package_dir).resolve().parent.parent)]
     else:
         urdf_path, srdf_path = spec.urdf, spec.srdf
@@ -175,29 +264,18 @@ def _load_robot_cached(spec: RobotSpec) -> Robot:
         locked_ids.append(jid)
         locked[name] = value
 
-    # Self-collision pairs: SRDF where there is one, else every non-adjacent pair not touching at q_ref.
-    cmodel.addAllCollisionPairs()
-    if srdf_path:
-        try:
-            pin.removeCollisionPairs(model, cmodel, srdf_path)
-        except (OSError, ValueError, RuntimeError) as exc:
-            raise RobotError(f"cannot read SRDF {srdf_path}: {exc}") from None
-    full_pairs = [(cmodel.geometryObjects[p.first].name, cmodel.geometryObjects[p.second].name)
-                  for p in cmodel.collisionPairs]
+    # Geometry name -> link name (the SRDF speaks of links), taken before the reduction merges bodies.
+    link_of_geom = {g.name: model.frames[g.parentFrame].name for g in cmodel.geometryObjects}
+    link_names = {f.name for f in model.frames if f.type == pin.FrameType.BODY}
 
     if locked_ids:
         rmodel, (rcmodel, rvmodel) = pin.buildReducedModel(model, [cmodel, vmodel], locked_ids, q_ref)
     else:
         rmodel, rcmodel, rvmodel = model, cmodel, vmodel
-    _convexify(rcmodel)
-
-    names = {g.name for g in rcmodel.geometryObjects}
-    pairs = [(a, b) for a, b in full_pairs if a in names and b in names]
-    if not srdf_path:
-        pairs = _default_self_pairs(rmodel, rcmodel, pairs)
-    # Drop pairs on the same joint (rigidly attached after reduction) and pairs touching at the reference.
-    parent = {g.name: g.parentJoint for g in rcmodel.geometryObjects}
-    pairs = [(a, b) for a, b in pairs if parent[a] != parent[b]]
+    rcmodel = _convexify(rcmodel)
+    for g in rcmodel.geometryObjects:  # slab pieces belong to their mesh's link
+        if g.name not in link_of_geom:
+            link_of_geom[g.name] = link_of_geom[g.name.rsplit(".", 1)[0]]
 
     nq = rmodel.nq
     lower = np.array(rmodel.lowerPositionLimit, dtype=float)
@@ -209,37 +287,19 @@ def _load_robot_cached(spec: RobotSpec) -> Robot:
     vmax = np.where((vmax > 0) & np.isfinite(vmax), vmax, 2.0)
     amax = np.array(accel, dtype=float) if accel is not None and len(accel) == nq else 3.0 * vmax
     joint_names = tuple(rmodel.names[i] for i in range(1, rmodel.njoints))
+    home = _home_posture(spec.name if spec.urdf is None else "", nq, lower, upper)
+    # Self-collision pairs: MoveIt setup assistant's rules on our hulls (cached), then the SRDF pair by pair.
+    srdf_label = "user SRDF" if spec.srdf is not None else "example-robot-data SRDF"
+    selfc = select_self_pairs(rmodel, rcmodel, robot_name=spec.name, urdf_text=xml, link_of_geom=link_of_geom,
+                              link_names=link_names, q_home=home, q_lower=lower, q_upper=upper,
+                              srdf_path=srdf_path, srdf_label=srdf_label)
+    pairs = selfc.pairs
     return Robot(
         name=spec.name, model=rmodel, collision_model=rcmodel, visual_model=rvmodel, ee_frame=ee_frame,
         ee_frame_id=int(rmodel.getFrameId(ee_frame)), joint_names=joint_names, q_lower=lower, q_upper=upper,
         v_max=vmax, a_max=amax, self_pairs=tuple(pairs), urdf_path=str(urdf_path),
-        package_dirs=tuple(package_dirs), locked=locked,
+        package_dirs=tuple(package_dirs), locked=locked, home=home, self_collision=selfc,
     )
-
-
-def _default_self_pairs(model: pin.Model, cmodel: pin.GeometryModel,
-                        pairs: list[tuple[str, str]]) -> list[tuple[str, str]]:
-    """Without an SRDF: skip adjacent links and pairs already in contact at the neutral configuration."""
-    parent = {g.name: g.parentJoint for g in cmodel.geometryObjects}
-    keep = []
-    data = model.createData()
-    q0 = np.clip(np.zeros(model.nq), model.lowerPositionLimit, model.upperPositionLimit)
-    gm = pin.GeometryModel()
-    for g in cmodel.geometryObjects:
-        gm.addGeometryObject(g.copy())
-    candidates = []
-    for a, b in pairs:
-        ja, jb = parent[a], parent[b]
-        if ja == jb or model.parents[ja] == jb or model.parents[jb] == ja:
-            continue
-        candidates.append((a, b))
-        gm.addCollisionPair(pin.CollisionPair(gm.getGeometryId(a), gm.getGeometryId(b)))
-    gd = pin.GeometryData(gm)
-    pin.computeDistances(model, data, gm, gd, q0)
-    for k, (a, b) in enumerate(candidates):
-        if gd.distanceResults[k].min_distance > 0.005:
-            keep.append((a, b))
-    return keep
 
 
 def ee_pose(robot: Robot, data: pin.Data, q: np.ndarray) -> pin.SE3:

@@ -88,6 +88,7 @@ def summarize(problem: Problem, spec: str) -> dict[str, Any]:
         "obstacles": [_obstacle_dict(o) for o in problem.scene.obstacles],
         "payload": None if payload is None else _obstacle_dict(payload),
         "pairs": pairs,
+        "self_pairs_source": robot.self_collision.source if robot.self_collision is not None else "",
         "start": _target_dict(problem.start),
         "goal": _target_dict(problem.goal),
     }
@@ -125,6 +126,7 @@ def format_summary(s: dict[str, Any]) -> str:
     lines.append("payload    none" if p is None else
                  f"payload    {p['name']}: {p['shape']} {_size_text(p)} at {_position_text(p)} from the ee frame")
     lines.append("pairs      " + ", ".join(f"{k} {v}" for k, v in s["pairs"].items()))
+    lines.append(f"self pairs {s['self_pairs_source']}")
     for label in ("start", "goal"):
         t = s[label]
         verdict = "valid" if t["valid"] else f"INVALID: {t['reason']}"
