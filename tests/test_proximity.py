@@ -158,3 +158,29 @@ def test_broad_phase_never_drops_a_pair(panda):
         expected = set(np.flatnonzero(full < 0.1))
         got = set(active_pairs(world, q, 0.1).pair.tolist())
         assert expected == got
+
+
+def test_witness_points_and_jacobians_match_the_per_pair_bindings(panda):
+    """The batched layer (p2 = p1 + d n, Jacobians from data.J) equals coal's witness points and pinocchio's
+    per-joint Jacobians (LOCAL_WORLD_ALIGNED, J_v - [p - o_j]x J_w) for every kind of pair."""
+    world = _world(panda)
+    rng = np.random.default_rng(11)
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    kinds = set()
+    for _ in range(60):
+        q = rng.uniform(panda.q_lower, panda.q_upper)
+        ps = active_pairs(world, q, 0.2)
+        for i in range(len(ps)):
+            res = world.geometry_data.distanceResults[int(ps.pair[i])]
+            assert np.allclose(ps.p1[i], res.getNearestPoint1(), atol=1e-12)
+            assert np.allclose(ps.p2[i], res.getNearestPoint2(), atol=1e-9)
+            for side, J, p in ((0, ps.J1[i], ps.p1[i]), (1, ps.J2[i], ps.p2[i])):
+                j = int(world.geom_parent[world.pair_geoms[int(ps.pair[i]), side]])
+                if j == 0:
+                    assert not J.any()
+                    continue
+                J6 = pin.getJointJacobian(world.model, world.data, j, lwa)
+                ref = J6[:3] - pin.skew(p - world.data.oMi[j].translation) @ J6[3:]
+                assert np.allclose(J, ref, atol=1e-12)
+            kinds.add(int(ps.kind[i]))
+    assert kinds == {ROBOT_OBSTACLE, PAYLOAD_OBSTACLE, PAYLOAD_ROBOT, SELF}

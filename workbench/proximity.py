@@ -45,46 +45,49 @@ class PairSet:
 def point_jacobians(world: World, joints: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Linear Jacobians (N, 3, nv) of world points fixed on the bodies of ``joints`` (after computeJointJacobians).
 
-    J_p = J_v - [p - o_j]x J_w, with J_v, J_w the joint's Jacobian in LOCAL_WORLD_ALIGNED; one binding call per
-    distinct joint, the rest in numpy. Rows of joint 0 (the world) are zero.
+    ``data.J`` (one binding read) holds every joint's motion subspace in the world frame; the linear velocity
+    of a world point p is v - p x w, so J_p = mask_j (J_v - [p]x J_w), mask_j the columns of the joints that
+    support joint j. All points in one matrix product. Rows of joint 0 (the world) are zero.
     """
-    model, data = world.model, world.data
-    n = len(joints)
-    out = np.zeros((n, 3, model.nv))
-    moving = np.flatnonzero(joints > 0)
-    if moving.size == 0:
-        return out
-    uniq, inverse = np.unique(joints[moving], return_inverse=True)
-    J6 = np.empty((len(uniq), 6, model.nv))
-    origin = np.empty((len(uniq), 3))
-    for u, j in enumerate(uniq):
-        J6[u] = pin.getJointJacobian(model, data, int(j), _LWA)
-        origin[u] = data.oMi[int(j)].translation
-    Jv, Jw = J6[inverse, :3], J6[inverse, 3:]
-    r = points[moving] - origin[inverse]  # (m, 3)
-    rx, ry, rz = r[:, 0, None], r[:, 1, None], r[:, 2, None]
-    out[moving, 0] = Jv[:, 0] - (ry * Jw[:, 2] - rz * Jw[:, 1])
-    out[moving, 1] = Jv[:, 1] - (rz * Jw[:, 0] - rx * Jw[:, 2])
-    out[moving, 2] = Jv[:, 2] - (rx * Jw[:, 1] - ry * Jw[:, 0])
+    J = world.data.J  # (6, nv), world frame
+    nv = J.shape[1]
+    n = len(points)
+    if n == 0:
+        return np.zeros((0, 3, nv))
+    # [e_k]x J_w for k = x, y, z side by side: (3, 3 nv); points @ it = [p]x J_w for every point.
+    cross = (_SKEW_BASIS @ J[3:]).reshape(3, 3, nv).reshape(3, 3 * nv)
+    out = J[:3][None, :, :] - (np.asarray(points, dtype=float) @ cross).reshape(n, 3, nv)
+    out *= world.support_mask[np.asarray(joints, dtype=int)][:, None, :]
     return out
 
 
+# _SKEW_BASIS @ w stacks [e_x]x w, [e_y]x w, [e_z]x w: rows (k, i) of [e_k]x.
+_SKEW_BASIS = np.array([[0, 0, 0], [0, 0, -1], [0, 1, 0],
+                        [0, 0, 1], [0, 0, 0], [-1, 0, 0],
+                        [0, -1, 0], [1, 0, 0], [0, 0, 0]], dtype=float)
+
+
 def broad_phase(world: World, d_i: float) -> np.ndarray:
-    """Indices of pairs whose bounding volumes are closer than d_i (after ``update_placements``)."""
+    """Indices of pairs whose bounding volumes are closer than d_i (after ``update_placements``).
+
+    A bounding sphere per moving geometry against each obstacle's oriented box, sphere against sphere for
+    robot/robot pairs; one SE3 read per joint carrying geometry, everything else in a few array operations.
+    """
     bp = world.broad
     oMi = world.data.oMi
-    centres = bp.centres  # static rows (the base) stay as written at build time
-    for j, rows, local in bp.groups:  # one SE3 read per joint, not per geometry
-        m = oMi[j]
-        centres[rows] = local @ m.rotation.T + m.translation
+    H = np.array([oMi[j].homogeneous for j in bp.joints.tolist()])  # (J, 4, 4)
+    c = np.einsum("gij,gj->gi", H[bp.moving_joint_slot, :3], bp.local_h)  # (Gm, 3) world sphere centres
     lower = np.empty(world.n_pairs)
-    c = centres[bp.obs_g1]
-    diff = c - bp.obs_t
-    local = np.einsum("nji,nj->ni", bp.obs_R, diff)  # R^T (c - t)
-    outside = np.maximum(np.abs(local) - bp.obs_half, 0.0)
-    lower[bp.obs_pairs] = np.sqrt(np.einsum("ni,ni->n", outside, outside)) - bp.obs_r
-    diff = centres[bp.rr_g1] - centres[bp.rr_g2]
-    lower[bp.rr_pairs] = np.sqrt(np.einsum("ni,ni->n", diff, diff)) - bp.rr_r
+    if len(bp.obs_pairs):
+        local = (c @ bp.R_side - bp.RTt).reshape(len(c), -1, 3)  # (Gm, O, 3): each centre in each box frame
+        outside = np.maximum(np.abs(local) - bp.half_all, 0.0)
+        d2 = np.einsum("goi,goi->go", outside, outside)
+        lower[bp.obs_pairs] = np.sqrt(d2[bp.obs_slot, bp.obs_o]) - bp.obs_r
+    if len(bp.rr_pairs):
+        centres = bp.centres  # static rows (the base) stay as written at build time
+        centres[bp.moving] = c
+        diff = centres[bp.rr_g1] - centres[bp.rr_g2]
+        lower[bp.rr_pairs] = np.sqrt(np.einsum("ni,ni->n", diff, diff)) - bp.rr_r
     return np.flatnonzero(lower < d_i)
 
 
@@ -94,37 +97,52 @@ def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = Tr
     gm, gd = world.geometry_model, world.geometry_data
     pin.computeJointJacobians(model, data, q)  # runs forward kinematics too
     pin.updateGeometryPlacements(model, data, gm, gd)
-    candidates = broad_phase(world, d_i)
-    d_list, p1_list, p2_list, n_list, keep = [], [], [], [], []
-    for k in candidates:
-        res = pin.computeDistance(gm, gd, int(k))
+    compute = pin.computeDistance
+    keep, d_list, p1_list, n_list = [], [], [], []
+    for k in broad_phase(world, d_i).tolist():
+        res = compute(gm, gd, k)
         d = res.min_distance
         if d < d_i:
             keep.append(k)
             d_list.append(d)
             p1_list.append(res.getNearestPoint1())
-            p2_list.append(res.getNearestPoint2())
             n_list.append(res.normal)
     nv = model.nv
     if not keep:
         e3 = np.zeros((0, 3))
         return PairSet(np.zeros(0, int), np.zeros(0, int), np.zeros(0, int), np.zeros(0), e3, e3, e3,
                        np.zeros((0, 3, nv)), np.zeros((0, 3, nv)), np.zeros((0, nv)), (), ())
-    idx = np.array(keep, dtype=int)
+    idx = np.array(keep)
     d = np.array(d_list)
-    p1, p2, n = np.array(p1_list), np.array(p2_list), np.array(n_list)
-    n = _safe_normals(n, p1, p2, d)
+    p1, n = np.array(p1_list), np.array(n_list)
+    norm = np.sqrt(np.einsum("ni,ni->n", n, n))
+    bad = np.flatnonzero(~(norm >= 0.5))  # rare: a zero or non-finite normal (coincident witness points)
+    if bad.size:
+        p2_bad = np.array([gd.distanceResults[keep[i]].getNearestPoint2() for i in bad.tolist()])
+        n[bad] = _safe_normals(n[bad], p1[bad], p2_bad, d[bad])
+        norm[bad] = 1.0
+    n = n / norm[:, None]
+    p2 = p1 + d[:, None] * n  # coal: p2 - p1 == d n, also in penetration (signed distance): one read less
+    if bad.size:
+        p2[bad] = p2_bad
     g1, g2 = world.pair_geoms[idx, 0], world.pair_geoms[idx, 1]
     J1 = point_jacobians(world, world.geom_parent[g1], p1)
-    J2 = point_jacobians(world, world.geom_parent[g2], p2)
-    grad = np.einsum("ni,niv->nv", n, J2 - J1)
-    kind = world.pair_kind[idx]
+    J2 = np.zeros_like(J1)
     obstacle = world.pair_obstacle[idx]
-    feats: list[Feature | None] = []
-    for i in range(len(idx)):
-        feats.append(obstacle_feature(world, int(obstacle[i]), p2[i]) if features and obstacle[i] >= 0 else None)
-    names = tuple((world.geom_names[a], world.geom_names[b]) for a, b in zip(g1, g2))
-    return PairSet(idx, kind, obstacle, d, p1, p2, n, J1, J2, grad, tuple(feats), names)
+    rr = np.flatnonzero(obstacle < 0)
+    if rr.size:
+        J2[rr] = point_jacobians(world, world.geom_parent[g2[rr]], p2[rr])
+        grad = np.einsum("ni,niv->nv", n, J2 - J1)
+    else:
+        grad = -np.einsum("ni,niv->nv", n, J1)
+    kind = world.pair_kind[idx]
+    if features:
+        feats = tuple(obstacle_feature(world, int(o), p2[i]) if o >= 0 else None
+                      for i, o in enumerate(obstacle.tolist()))
+    else:
+        feats = (None,) * len(keep)
+    names = tuple(world.pair_names[k] for k in keep)
+    return PairSet(idx, kind, obstacle, d, p1, p2, n, J1, J2, grad, feats, names)
 
 
 def obstacle_feature(world: World, obstacle: int, p_world: np.ndarray) -> Feature | None:

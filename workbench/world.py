@@ -119,6 +119,14 @@ class World:
         self.geom_centre_local = np.array(centres)
         self.geom_radius = np.array(radii)
         self._joint_ids = np.unique(self.geom_parent[self.geom_parent > 0])
+        self.pair_names = tuple((self.geom_names[a], self.geom_names[b]) for a, b in self.pair_geoms.tolist())
+        # Column mask of each joint's support (njoints, nv): the joints that move a point fixed on its body.
+        model = self.model
+        self.support_mask = np.zeros((model.njoints, model.nv))
+        for j in range(1, model.njoints):
+            for s in model.supports[j]:
+                if s > 0:
+                    self.support_mask[j, model.idx_vs[s]: model.idx_vs[s] + model.nvs[s]] = 1.0
         self._refresh_obstacle_arrays()
 
     def _refresh_obstacle_arrays(self) -> None:
@@ -138,10 +146,23 @@ class World:
             rows = np.flatnonzero(self.geom_parent == j)
             if j > 0:
                 groups.append((int(j), rows, self.geom_centre_local[rows]))
+        # The vectorised form: one placement read per joint carrying geometry, every moving sphere centre in
+        # one product, every (moving sphere, obstacle box) bound in one product with the obstacles' R side by side.
+        joints = np.array([j for j, _, _ in groups], dtype=int)
+        moving = np.flatnonzero(self.geom_parent > 0)
+        slot = np.full(len(self.geom_parent), -1)
+        slot[moving] = np.arange(len(moving))
+        joint_slot = {int(j): i for i, j in enumerate(joints)}
         self.broad = _BroadPhase(
             groups=groups, centres=centres, obs_pairs=obs_pairs, obs_g1=g1[obs_pairs], obs_R=obs_R[o], obs_t=obs_t[o],
             obs_half=obs_half[o], obs_r=self.geom_radius[g1[obs_pairs]], rr_pairs=rr_pairs, rr_g1=g1[rr_pairs],
-            rr_g2=g2[rr_pairs], rr_r=self.geom_radius[g1[rr_pairs]] + self.geom_radius[g2[rr_pairs]])
+            rr_g2=g2[rr_pairs], rr_r=self.geom_radius[g1[rr_pairs]] + self.geom_radius[g2[rr_pairs]],
+            joints=joints, moving=moving,
+            moving_joint_slot=np.array([joint_slot[int(self.geom_parent[g])] for g in moving], dtype=int),
+            local_h=np.hstack([self.geom_centre_local[moving], np.ones((len(moving), 1))]),
+            R_side=np.ascontiguousarray(obs_R.transpose(1, 0, 2).reshape(3, 3 * n)),
+            RTt=np.einsum("oji,oj->oi", obs_R, obs_t).reshape(3 * n), half_all=obs_half,
+            obs_slot=slot[g1[obs_pairs]], obs_o=o)
 
     def set_obstacle_pose(self, name: str, pose: Pose) -> None:
         """Move an obstacle in place (no structural change, the geometry data stays valid)."""
@@ -207,6 +228,15 @@ class _BroadPhase:
     rr_g1: np.ndarray
     rr_g2: np.ndarray
     rr_r: np.ndarray
+    joints: np.ndarray  # (J,) joints carrying moving geometry
+    moving: np.ndarray  # (Gm,) moving geometry ids
+    moving_joint_slot: np.ndarray  # (Gm,) row of each moving geometry's joint in ``joints``
+    local_h: np.ndarray  # (Gm, 4) homogeneous sphere centres in their joint frames
+    R_side: np.ndarray  # (3, 3 O): the obstacles' rotations side by side, c @ R_side = every R_o^T c
+    RTt: np.ndarray  # (3 O,): every R_o^T t_o
+    half_all: np.ndarray  # (O, 3) obstacle half extents
+    obs_slot: np.ndarray  # (P_obs,) row among the moving geometries of each obstacle pair's side 1
+    obs_o: np.ndarray  # (P_obs,) obstacle of each obstacle pair
 
 
 def _bounding_sphere(geom: coal.CollisionGeometry) -> tuple[np.ndarray, float]:
