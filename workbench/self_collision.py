@@ -263,25 +263,25 @@ def select_self_pairs(model: pin.Model, cmodel: pin.GeometryModel, *, robot_name
                 print(f"warning: cannot write the self-collision cache {path}: {exc}", file=sys.stderr)
                 path = None
 
-    n_srdf = 0
     if srdf_path:
         entries = read_srdf(srdf_path, link_names)
         merged = []
         for d in decisions:
             enabled = entries.get(frozenset((link_of_geom[d.a], link_of_geom[d.b])))
-            if enabled is None or link_of_geom[d.a] == link_of_geom[d.b]:
-                merged.append(d)
-                continue
-            n_srdf += 1
-            merged.append(PairDecision(d.a, d.b, "srdf-enabled" if enabled else "srdf-disabled",
-                                       d.collision_fraction, d.min_distance_m))
+            if enabled is None or enabled == d.checked:
+                merged.append(d)  # no entry, or the SRDF agrees with the rules: the rule's reason stays
+            else:
+                merged.append(PairDecision(d.a, d.b, "srdf-enabled" if enabled else "srdf-disabled",
+                                           d.collision_fraction, d.min_distance_m))
         decisions = merged
     model_ = SelfCollisionModel(tuple(decisions), "", None if path is None else str(path))
     counts = ", ".join(f"{r} {model_.count(r)}" for r in ("adjacent", "default", "always", "never"))
-    text = (f"{len(model_.pairs)} checked; {origin} from {samples} random samples on the convex hulls "
-            f"(off: {counts})")
+    text = f"{len(model_.pairs)} checked, {origin} from {samples} random samples on the convex hulls (off: {counts}"
     if srdf_path:
-        text += f"; {srdf_label} {srdf_path} decided {n_srdf} pairs"
+        text += (f"; {srdf_label} {srdf_path} turns {model_.count('srdf-disabled')} off and "
+                 f"{model_.count('srdf-enabled')} on)")
+    else:
+        text += "; no SRDF)"
     if path is not None:
-        text += f"; cache {path}"
+        text += f", cache {path}"
     return SelfCollisionModel(tuple(decisions), text, model_.cache_file)
