@@ -203,18 +203,31 @@ def run_task(task: Task) -> dict[str, Any]:
         row["wall_s"] = time.perf_counter() - t_wall
 
 
+def split_variant(method: str) -> tuple[str, list[str]]:
+    """``full[preset=paper;graph_max_level=3]`` -> ("full", ["preset=paper", "graph_max_level=3"]): a method
+    with its own parameter changes (on top of the problem's and ``--set``), for ablation tables."""
+    if "[" not in method:
+        return method, []
+    if not method.endswith("]"):
+        raise WorkbenchError(f"--methods: {method!r}: expected METHOD[NAME=VALUE;...]")
+    base, inner = method[:-1].split("[", 1)
+    return base, [a for a in inner.split(";") if a.strip()]
+
+
 def _run_method(task: Task, problem, row: dict[str, Any]) -> None:
-    params = problem.params.with_strings(list(task.assignments)) if task.assignments else problem.params
+    base, variant = split_variant(task.method)
+    assignments = list(task.assignments) + variant
+    params = problem.params.with_strings(assignments) if assignments else problem.params
     params = params.replace(time_budget_s=float(task.time_limit_s))
-    if task.method == "rrtconnect":
+    if base == "rrtconnect":
         from workbench.bench.rrtconnect import plan_rrtconnect
 
         res = plan_rrtconnect(problem, time_limit_s=task.time_limit_s, params=params, seed=task.seed)
         success, reason, stats = res.success, res.reason, res.stats
-    elif task.method in OUR_METHODS:
+    elif base in OUR_METHODS:
         from workbench.planner.run import plan
 
-        res = plan(problem, method=task.method, params=params)
+        res = plan(problem, method=base, params=params)
         success, reason, stats = res.success, res.reason, res.stats
     else:
         raise WorkbenchError(f"unknown method {task.method!r} (one of {', '.join(METHODS)})")

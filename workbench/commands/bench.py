@@ -86,13 +86,16 @@ def _source_state() -> dict[str, str | None]:
 
 def run(args: argparse.Namespace) -> int:
     from workbench.bench.report import write_report
-    from workbench.bench.runner import METHODS, Progress, describe, expand_problems, make_tasks, run_tasks
+    from workbench.bench.runner import (METHODS, Progress, describe, expand_problems, make_tasks, run_tasks,
+                                        split_variant)
     from workbench.planner.params import PlannerParams
 
     methods = _split(args.methods)
     if not methods:
         raise WorkbenchError("--methods: no method given")
-    unknown = [m for m in methods if m not in METHODS]
+    for m in methods:  # a variant's parameters must parse here, not fail in every task
+        PlannerParams().with_strings(split_variant(m)[1])
+    unknown = [m for m in methods if split_variant(m)[0] not in METHODS]
     if unknown:
         raise WorkbenchError(f"--methods: unknown method {', '.join(map(repr, unknown))} (one of {', '.join(METHODS)})")
     methods = list(dict.fromkeys(methods))

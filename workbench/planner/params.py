@@ -13,6 +13,8 @@ from workbench.planner.methods import method_names
 METHODS = method_names()  # the registry of workbench/planner/methods.py
 QP_SOLVERS = ("piqp", "daqp")
 FACET_READINGS = ("binding", "active")
+CHOICES = {"facet_reading": FACET_READINGS, "graph_collision_rule": ("pair", "global"),
+           "subgoal_path": ("cells", "last")}
 # Integer parameters for which 0 means "switched off".
 ZERO_IS_OFF = ("same_constraints_window", "progress_window", "graph_max_level", "subgoal_max_iterations",
                "max_deadlocks")
@@ -63,6 +65,8 @@ class PlannerParams:
     graph_max_level: int = 0  # cap on the graph's growth, level L spans +-L cells (0: grow until the time budget)
     graph_time_budget_s: float = 1.0  # per dead-lock, s (3.4: "when a given amount of time has passed out")
     graph_tabu_radius_m: float = 0.03  # addition: cells this close to an earlier dead-lock or sub-goal are skipped (0: off)
+    graph_collision_rule: str = "pair"  # a cell collides below the stepper's per-pair d_s ("pair") or d_s_m ("global")
+    subgoal_path: str = "cells"  # drive the A* path cell by cell ("cells") or straight to its last cell ("last")
     graph_goal_pull_rad: float = 0.25  # a cell's IK redundancy moves at most this far toward q_f (rad/joint)
     zeta_goal_boost: float = 0.0  # 3.3: zeta x (1 + boost (1 - h/zeta_goal_h)) when h < zeta_goal_h (0: off)
     zeta_goal_h: float = 0.3  # h (eq. 11) below which the robot counts as close to the goal
@@ -102,8 +106,9 @@ class PlannerParams:
         for name in ("xi_m", "step_rad", "graph_cell_m", "joint_xi_rad"):
             if getattr(self, name) <= 0:
                 raise ParameterError(f"parameter {name}: must be positive (got {getattr(self, name)!r})")
-        if self.facet_reading not in FACET_READINGS:
-            raise ParameterError(f"parameter facet_reading: {self.facet_reading!r} is not one of {FACET_READINGS}")
+        for name, allowed in CHOICES.items():
+            if getattr(self, name) not in allowed:
+                raise ParameterError(f"parameter {name}: {getattr(self, name)!r} is not one of {', '.join(allowed)}")
         if self.qp_solver not in QP_SOLVERS:
             raise ParameterError(f"parameter qp_solver: unknown solver {self.qp_solver!r} (one of {QP_SOLVERS})")
 

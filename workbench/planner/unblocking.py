@@ -56,14 +56,17 @@ class LocalGraphUnblocking:
         self.tabu: list[np.ndarray] = []  # end-effector positions of earlier dead-locks and sub-goals, m
 
     def unblock(self, stepper: "Stepper", verdict: str, deadline: float) -> Unblock:
-        self.graph.d_s_pair = stepper.d_s_pair  # parameters may have changed since the last search
+        # The stepper's own collision rule (per-pair d_s); "global" is the rule before issue 9, for the ablation.
+        p = stepper.params
+        self.graph.d_s_pair = stepper.d_s_pair if p.graph_collision_rule == "pair" else None
         result = self.graph.search(stepper.q, stepper.params, tabu=self.tabu, deadline=deadline)
         self.tabu.append(np.array(stepper.world.ee_pose(stepper.q).translation))
         view = graph_view(result, stepper.iteration)
         if result.chosen is None:
             return Unblock((), f"dead-lock not escaped: {result.reason}", view, result)
         self.tabu.append(np.array(result.chosen.position))
-        return Unblock(tuple(np.array(c.q) for c in result.path), "found", view, result)
+        path = result.path if p.subgoal_path == "cells" else result.path[-1:]
+        return Unblock(tuple(np.array(c.q) for c in path), "found", view, result)
 
 
 def _lookahead_ok(stepper: "Stepper", cell) -> bool:
