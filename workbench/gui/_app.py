@@ -18,21 +18,26 @@ import numpy as np
 import viser
 
 from workbench.errors import WorkbenchError
+from workbench.gui import _files
 from workbench.gui import _planner_thread as P
+from workbench.gui import _wiring as W
+from workbench.gui._inspector import inspector_html, legend_html
 from workbench.gui._overlays import OverlayToggles, Overlays
-from workbench.gui._panels import (PARAM_SPECS, SPEED_DEFAULT, Panels, build_joint_sliders, build_panels,
+from workbench.gui._panels import (NO_OBSTACLE, SPEED_DEFAULT, Panels, build_joint_sliders, build_panels,
                                    set_param_sliders)
+from workbench.gui._runs import RunRecord, runs_html
+from workbench.gui._scene_view import fit_camera
 from workbench.gui._scene_view import SceneView
 from workbench.planner.params import PlannerParams
 from workbench.planner.snapshot import Snapshot
-from workbench.planner.stepper import Stepper
 from workbench.problem import SCENES_DIR
 
 DEFAULT_SCENES = ("paper_insertion.toml", "u_trap.toml")
 
 
 def scene_files(scenes_dir: Path = SCENES_DIR) -> list[str]:
-    """Scene file names in ``scenes/`` (TOML and MoveIt YAML), sorted."""
+    """Scene file names in ``scenes/`` (TOML and MoveIt YAML), sorted. (The dropdown adds the shared MoveIt
+    problems of tests/data/mbm/moveit; the MotionBenchMaker picker lists the .json families.)"""
     if not scenes_dir.is_dir():
         return []
     return sorted(p.name for p in scenes_dir.iterdir()
@@ -77,16 +82,21 @@ class Workbench:
         self.render_count = 0
         self.messages: list[tuple[str, str]] = []  # (level, text), newest last
         self.downloads: list[tuple[str, int]] = []  # (filename, bytes) offered to a browser
+        self.runs: tuple[RunRecord, ...] = ()
+        self.scene_description = ""
+        self.camera_fits = 0  # camera moves to fit a scene or a "look at" target (read by tests)
+        self._mbm: dict[str, list[str]] = {}
 
     # -------------------------------------------------------------------------------------------- lifecycle
     def start(self, *, timeout: float = 120.0) -> "Workbench":
         spec = self.requested_scene or default_scene()
-        options = scene_files()
+        options = scene_files() + _files.moveit_files()
         self._scene_specs = {name: name for name in options}
         label = spec
         if spec not in self._scene_specs:
             self._scene_specs[spec] = spec
         self._current_label = label
+        self._mbm = _files.mbm_families((self.export_dir / "uploads",))
 
         with _quiet(not self.verbose):  # viser prints a banner before the page is usable; serve prints the URL
             server = viser.ViserServer(host=self.host, port=self.requested_port, label="Planning workbench",
@@ -98,11 +108,13 @@ class Workbench:
         server.initial_camera.look_at = (0.55, 0.05, 0.3)
         server.gui.configure_theme(control_width="large", show_share_button=False)
         self.view = SceneView(server)
-        self.overlays = Overlays(server)
+        self.overlays = Overlays(server, on_cell_click=lambda k: self.post(P.SelectCell(index=k)))
         self.panels = build_panels(server, scene_options=list(self._scene_specs), scene_value=label,
-                                   params=PlannerParams())
+                                   params=PlannerParams(), mbm_families=list(self._mbm), legend_html=legend_html())
         self.panels.speed.value = float(self.initial_speed)
-        self._wire(self.panels)
+        if self._mbm:
+            self.panels.problem.value = spec
+        W.wire_panels(self, self.panels)
         self.planner = P.PlannerThread(sink=self, spec=spec, export_dir=self.export_dir, label=label,
                                        max_render_hz=self.max_render_hz, speed=float(self.initial_speed))
 
@@ -178,6 +190,23 @@ class Workbench:
     def set_params(self, **changes: float) -> None:
         self.post(P.SetParams(changes=changes, posted_iteration=self.iteration))
 
+    def inspect(self, iteration: int) -> None:
+        """Show iteration ``iteration`` of the run (as the inspector's slider does)."""
+        self.post(P.Replay(index=int(iteration)))
+
+    def select_cell(self, index: int) -> None:
+        self.post(P.SelectCell(index=int(index)))
+
+    def compare_methods(self, *methods: str) -> None:
+        self.post(P.CompareMethods(methods=tuple(methods)))
+
+    def set_auto_pause(self, kind: str, enabled: bool) -> None:
+        assert self.panels is not None
+        self.panels.auto_pause[kind].value = bool(enabled)  # the checkbox callback posts the command
+
+    def look_at(self, target: str) -> None:
+        self.post(P.LookAt(target=target))
+
     def export(self) -> None:
         self.post(P.Export())
 
@@ -208,91 +237,31 @@ class Workbench:
         return self.planner.snapshot if self.planner is not None else None
 
     @property
-    def stepper(self) -> Stepper | None:
+    def stepper(self):  # -> a stepper of workbench.planner.methods.make_stepper, or None
         return self.planner.stepper if self.planner is not None else None
 
     @property
     def iteration(self) -> int:
         return self.planner.iteration if self.planner is not None else 0
 
-    # -------------------------------------------------------------------------------------------- callbacks
-    def _wire(self, p: Panels) -> None:
-        def user(fn: Callable[[Any], None]) -> Callable[[Any], None]:
-            """Only react to changes made in a browser (a server-side ``.value =`` also fires callbacks)."""
-            def cb(event: Any) -> None:
-                if event.client is not None:
-                    fn(event)
-            return cb
+    # -------------------------------------------------------------------------------------------- display
+    def scene_spec(self, label: str) -> str:
+        with self._lock:
+            return self._scene_specs.get(label, label)
 
-        p.plan.on_click(lambda e: self.post(P.Plan()))
-        p.pause.on_click(lambda e: self.post(P.Pause()))
-        p.step.on_click(lambda e: self.post(P.Step()))
-        p.reset.on_click(lambda e: self.post(P.Reset()))
-        p.export.on_click(lambda e: self.post(P.Export(client=e.client)))
-        p.save_scene.on_click(lambda e: self.post(P.SaveScene()))
-        p.speed.on_update(user(lambda e: self.post(P.SetSpeed(steps_per_s=float(p.speed.value)))))
-        p.method.on_update(user(lambda e: self.post(P.SetMethod(method=str(p.method.value)))))
-        p.replay.on_update(user(lambda e: self.post(P.Replay(index=int(p.replay.value)))))
+    def show_gizmos(self) -> None:
+        """Start/goal gizmos by their checkbox, one obstacle gizmo by the "move obstacle" choice. Display only."""
+        assert self.view is not None and self.panels is not None
+        for g in self.view.ghosts.values():
+            g.set_gizmo_visible(bool(self.panels.show_ghost_gizmos.value))
+        choice = W.obstacle_choice(self.panels)
+        for o in self.view.obstacles:
+            o.set_gizmo_visible(choice != NO_OBSTACLE and o.name == choice)
 
-        def on_scene(e: Any) -> None:
-            label = str(p.scene.value)
-            spec = self._scene_specs.get(label, label)
-            self.post(P.LoadScene(spec=spec))
-
-        p.scene.on_update(user(on_scene))
-
-        def on_upload(e: Any) -> None:
-            f = p.upload.value
-            self.post(P.Upload(name=str(f.name), content=bytes(f.content)))
-
-        p.upload.on_upload(on_upload)
-
-        for spec in PARAM_SPECS:
-            handle = p.params[spec.field]
-
-            def on_param(e: Any, field: str = spec.field, h: viser.GuiSliderHandle[float] = handle) -> None:
-                self.post(P.SetParams(changes={field: float(h.value)}, posted_iteration=self.iteration))
-
-            handle.on_update(user(on_param))
-
-        for box in (p.show_pairs, p.show_vectors, p.show_graph, p.show_trace):
-            box.on_update(lambda e: self.post(P.Refresh()))
-
-        def on_gizmos(e: Any) -> None:
-            assert self.view is not None
-            for o in self.view.obstacles:
-                o.set_gizmo_visible(bool(p.show_gizmos.value))
-
-        p.show_gizmos.on_update(on_gizmos)
-
-    def _wire_joint_sliders(self) -> None:
-        assert self.panels is not None
-        for which, handles in self.panels.joints.items():
-            for k, h in enumerate(handles):
-                def cb(e: Any, which: str = which, k: int = k, h: viser.GuiSliderHandle[float] = h) -> None:
-                    if e.client is not None:
-                        self.post(P.SetGhostJoint(which=which, index=k, value=float(h.value)))
-                h.on_update(cb)
-
-    def _wire_ghost_gizmos(self) -> None:
+    def visible_gizmos(self) -> list[str]:
         assert self.view is not None
-        for which, ghost in self.view.ghosts.items():
-            def on_ghost(e: Any, which: str = which, g: viser.TransformControlsHandle = ghost.gizmo) -> None:
-                if e.client is None:
-                    return
-                self.post(P.SetGhostPose(which=which, position=tuple(float(v) for v in g.position),
-                                         wxyz=tuple(float(v) for v in g.wxyz)))
-            ghost.gizmo.on_update(on_ghost)
-
-    def _wire_obstacle_gizmos(self) -> None:
-        assert self.view is not None
-        for i, obstacle in enumerate(self.view.obstacles):
-            def on_obstacle(e: Any, i: int = i, g: viser.TransformControlsHandle = obstacle.gizmo) -> None:
-                if e.client is None:
-                    return
-                self.post(P.SetObstaclePose(index=i, position=tuple(float(v) for v in g.position),
-                                            wxyz=tuple(float(v) for v in g.wxyz)))
-            obstacle.gizmo.on_update(on_obstacle)
+        out = [f"{w} gizmo" for w, g in self.view.ghosts.items() if g.gizmo.visible]
+        return out + [f"obstacle {o.name}" for o in self.view.obstacles if o.gizmo.visible]
 
     def _rescan_scenes(self) -> None:
         """New files in scenes/ show up in the dropdown (checked when a browser connects)."""
@@ -306,20 +275,35 @@ class Workbench:
             if changed:
                 self.panels.scene.options = tuple(self._scene_specs)
 
+    def _rescan_mbm(self) -> None:
+        assert self.panels is not None
+        mbm = _files.mbm_families((self.export_dir / "uploads",))
+        if list(mbm) != list(self._mbm) and mbm:
+            self._mbm = mbm
+            self.panels.mbm_family.options = tuple(mbm)
+
+    def _fit_camera(self, look_at, radius_m: float) -> None:
+        assert self.server is not None
+        for client in self.server.get_clients().values():
+            fit_camera(client.camera, look_at=np.asarray(look_at), radius_m=radius_m)
+        self.camera_fits += 1
+
     # -------------------------------------------------------------------------------------------- sink (planner thread)
     def scene_loaded(self, info: P.SceneInfo) -> None:
         assert self.server is not None and self.view is not None and self.panels is not None
         with self.server.atomic():
             if self.view.build_robot(geometries=info.geometries, key=info.geometry_key):
-                self._wire_ghost_gizmos()
+                W.wire_ghost_gizmos(self)
             self.view.build_obstacles(info.problem.world.obstacles)
-            for o in self.view.obstacles:
-                o.set_gizmo_visible(bool(self.panels.show_gizmos.value))
-            self._wire_obstacle_gizmos()
+            W.wire_obstacle_gizmos(self)
+            names = tuple(o.name for o in self.view.obstacles)
+            self.panels.obstacle_gizmo.options = (NO_OBSTACLE,) + names
+            self.panels.obstacle_gizmo.value = NO_OBSTACLE
+            self.show_gizmos()
             robot = info.problem.world.robot
             build_joint_sliders(self.server, self.panels, joint_names=robot.joint_names, lower=robot.q_lower,
                                 upper=robot.q_upper, q=dict(info.ghost_q))
-            self._wire_joint_sliders()
+            W.wire_joint_sliders(self, self.panels)
             assert self.overlays is not None
             self.overlays.clear()
             with self._lock:
@@ -332,10 +316,26 @@ class Workbench:
                     self.panels.scene.options = tuple(self._scene_specs)
                 self._current_label = label
                 self.panels.scene.value = label
+            self.panels.problem.value = info.spec
+            fragment = info.spec.partition("#")[2]
+            family = info.spec.rpartition("/")[0]
+            if fragment and family in self._mbm:
+                self.panels.mbm_family.value = family
+                self.panels.mbm_index.value = int(info.spec.rpartition("/")[2])
             desc = info.problem.scene.description.strip().replace("\n", " ")
             if len(desc) > 240:
                 desc = desc[:240].rsplit(" ", 1)[0] + " ..."
-            self.panels.message.content = f"Scene **{info.problem.scene.name}**" + (f": {desc}" if desc else "")
+            self.scene_description = f"Scene **{_md_escape(info.problem.scene.name)}**" + (
+                f": {_md_escape(desc)}" if desc else "")
+            self.panels.scene_status.content = self.scene_description
+            lo, hi = (np.asarray(b, dtype=float) for b in info.bounds)
+            centre, radius = 0.5 * (lo + hi), max(0.5 * float(np.linalg.norm(hi - lo)), 0.2)
+            self.server.initial_camera.look_at = tuple(centre)
+            self.server.initial_camera.position = tuple(centre + np.array([0.65, -1.1, 0.55]) /
+                                                        np.linalg.norm([0.65, -1.1, 0.55]) * 1.15 * radius /
+                                                        np.sin(np.deg2rad(25.0)))
+            self._fit_camera(centre, radius)
+            self._render_runs(())
 
     def render(self, frame: P.Frame) -> None:
         assert self.server is not None and self.view is not None and self.overlays is not None
@@ -344,6 +344,7 @@ class Workbench:
         with self.server.atomic():
             if frame.clear_plan:
                 self.overlays.clear()
+                p.inspector.content = inspector_html(None)
             if frame.robot is not None and self.view.robot is not None:
                 self.view.robot.set_placements(frame.robot)
             if frame.ghosts:
@@ -355,18 +356,81 @@ class Workbench:
                     for k, h in enumerate(p.joints.get(which, [])):
                         value = float(np.clip(round(float(g.q[k]), 4), h.min, h.max))
                         h.value = value
+            if frame.obstacles:
+                for i, position, wxyz in frame.obstacles:
+                    if 0 <= i < len(self.view.obstacles):
+                        self.view.obstacles[i].set_pose(position=position, wxyz=wxyz)
+            if frame.runs is not None:
+                self._render_runs(frame.runs)
             if frame.snapshot is not None:
-                toggles = OverlayToggles(pairs=bool(p.show_pairs.value), vectors=bool(p.show_vectors.value),
-                                         graph=bool(p.show_graph.value), trace=bool(p.show_trace.value))
+                toggles = self._toggles()
                 self.overlays.render(snapshot=frame.snapshot, trace=frame.trace, graph=frame.graph,
-                                     subgoal=frame.subgoal, toggles=toggles)
+                                     graph_note=frame.graph_note, selected_cell=frame.selected_cell,
+                                     subgoal=frame.subgoal, toggles=toggles, escape_subgoals=frame.escape_subgoals)
+                self.overlays.runs.set(self.runs, self._run_visibility(), toggles.runs)
+            if frame.inspector is not None:
+                p.inspector.content = inspector_html(frame.inspector)
             if frame.status is not None:
                 p.mode.content = _status_markdown(frame.status, frame.snapshot)
+                self._replay_slider(frame.status)
             if frame.plot is not None:
                 p.plot.data = frame.plot
             if frame.events is not None:
                 p.events.content = _events_markdown(frame.events)
+            if frame.camera is not None:
+                self._fit_camera(frame.camera.look_at, frame.camera.radius_m)
         self.render_count += 1
+
+    def _toggles(self) -> OverlayToggles:
+        p = self.panels
+        assert p is not None
+        return OverlayToggles(pairs=bool(p.show_pairs.value), vectors=bool(p.show_vectors.value),
+                              graph=bool(p.show_graph.value), trace=bool(p.show_trace.value),
+                              runs=bool(p.show_runs.value))
+
+    def _replay_slider(self, status: P.Status) -> None:
+        p = self.panels
+        assert p is not None
+        last = int(status.iteration)
+        if last >= 1:
+            if p.replay.max != last:
+                p.replay.max = last
+            value = last if status.replay_index is None else int(status.replay_index)
+            if p.replay.value != value:
+                p.replay.value = value
+            p.replay.disabled = False
+        else:
+            p.replay.disabled = True
+            p.replay.value = 0
+
+    def _run_visibility(self) -> dict[int, bool]:
+        assert self.panels is not None
+        return {n: bool(b.value) for n, b in self.panels.run_boxes.items()}
+
+    def _render_runs(self, runs: tuple[RunRecord, ...]) -> None:
+        """The runs table, one checkbox per run (its trace in the 3D view), the traces."""
+        assert self.server is not None and self.panels is not None and self.overlays is not None
+        p = self.panels
+        self.runs = tuple(runs)
+        numbers = [r.number for r in runs]
+        if numbers != list(p.run_boxes):
+            old = self._run_visibility()
+            if p.run_boxes_folder is not None:
+                p.run_boxes_folder.remove()
+                p.run_boxes_folder = None
+            p.run_boxes = {}
+            if runs:
+                with p.runs_folder:
+                    p.run_boxes_folder = self.server.gui.add_folder("Show runs")
+                    with p.run_boxes_folder:
+                        for r in runs:
+                            p.run_boxes[r.number] = self.server.gui.add_checkbox(
+                                f"{r.number} {r.method}", old.get(r.number, True),
+                                hint=f"show the trace of run {r.number} ({r.method}, {r.mode})")
+                W.wire_run_boxes(self, p.run_boxes)
+        visible = self._run_visibility()
+        p.runs_table.content = runs_html(self.runs, visible=visible)
+        self.overlays.runs.set(self.runs, visible, bool(p.show_runs.value))
 
     def message(self, text: str, *, level: str = "info") -> None:
         assert self.panels is not None
@@ -374,6 +438,11 @@ class Workbench:
         del self.messages[:-50]
         prefix = "**Error:** " if level == "error" else ""
         self.panels.message.content = prefix + _md_escape(text)
+
+    def clear_message(self) -> None:
+        """A new plan, a reset, a new scene or a changed start/goal: earlier outcomes and errors no longer hold."""
+        assert self.panels is not None
+        self.panels.message.content = ""
 
     def params_changed(self, params: PlannerParams, *, refused: str | None = None) -> None:
         assert self.panels is not None
@@ -392,15 +461,7 @@ class Workbench:
 
     def plan_state(self, *, can_export: bool, path_length: int) -> None:
         assert self.panels is not None
-        p = self.panels
-        p.export.disabled = not can_export
-        if path_length >= 2:
-            p.replay.max = path_length - 1
-            p.replay.value = path_length - 1
-            p.replay.disabled = False
-        else:
-            p.replay.disabled = True
-            p.replay.value = 0
+        self.panels.export.disabled = not can_export
 
     def download(self, client: Any, filename: str, content: bytes) -> None:
         self.downloads.append((filename, len(content)))
@@ -412,6 +473,7 @@ class Workbench:
             self._scene_specs[label] = spec
             self.panels.scene.options = tuple(self._scene_specs)
             self.panels.scene.value = label
+        self._rescan_mbm()
 
     def scene_selected(self, spec: str) -> None:
         assert self.panels is not None
@@ -419,10 +481,11 @@ class Workbench:
             labels = [k for k, v in self._scene_specs.items() if v == spec]
             if labels:
                 self.panels.scene.value = labels[0]
+        self.panels.problem.value = spec
 
     def ghost_status(self, text: str) -> None:
         assert self.panels is not None
-        self.panels.scene_status.content = text
+        self.panels.scene_status.content = (self.scene_description + "  \n" if self.scene_description else "") + text
 
 
 @contextlib.contextmanager
@@ -449,15 +512,21 @@ def _status_markdown(status: P.Status, snapshot: Snapshot | None) -> str:
     state = "running" if status.running else ("done" if status.mode in ("reached", "failed") else "paused")
     if status.mode == "idle":
         state = "idle"
-    lines = [f"**Mode:** {status.mode}", f"**Iteration:** {status.iteration} ({status.method}, {state})"]
+    mode = status.inspected_mode if status.replay_index is not None and status.inspected_mode else status.mode
+    lines = [f"**Mode:** {mode}", f"**Iteration:** {status.iteration} ({status.method}, {state})"]
+    if status.replay_index is not None:
+        lines.append(f"**Inspecting:** iteration {status.replay_index} of {status.iteration} (the run is "
+                     f"{status.mode}; Plan resumes it)")
     if snapshot is not None and snapshot.n_active:
         lines.append(f"**Active pairs:** {snapshot.n_active}, closest {snapshot.min_distance_m * 1000:.1f} mm")
+    if status.paused_by:
+        lines.append(f"**Auto-pause:** {_md_escape(status.paused_by)}")
+    if status.comparing:
+        lines.append(f"**{_md_escape(status.comparing)}**")
     if status.reason:
         lines.append(f"**Reason:** {_md_escape(status.reason)}")
     if status.params is not None:
         lines.append(f"**In use:** {_params_text(status.params)}")
-    if status.replay_index is not None:
-        lines.append(f"**Replay:** waypoint {status.replay_index} / {max(status.path_length - 1, 0)}")
     return "  \n".join(lines)
 
 

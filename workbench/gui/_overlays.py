@@ -1,6 +1,7 @@
-"""Live planner overlays: active pairs, facet-switch vectors V_i, the local graph, the sub-goal and the end-effector
-trace. Everything is drawn from an immutable ``Snapshot`` (plus the trace and last graph kept by the planner thread);
-nothing here touches pinocchio.
+"""Planner overlays: active pairs, facet-switch vectors V_i, the local graph in force, the sub-goal, the end-effector
+trace of the run in progress and of earlier runs, and what the escape method remembers. Everything is drawn from an
+immutable ``Snapshot`` of the inspected iteration (plus what the planner thread derived from the run); nothing here
+touches pinocchio. Colours come from ``_palette`` (the legend in the panel explains them).
 
 Line-segment nodes keep a fixed capacity (doubled when exceeded), unused segments collapse to a point, so a frame
 only changes array contents and the browser never sees points and colours of different lengths.
@@ -9,19 +10,17 @@ only changes array contents and the browser never sees points and colours of dif
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 import viser
 
-from workbench.planner.snapshot import GraphView, Snapshot
+from workbench.gui import _palette as C
+from workbench.gui._runs import RunRecord
+from workbench.planner.snapshot import EscapeView, GraphView, Snapshot
 
-RED = np.array([230, 40, 40], dtype=float)
-GREEN = np.array([40, 200, 70], dtype=float)
-VECTOR_RGB = (90, 170, 255)
-CHOSEN_RGB = (255, 0, 200)
-TRACE_RGB = (255, 140, 0)
-SUBGOAL_RGB = (255, 200, 0)
-N_PAIR_LABELS = 3
+N_LABELS = 3  # at most this many overlay labels in 3D at once (the inspector tables carry the numbers)
+LABEL_SEPARATION_M = 0.06  # a label whose anchor is closer than this to a placed one is dropped
 
 
 @dataclass(frozen=True)
@@ -30,26 +29,7 @@ class OverlayToggles:
     vectors: bool = True
     graph: bool = True
     trace: bool = True
-
-
-def alpha_rgb(alpha: np.ndarray) -> np.ndarray:
-    """Colour of a pair from its eq. 7 weight: red at d_s (alpha 0), green at d_i (alpha 1). (N, 3) uint8."""
-    a = np.clip(np.asarray(alpha, dtype=float), 0.0, 1.0)[:, None]
-    return np.asarray((1.0 - a) * RED + a * GREEN, dtype=np.uint8).reshape(-1, 3)
-
-
-def f_rgb(values: np.ndarray) -> np.ndarray:
-    """Cell colour from its F: green for the lowest F of the graph, yellow, red for the highest. (N, 3) uint8."""
-    v = np.asarray(values, dtype=float)
-    out = np.tile(np.array([120, 120, 120], dtype=float), (len(v), 1))
-    finite = np.isfinite(v)
-    if finite.any():
-        lo, hi = float(v[finite].min()), float(v[finite].max())
-        t = (v[finite] - lo) / (hi - lo) if hi > lo else np.zeros(int(finite.sum()))
-        t = t[:, None]
-        yellow = np.array([240, 220, 40], dtype=float)
-        out[finite] = np.where(t < 0.5, GREEN + (yellow - GREEN) * (2 * t), yellow + (RED - yellow) * (2 * t - 1))
-    return out.astype(np.uint8)
+    runs: bool = True
 
 
 def arrow_segments(origin: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -172,49 +152,172 @@ class _Trace:
         self.count = 0
 
 
-class Overlays:
-    """Handles of every overlay; ``render`` updates them from one snapshot."""
+
+
+def _rgb(a) -> tuple[int, int, int]:
+    return (int(a[0]), int(a[1]), int(a[2]))
+
+
+class _GraphView3D:
+    """The boxes of one graph: the paper's 26 first-level cells and the centre (and the chosen cell when a higher
+    level chose it), the A* path, a selection outline and one label. Boxes are clickable."""
+
+    def __init__(self, server: viser.ViserServer, *, on_click: Callable[[int], None] | None):
+        self.server = server
+        self.on_click = on_click
+        self.graph: GraphView | None = None
+        self.cells: dict[int, viser.BoxHandle] = {}  # index in graph.cells -> box
+        self.path = _Segments(server, "/overlays/graph_path", capacity=8, thickness=4.0, rgb=C.SUBGOAL)
+        self.selected: viser.BoxHandle = server.scene.add_box(
+            "/overlays/graph_selected", color=C.SELECTED, dimensions=(0.03,) * 3, wireframe=True, visible=False,
+            cast_shadow=False, receive_shadow=False)
+        self.visible = True
+
+    def clear(self) -> None:
+        for h in self.cells.values():
+            h.remove()
+        self.cells = {}
+        self.graph = None
+        self.path.hide()
+        self.selected.visible = False
+
+    def _click(self, k: int) -> Callable:
+        def cb(event) -> None:
+            if self.on_click is not None:
+                self.on_click(k)
+        return cb
+
+    def build(self, graph: GraphView) -> None:
+        self.clear()
+        self.graph = graph
+        cells = graph.cells
+        level1 = [k for k, c in enumerate(cells) if c.level == 1]
+        chosen = [k for k, c in enumerate(cells) if c.chosen]
+        shown = sorted(set(level1) | set(chosen)) if level1 else list(range(len(cells)))
+        F = np.array([c.F if c.status == "free" and not c.chosen else np.nan for c in cells], dtype=float)
+        colours = C.f_rgb(F[shown]) if shown else np.zeros((0, 3), np.uint8)
+        s = graph.spacing_m
+        for j, k in enumerate(shown):
+            c = cells[k]
+            kw = dict(position=np.asarray(c.position), cast_shadow=False, receive_shadow=False)
+            name = f"/overlays/graph/c{k}"
+            if c.chosen:
+                h = self.server.scene.add_box(name, color=C.SUBGOAL, dimensions=(0.5 * s,) * 3, opacity=0.9, **kw)
+            elif c.status == "free":
+                h = self.server.scene.add_box(name, color=_rgb(colours[j]), dimensions=(0.32 * s,) * 3,
+                                              opacity=0.75, **kw)
+            elif c.status == "centre":
+                h = self.server.scene.add_box(name, color=C.CENTRE, dimensions=(0.2 * s,) * 3, **kw)
+            else:
+                h = self.server.scene.add_box(name, color=C.STATUS_RGB.get(c.status, C.UNREACHABLE),
+                                              dimensions=(0.32 * s,) * 3, wireframe=True, **kw)
+            if self.on_click is not None:
+                h.on_click(self._click(k))
+            self.cells[k] = h
+        pts = [np.asarray(graph.centre)] + [np.asarray(cells[k].position) for k in graph.path if 0 <= k < len(cells)]
+        if len(pts) == 1 and chosen:
+            pts.append(np.asarray(cells[chosen[0]].position))
+        if len(pts) >= 2:
+            self.path.set(np.stack([pts[:-1], pts[1:]], axis=1))
+        self.visible = True
+
+    def select(self, k: int | None) -> None:
+        g = self.graph
+        if g is None or k is None or not 0 <= k < len(g.cells):
+            self.selected.visible = False
+            return
+        self.selected.position = np.asarray(g.cells[k].position)
+        self.selected.dimensions = (0.6 * g.spacing_m,) * 3
+        self.selected.visible = self.visible
+
+    def set_visible(self, visible: bool) -> None:
+        if visible == self.visible:
+            return
+        self.visible = visible
+        for h in self.cells.values():
+            h.visible = visible
+        self.path.handle.visible = visible and self.path.count > 0
+        if not visible:
+            self.selected.visible = False
+
+
+class RunTraces:
+    """One polyline per kept run, in the run's colour; each can be hidden (the Runs panel's checkboxes)."""
 
     def __init__(self, server: viser.ViserServer):
         self.server = server
+        self.traces: dict[int, _Segments] = {}
+
+    def set(self, runs: tuple[RunRecord, ...], visible: dict[int, bool], show: bool) -> None:
+        numbers = {r.number for r in runs}
+        for n in [n for n in self.traces if n not in numbers]:
+            self.traces.pop(n).handle.remove()
+        for r in runs:
+            seg = self.traces.get(r.number)
+            if seg is None:
+                if len(r.trace) < 2:
+                    continue
+                seg = _Segments(self.server, f"/overlays/runs/r{r.number}", capacity=max(len(r.trace) - 1, 1),
+                                thickness=3.0, rgb=r.rgb)
+                seg.set(np.stack([r.trace[:-1], r.trace[1:]], axis=1))
+                self.traces[r.number] = seg
+            seg.handle.visible = show and visible.get(r.number, True) and seg.count > 0
+
+    def visible_numbers(self) -> list[int]:
+        return [n for n, s in self.traces.items() if s.handle.visible]
+
+
+class Overlays:
+    """Handles of every overlay; ``render`` draws one inspected iteration."""
+
+    def __init__(self, server: viser.ViserServer, *, on_cell_click: Callable[[int], None] | None = None):
+        self.server = server
         self.pairs = _Segments(server, "/overlays/pairs", capacity=32, thickness=4.0)
-        self.pair_labels: list[viser.LabelHandle] = [
-            server.scene.add_label(f"/overlays/pair_label_{k}", "", font_screen_scale=0.75, visible=False)
-            for k in range(N_PAIR_LABELS)]
-        self.vectors = _Segments(server, "/overlays/vectors", capacity=48, thickness=2.0, rgb=VECTOR_RGB)
-        self.vectors_chosen = _Segments(server, "/overlays/vectors_chosen", capacity=24, thickness=5.0,
-                                        rgb=CHOSEN_RGB)
-        self.trace = _Trace(server, "/overlays/trace", thickness=2.5, rgb=TRACE_RGB)
+        self.pairs_binding = _Segments(server, "/overlays/pairs_binding", capacity=16, thickness=8.0)
+        self.vectors = _Segments(server, "/overlays/vectors", capacity=48, thickness=3.0, rgb=C.VECTOR)
+        self.vectors_chosen = _Segments(server, "/overlays/vectors_chosen", capacity=24, thickness=6.0,
+                                        rgb=C.VECTOR_CHOSEN)
+        self.trace = _Trace(server, "/overlays/trace", thickness=3.0, rgb=C.TRACE_LIVE)
+        self.runs = RunTraces(server)
+        self.graph = _GraphView3D(server, on_click=on_cell_click)
         self.subgoal: viser.IcosphereHandle = server.scene.add_icosphere(
-            "/overlays/subgoal", radius=0.018, color=SUBGOAL_RGB, visible=False, cast_shadow=False,
+            "/overlays/subgoal", radius=0.014, color=C.SUBGOAL, visible=False, cast_shadow=False,
             receive_shadow=False)
-        self.subgoal_label: viser.LabelHandle = server.scene.add_label(
-            "/overlays/subgoal/label", "sub-goal", position=(0.0, 0.0, 0.03), font_screen_scale=0.8, visible=False)
-        self.graph_cells: list[viser.BoxHandle] = []
-        self.graph_labels: list[viser.LabelHandle] = []
-        self._graph: GraphView | None = None
-        self._graph_visible = True
+        self.escape_tree = _Segments(server, "/overlays/escape_tree", capacity=64, thickness=2.0, rgb=C.ESCAPE_TREE)
+        self.escape_marks = _Segments(server, "/overlays/escape_marks", capacity=24, thickness=3.0,
+                                      rgb=C.DEADLOCK_MARK)
+        self.labels: list[viser.LabelHandle] = [
+            server.scene.add_label(f"/overlays/label_{k}", "", font_screen_scale=0.9, visible=False)
+            for k in range(N_LABELS)]
         self.renders = 0
+
+    @property
+    def graph_cells(self) -> dict[int, viser.BoxHandle]:
+        return self.graph.cells
+
+    def visible_labels(self) -> list[tuple[str, np.ndarray]]:
+        return [(h.text, np.asarray(h.position)) for h in self.labels if h.visible]
 
     # -------------------------------------------------------------------------------------------- pieces
     def _render_pairs(self, snap: Snapshot, show: bool) -> None:
         n = snap.n_active
         if not show or n == 0:
             self.pairs.hide()
-            for h in self.pair_labels:
-                h.visible = False
+            self.pairs_binding.hide()
             return
         segs = np.stack([snap.pair_p1, snap.pair_p2], axis=1)
-        self.pairs.set(segs, alpha_rgb(snap.pair_alpha))
-        order = np.argsort(snap.pair_d)
-        for k, h in enumerate(self.pair_labels):
-            if k < n:
-                i = int(order[k])
-                h.text = f"{snap.pair_d[i] * 1000:.1f} mm"
-                h.position = 0.5 * (snap.pair_p1[i] + snap.pair_p2[i])
-                h.visible = True
-            else:
-                h.visible = False
+        colours = C.alpha_rgb(snap.pair_alpha)
+        binding = np.zeros(n, bool)
+        if len(snap.pair_binding) == n:
+            binding = np.asarray(snap.pair_binding, bool)
+        if (~binding).any():
+            self.pairs.set(segs[~binding], colours[~binding])
+        else:
+            self.pairs.hide()
+        if binding.any():
+            self.pairs_binding.set(segs[binding], colours[binding])
+        else:
+            self.pairs_binding.hide()
 
     def _render_vectors(self, snap: Snapshot, show: bool) -> None:
         m = len(snap.vec_pair)
@@ -233,101 +336,91 @@ class Overlays:
         else:
             self.vectors_chosen.hide()
 
-    def _clear_graph(self) -> None:
-        for h in self.graph_cells:
-            h.remove()
-        for h in self.graph_labels:
-            h.remove()
-        self.graph_cells = []
-        self.graph_labels = []
-        self._graph = None
-
-    def _render_graph(self, graph: GraphView | None, show: bool) -> None:
-        if graph is None:
-            if self._graph is not None:
-                self._clear_graph()
+    def _render_escape(self, escape: EscapeView | None, subgoal_points: np.ndarray | None) -> None:
+        if escape is None:
+            self.escape_tree.hide()
+            self.escape_marks.hide()
             return
-        if graph is not self._graph:
-            self._clear_graph()
-            self._graph = graph
-            cells = graph.cells
-            F = np.array([c.F if c.status == "free" else np.nan for c in cells], dtype=float)
-            colours = f_rgb(F)
-            size = 0.45 * graph.spacing_m
-            labelled = self._labelled_cells(graph)
-            for k, c in enumerate(cells):
-                name = f"/overlays/graph/c{k}"
-                if c.chosen:
-                    h = self.server.scene.add_box(name, color=SUBGOAL_RGB, dimensions=(size * 1.25,) * 3, opacity=0.85,
-                                                  position=c.position, cast_shadow=False, receive_shadow=False)
-                elif c.status == "collision":
-                    h = self.server.scene.add_box(name, color=(200, 20, 20), dimensions=(size,) * 3, wireframe=True,
-                                                  position=c.position, cast_shadow=False, receive_shadow=False)
-                elif c.status == "free":
-                    h = self.server.scene.add_box(name, color=tuple(int(x) for x in colours[k]),
-                                                  dimensions=(size,) * 3, opacity=0.45, position=c.position,
-                                                  cast_shadow=False, receive_shadow=False)
-                elif c.status == "centre":
-                    h = self.server.scene.add_box(name, color=(255, 255, 255), dimensions=(size * 0.5,) * 3,
-                                                  opacity=0.6, position=c.position, cast_shadow=False,
-                                                  receive_shadow=False)
-                else:  # unreachable (IK failed) or tabu
-                    rgb = (90, 90, 90) if c.status == "unreachable" else (150, 60, 200)
-                    h = self.server.scene.add_box(name, color=rgb, dimensions=(size,) * 3, wireframe=True,
-                                                  position=c.position, cast_shadow=False, receive_shadow=False)
-                self.graph_cells.append(h)
-                if k in labelled:
-                    text = f"{c.F:.2f} ({c.g:.2f}, {c.h:.2f})"
-                    if c.chosen:
-                        text = "* " + text
-                    self.graph_labels.append(self.server.scene.add_label(
-                        f"/overlays/graph/l{k}", text, position=np.asarray(c.position) + np.array([0, 0, size]),
-                        font_screen_scale=0.6 if not c.chosen else 0.8))
-            self._graph_visible = True
-        if show != self._graph_visible:
-            for h in self.graph_cells:
-                h.visible = show
-            for h in self.graph_labels:
-                h.visible = show
-            self._graph_visible = show
+        nodes = np.asarray(escape.nodes, dtype=float).reshape(-1, 3)
+        edges = np.asarray(escape.edges, dtype=int).reshape(-1, 2)
+        ok = (edges >= 0).all(axis=1) & (edges < len(nodes)).all(axis=1) if len(edges) else np.zeros(0, bool)
+        if ok.any():
+            self.escape_tree.set(np.stack([nodes[edges[ok, 0]], nodes[edges[ok, 1]]], axis=1))
+        else:
+            self.escape_tree.hide()
+        marks = [np.asarray(p, dtype=float) for p in escape.deadlocks]
+        if subgoal_points is not None:
+            marks += [np.asarray(p, dtype=float) for p in subgoal_points]
+        if marks:
+            d = 0.012
+            segs = [seg for p in marks for seg in ((p - (d, 0, 0), p + (d, 0, 0)), (p - (0, d, 0), p + (0, d, 0)),
+                                                   (p - (0, 0, d), p + (0, 0, d)))]
+            self.escape_marks.set(np.asarray(segs))
+        else:
+            self.escape_marks.hide()
 
-    @staticmethod
-    def _labelled_cells(graph: GraphView, limit: int = 8) -> set[int]:
-        """The chosen cell and the ``limit`` lowest-F free cells (27 labels in a 12 cm cube are unreadable)."""
-        free = [k for k, c in enumerate(graph.cells) if c.status == "free" and np.isfinite(c.F)]
-        chosen = {k for k, c in enumerate(graph.cells) if c.chosen}
-        if len(free) > limit:
-            free = sorted(free, key=lambda k: graph.cells[k].F)[:limit]
-        return set(free) | chosen
+    def _render_labels(self, wanted: list[tuple[str, np.ndarray]]) -> None:
+        placed: list[tuple[str, np.ndarray]] = []
+        for text, pos in wanted:
+            if len(placed) >= N_LABELS:
+                break
+            if all(np.linalg.norm(pos - p) >= LABEL_SEPARATION_M for _, p in placed):
+                placed.append((text, pos))
+        for k, h in enumerate(self.labels):
+            if k < len(placed):
+                h.text = placed[k][0]
+                h.position = placed[k][1]
+                h.visible = True
+            else:
+                h.visible = False
 
     # -------------------------------------------------------------------------------------------- frame
     def render(self, *, snapshot: Snapshot | None, trace: np.ndarray | None, graph: GraphView | None,
-               subgoal: np.ndarray | None, toggles: OverlayToggles) -> None:
+               graph_note: str = "", selected_cell: int | None = None, subgoal: np.ndarray | None,
+               toggles: OverlayToggles, escape_subgoals: np.ndarray | None = None) -> None:
         if snapshot is None:
             self.clear()
             return
         self._render_pairs(snapshot, toggles.pairs)
         self._render_vectors(snapshot, toggles.vectors)
-        self._render_graph(graph, toggles.graph)
+        if graph is None:
+            if self.graph.graph is not None:
+                self.graph.clear()
+        elif graph is not self.graph.graph:
+            self.graph.build(graph)
+        self.graph.set_visible(toggles.graph)
+        self.graph.select(selected_cell)
         if trace is not None:
             self.trace.set(trace)
         self.trace.set_visible(toggles.trace)
+        self._render_escape(snapshot.escape, escape_subgoals)
         if subgoal is not None:
             self.subgoal.position = subgoal
             self.subgoal.visible = True
-            self.subgoal_label.visible = True
         else:
             self.subgoal.visible = False
-            self.subgoal_label.visible = False
+        wanted: list[tuple[str, np.ndarray]] = []
+        if graph is not None and toggles.graph:
+            chosen = [c for c in graph.cells if c.chosen]
+            anchor = np.asarray(chosen[0].position if chosen else graph.centre) + np.array([0, 0, graph.spacing_m])
+            wanted.append((f"sub-goal, {graph_note}" if chosen else f"no cell chosen, {graph_note}", anchor))
+        elif subgoal is not None:
+            wanted.append(("sub-goal", np.asarray(subgoal) + np.array([0, 0, 0.03])))
+        if toggles.pairs and snapshot.n_active:
+            i = int(np.argmin(snapshot.pair_d))
+            wanted.append((f"closest {snapshot.pair_d[i] * 1000:.1f} mm",
+                           0.5 * (np.asarray(snapshot.pair_p1[i]) + np.asarray(snapshot.pair_p2[i]))))
+        self._render_labels(wanted)
         self.renders += 1
 
     def clear(self) -> None:
         self.pairs.hide()
-        for h in self.pair_labels:
-            h.visible = False
+        self.pairs_binding.hide()
         self.vectors.hide()
         self.vectors_chosen.hide()
         self.trace.clear()
         self.subgoal.visible = False
-        self.subgoal_label.visible = False
-        self._clear_graph()
+        self.graph.clear()
+        self.escape_tree.hide()
+        self.escape_marks.hide()
+        self._render_labels([])

@@ -1,9 +1,10 @@
-"""The planner thread: the only owner of the World, the Stepper and every pinocchio call of the GUI.
+"""The planner thread: the only owner of the World, the steppers and every pinocchio call of the GUI.
 
-GUI callbacks (viser's threads) post small immutable commands to ``PlannerThread.post``; the thread drains the
-queue between two ticks, runs one ``Stepper.step`` per tick (``speed`` ticks per second), and hands immutable
-``Frame`` objects to a ``Sink`` (the app), which pushes them to viser. Drags are coalesced: of several queued
-poses of one gizmo only the newest is solved.
+GUI callbacks (viser's threads) post small immutable commands (``_commands``) to ``PlannerThread.post``; the thread
+drains the queue between two ticks, runs one ``step`` per tick (``speed`` ticks per second), keeps every snapshot of
+the run (``_history``) so any iteration can be inspected, and hands immutable ``Frame`` objects (``_frames``) to a
+``Sink`` (the app), which pushes them to viser. Drags are coalesced: of several queued poses of one gizmo only the
+newest is solved. "Compare methods" runs on this thread too, a slice of steps between two command drains.
 """
 
 from __future__ import annotations
@@ -11,238 +12,47 @@ from __future__ import annotations
 import logging
 import math
 import queue
-import re
 import threading
 import time
 import traceback
 from collections import deque
-from dataclasses import dataclass, field, replace
-from datetime import datetime
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping, Protocol, Sequence
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
 from workbench.errors import ParameterError, WorkbenchError
-from workbench.gui._scene_view import (Placements, VisualGeometry, VisualPlacements, payload_visual, robot_visuals,
-                                      wxyz_from_se3)
+from workbench.gui import _files
+from workbench.gui._commands import (Call, ClearRuns, Command, CompareMethods, Export, LoadScene, LookAt, Pause,
+                                     Plan, Refresh, Replay, Reset, SaveScene, SelectCell, SetAutoPause,
+                                     SetGhostJoint, SetGhostPose, SetMethod, SetObstaclePose, SetParams, SetSpeed,
+                                     Step, Upload, coalesce)
+from workbench.gui._files import MAX_UPLOAD_BYTES, sanitize_filename
+from workbench.gui._frames import CameraGoal, Frame, GhostFrame, SceneInfo, Sink, Status
+from workbench.gui._history import RunHistory
+from workbench.gui._inspector import InspectorView
+from workbench.gui._runs import MAX_RUNS, CompareJob, RunRecord, summarise
+from workbench.gui._scene_view import VisualPlacements, payload_visual, robot_visuals, wxyz_from_se3
 from workbench.ik import solve_ik
+from workbench.planner.methods import make_stepper
 from workbench.planner.params import METHODS, PlannerParams
 from workbench.planner.snapshot import REACHED, Event, GraphView, Snapshot
-from workbench.planner.stepper import Stepper
-from workbench.problem import Problem, TargetCheck, load_problem
-from workbench.scene.model import Pose, Target
+from workbench.problem import Problem, load_problem
+from workbench.scene.model import Pose
 
 log = logging.getLogger("workbench.gui")
 
 GUI_TIME_BUDGET_S = 3600.0  # the wall clock includes pauses and the speed throttle: rely on the iteration budget
-MAX_UPLOAD_BYTES = 5 * 1024 * 1024
 EVENT_LOG_LENGTH = 15
 GHOSTS = ("start", "goal")
+AUTO_PAUSE = {"deadlock": "dead-lock", "graph": "graph search", "subgoal_reached": "sub-goal reached"}
+SUMMARY_PARAMS = ("xi_m", "d_i_m", "d_s_m", "zeta", "step_rad", "graph_cell_m")
 
-
-# ---------------------------------------------------------------------------------------------- commands
-@dataclass(frozen=True, kw_only=True)
-class LoadScene:
-    spec: str
-
-
-@dataclass(frozen=True, kw_only=True)
-class SetGhostPose:
-    which: str
-    position: tuple[float, float, float]
-    wxyz: tuple[float, float, float, float]
-
-
-@dataclass(frozen=True, kw_only=True)
-class SetGhostJoint:
-    which: str
-    index: int
-    value: float
-
-
-@dataclass(frozen=True, kw_only=True)
-class SetObstaclePose:
-    index: int
-    position: tuple[float, float, float]
-    wxyz: tuple[float, float, float, float]
-
-
-@dataclass(frozen=True, kw_only=True)
-class Plan:
-    pass
-
-
-@dataclass(frozen=True, kw_only=True)
-class Pause:
-    pass
-
-
-@dataclass(frozen=True, kw_only=True)
-class Step:
-    pass
-
-
-@dataclass(frozen=True, kw_only=True)
-class Reset:
-    pass
-
-
-@dataclass(frozen=True, kw_only=True)
-class SetSpeed:
-    steps_per_s: float
-
-
-@dataclass(frozen=True, kw_only=True)
-class SetMethod:
-    method: str
-
-
-@dataclass(frozen=True, kw_only=True)
-class SetParams:
-    changes: Mapping[str, float]
-    posted_iteration: int = -1  # stepper iteration when the GUI posted it (for the latency figure)
-
-
-@dataclass(frozen=True, kw_only=True)
-class Replay:
-    index: int
-
-
-@dataclass(frozen=True, kw_only=True)
-class Export:
-    client: Any = None  # viser ClientHandle to offer the download to (None: only write the file)
-
-
-@dataclass(frozen=True, kw_only=True)
-class SaveScene:
-    pass
-
-
-@dataclass(frozen=True, kw_only=True)
-class Upload:
-    name: str
-    content: bytes
-
-
-@dataclass(frozen=True, kw_only=True)
-class Refresh:
-    """Re-publish the current state (overlay toggles changed, a client connected)."""
-
-
-@dataclass(frozen=True, kw_only=True)
-class Call:
-    """Run ``fn()`` on the planner thread (tests and examples)."""
-    fn: Callable[[], Any]
-    done: threading.Event = field(default_factory=threading.Event)
-
-
-Command = (LoadScene | SetGhostPose | SetGhostJoint | SetObstaclePose | Plan | Pause | Step | Reset | SetSpeed
-           | SetMethod | SetParams | Replay | Export | SaveScene | Upload | Refresh | Call)
-
-
-def _coalesce_key(cmd: Command) -> tuple | None:
-    if isinstance(cmd, SetGhostPose):
-        return ("ghost", cmd.which)
-    if isinstance(cmd, SetGhostJoint):
-        return ("joint", cmd.which, cmd.index)
-    if isinstance(cmd, SetObstaclePose):
-        return ("obstacle", cmd.index)
-    if isinstance(cmd, Replay):
-        return ("replay",)
-    if isinstance(cmd, SetSpeed):
-        return ("speed",)
-    if isinstance(cmd, Refresh):
-        return ("refresh",)
-    return None
-
-
-def coalesce(cmds: Sequence[Command]) -> list[Command]:
-    """Drop a coalescable command when a newer one with the same key follows it."""
-    last: dict[tuple, int] = {}
-    for i, c in enumerate(cmds):
-        k = _coalesce_key(c)
-        if k is not None:
-            last[k] = i
-    return [c for i, c in enumerate(cmds) if (k := _coalesce_key(c)) is None or last[k] == i]
-
-
-# ---------------------------------------------------------------------------------------------- frames
-@dataclass(frozen=True)
-class GhostFrame:
-    placements: Placements
-    q: np.ndarray
-    valid: bool
-    message: str
-    ee_position: np.ndarray
-    ee_wxyz: np.ndarray
-    move_gizmo: bool  # the gizmo follows (joint slider, scene load); not while the user drags it
-
-
-@dataclass(frozen=True)
-class Status:
-    mode: str  # a Snapshot mode, or "idle"
-    iteration: int
-    running: bool
-    method: str
-    speed: float
-    path_length: int
-    replay_index: int | None = None
-    reason: str = ""
-    params: PlannerParams | None = None  # what the stepper uses now
-
-
-@dataclass(frozen=True)
-class Frame:
-    """What changed; ``None`` fields are left as they are. ``clear_plan`` wipes the overlays first."""
-
-    robot: Placements | None = None
-    ghosts: Mapping[str, GhostFrame] | None = None
-    snapshot: Snapshot | None = None
-    trace: np.ndarray | None = None
-    graph: GraphView | None = None
-    subgoal: np.ndarray | None = None
-    status: Status | None = None
-    plot: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-    events: tuple[Event, ...] | None = None
-    clear_plan: bool = False
-
-
-@dataclass(frozen=True)
-class SceneInfo:
-    """Sent once per loaded scene: what the view has to (re)build."""
-
-    spec: str
-    label: str
-    problem: Problem
-    geometries: tuple[VisualGeometry, ...]
-    geometry_key: tuple
-    params: PlannerParams
-    ghost_q: Mapping[str, np.ndarray]
-
-
-class Sink(Protocol):
-    """What the planner thread calls (on its own thread); implemented by the app."""
-
-    def scene_loaded(self, info: SceneInfo) -> None: ...
-
-    def render(self, frame: Frame) -> None: ...
-
-    def message(self, text: str, *, level: str = "info") -> None: ...
-
-    def params_changed(self, params: PlannerParams, *, refused: str | None = None) -> None: ...
-
-    def plan_state(self, *, can_export: bool, path_length: int) -> None: ...
-
-    def download(self, client: Any, filename: str, content: bytes) -> None: ...
-
-    def scene_option_added(self, label: str, spec: str) -> None: ...
-
-    def ghost_status(self, text: str) -> None: ...
-
-    def scene_selected(self, spec: str) -> None: ...
-
-    def params_applied(self, params: PlannerParams, *, posted_iteration: int, applied_iteration: int) -> None: ...
+__all__ = ["PlannerThread", "Frame", "GhostFrame", "SceneInfo", "Sink", "Status", "CameraGoal", "sanitize_filename",
+           "MAX_UPLOAD_BYTES", "Command", "Call", "ClearRuns", "CompareMethods", "Export", "LoadScene", "LookAt",
+           "Pause", "Plan", "Refresh", "Replay", "Reset", "SaveScene", "SelectCell", "SetAutoPause", "SetGhostJoint",
+           "SetGhostPose", "SetMethod", "SetObstaclePose", "SetParams", "SetSpeed", "Step", "Upload", "coalesce"]
 
 
 @dataclass
@@ -252,24 +62,16 @@ class Ghost:
     message: str = ""
 
 
-def sanitize_filename(name: str, *, suffix: str = ".toml", max_length: int = 80) -> str:
-    """A safe file name from an uploaded one: no directories, only ``[A-Za-z0-9._-]``, the given suffix."""
-    base = Path(str(name).replace("\\", "/")).name
-    stem = base[: -len(suffix)] if base.lower().endswith(suffix) else base
-    stem = re.sub(r"[^A-Za-z0-9._-]+", "_", stem).strip("._-")[: max_length - len(suffix)]
-    if not stem:
-        stem = "upload"
-    return stem + suffix
-
-
-def _stem(spec: str) -> str:
-    path, _, fragment = spec.partition("#")
-    stem = Path(path).stem + (("-" + fragment) if fragment else "")
-    return re.sub(r"[^A-Za-z0-9._-]+", "_", stem).strip("._-") or "scene"
+def _bounds(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    if not len(pts):
+        return np.zeros(3), np.ones(3)
+    return pts.min(axis=0), pts.max(axis=0)
 
 
 class PlannerThread:
-    """Consumes commands, owns the problem and the stepper, publishes frames to the sink."""
+    """Consumes commands, owns the problem and the steppers, publishes frames to the sink."""
 
     def __init__(self, *, sink: Sink, spec: str, export_dir: Path, label: str | None = None,
                  max_render_hz: float = 30.0, plot_hz: float = 4.0, speed: float = 40.0):
@@ -289,15 +91,22 @@ class PlannerThread:
         self.spec = spec
         self.problem: Problem | None = None
         self.params: PlannerParams | None = None
+        self.scene_params: PlannerParams | None = None  # the scene's own (what "parameters changed" compares to)
         self.ghosts: dict[str, Ghost] = {}
-        self.stepper: Stepper | None = None
+        self.stepper: Any = None  # made by workbench.planner.methods.make_stepper
         self.running = False
-        self.snapshot: Snapshot | None = None
-        self.last_graph: GraphView | None = None
-        self.history: list[tuple[int, float, int]] = []
-        self.trace: list[np.ndarray] = []
+        self.run = RunHistory()
         self.event_log: deque[Event] = deque(maxlen=EVENT_LOG_LENGTH)
-        self.replay_index: int | None = None
+        self.inspect: int | None = None  # the inspected iteration; None: follow the newest
+        self.selected_cell: int | None = None
+        self.auto_pause = {kind: False for kind in AUTO_PAUSE}
+        self.paused_by = ""
+        self.runs: list[RunRecord] = []
+        self._run_number = 0
+        self._run_recorded = False
+        self.compare: CompareJob | None = None
+        self._compare_total = 0
+        self.bounds: tuple[np.ndarray, np.ndarray] = (np.zeros(3), np.ones(3))
         self.last_export: Path | None = None
         self.last_saved_scene: Path | None = None
         self.last_upload: Path | None = None
@@ -313,6 +122,7 @@ class PlannerThread:
         self._last_publish = 0.0
         self._last_plot = 0.0
         self._events_dirty = False
+        self._last_reset_note = ""
 
     # -------------------------------------------------------------------------------------------- public
     def start(self) -> None:
@@ -341,6 +151,19 @@ class PlannerThread:
         s = self.stepper
         return s.iteration if s is not None else 0
 
+    @property
+    def snapshot(self) -> Snapshot | None:
+        """The newest snapshot of the run in progress."""
+        return self.run.latest
+
+    @property
+    def last_graph(self) -> GraphView | None:
+        return self.run.spans[-1].graph if self.run.spans else None
+
+    @property
+    def history(self) -> list[tuple[int, float, int]]:
+        return self.run.plot_rows
+
     # -------------------------------------------------------------------------------------------- loop
     def _main(self) -> None:
         spec, label = self._initial
@@ -354,7 +177,9 @@ class PlannerThread:
         next_tick = time.perf_counter()
         while not self._stop.is_set():
             now = time.perf_counter()
-            if self.running:
+            if self.compare is not None:
+                timeout = 0.0
+            elif self.running:
                 timeout = next_tick - now
             else:
                 timeout = 0.25
@@ -364,6 +189,9 @@ class PlannerThread:
                 self._handle(cmd)
             if self._stop.is_set():
                 break
+            if self.compare is not None:
+                self._compare_work()
+                continue
             now = time.perf_counter()
             if self.running and now >= next_tick:
                 self._advance(force_publish=False)
@@ -407,10 +235,15 @@ class PlannerThread:
         key = (robot.name, robot.urdf_path, id(robot.visual_model),
                None if problem.world.payload is None else repr(problem.world.payload))
         params = problem.params.replace(time_budget_s=max(problem.params.time_budget_s, GUI_TIME_BUDGET_S))
+        previous = self.params
+        self._cancel_compare()
         self._discard_plan(publish=False)
+        self.runs = []
+        self._run_number = 0
         self.problem = problem
         self.spec = spec
         self.params = params
+        self.scene_params = params
         self._placements = VisualPlacements(robot=robot, payload=problem.world.payload)
         self._ik_data = robot.model.createData()
         self.ghosts = {}
@@ -418,16 +251,41 @@ class PlannerThread:
             q = check.q if check.q is not None else robot.neutral()
             self.ghosts[which] = Ghost(np.array(q, dtype=float), check.valid,
                                        "" if check.valid else check.reason())
+        self.bounds = self._scene_bounds()
+        reset = ""
+        if previous is not None and previous != params:
+            diffs = [f"{n} {getattr(previous, n):g} -> {getattr(params, n):g}" for n in SUMMARY_PARAMS
+                     if getattr(previous, n) != getattr(params, n)]
+            reset = "parameters reset to the scene's values" + (": " + ", ".join(diffs) if diffs else "")
         self.sink.scene_loaded(SceneInfo(spec=spec, label=label, problem=problem, geometries=geometries,
                                          geometry_key=key, params=params,
-                                         ghost_q={w: g.q.copy() for w, g in self.ghosts.items()}))
+                                         ghost_q={w: g.q.copy() for w, g in self.ghosts.items()},
+                                         bounds=self.bounds, params_reset=reset))
         self.sink.params_changed(params)
         frame = Frame(robot=self._placements(self.ghosts["start"].q),
                       ghosts={w: self._ghost_frame(w, move_gizmo=True) for w in GHOSTS},
-                      status=self._status(), plot=self._plot(), events=(), clear_plan=True)
+                      status=self._status(), plot=self._plot(), events=(), runs=(), clear_plan=True)
         self._publish(frame)
         self._ghost_status()
         self.sink.plan_state(can_export=False, path_length=0)
+        self._last_reset_note = reset
+
+    def _scene_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Obstacles (clipped to 1.5 m around the robot: a floor slab must not push the camera away), and the
+        start and goal arms."""
+        from workbench.geometry.shapes import display_mesh, se3
+
+        problem = self._require_problem()
+        pts = []
+        for o in problem.world.obstacles:
+            m = se3(o.pose)
+            v = np.asarray(display_mesh(o.shape).vertices, dtype=float)
+            pts.append(v @ np.asarray(m.rotation).T + np.asarray(m.translation))
+        assert self._placements is not None
+        for g in self.ghosts.values():
+            pts.append(self._placements(g.q).position)
+        allp = np.clip(np.concatenate(pts, axis=0), -1.5, 1.5)
+        return _bounds(allp)
 
     def _on_LoadScene(self, cmd: LoadScene) -> None:
         try:
@@ -435,42 +293,29 @@ class PlannerThread:
         except WorkbenchError:
             self.sink.scene_selected(self.spec)  # the dropdown goes back to the scene still loaded
             raise
-        self.sink.message(f"loaded {cmd.spec}")
+        note = self._last_reset_note
+        self.sink.message(f"loaded {cmd.spec}" + (f"; {note}" if note else ""))
 
     def _on_Upload(self, cmd: Upload) -> None:
-        if len(cmd.content) > MAX_UPLOAD_BYTES:
-            raise WorkbenchError(f"upload {cmd.name!r}: too large ({len(cmd.content)} bytes, at most "
-                                 f"{MAX_UPLOAD_BYTES})")
-        if not cmd.name.lower().endswith(".toml"):
-            raise WorkbenchError(f"upload {cmd.name!r}: only scene TOML files (.toml) can be uploaded")
+        path, spec = _files.store_upload(self.export_dir, cmd.name, cmd.content)
+        label = f"upload: {path.name}" + (spec[len(str(path)):] if spec != str(path) else "")
         try:
-            text = cmd.content.decode("utf-8")
-        except UnicodeDecodeError:
-            raise WorkbenchError(f"upload {cmd.name!r}: not UTF-8 text") from None
-        from workbench.trajectory.export import write_atomic
-
-        name = sanitize_filename(cmd.name)
-        path = write_atomic(self.export_dir / "uploads" / name, text)
-        try:
-            self._load(str(path), f"upload: {name}")
-        except WorkbenchError:
+            self._load(spec, label)
+        except WorkbenchError as exc:
+            if path.suffix.lower() in (".yaml", ".yml") and "does not exist" in str(exc):
+                self.sink.message(f"stored {path.name}: upload its MoveIt counterpart (the _scene or _request "
+                                  f"file of the same number) to open the problem ({exc})", level="error")
+                return
             path.unlink(missing_ok=True)
             raise
         self.last_upload = path
-        self.sink.scene_option_added(f"upload: {name}", str(path))
-        self.sink.message(f"loaded uploaded scene {name} (saved as {path})")
+        self.sink.scene_option_added(label, spec)
+        note = self._last_reset_note
+        self.sink.message(f"loaded uploaded {spec if spec != str(path) else path.name} (saved as {path})"
+                          + (f"; {note}" if note else ""))
 
     def _on_SaveScene(self, cmd: SaveScene) -> None:
-        from workbench.scene.toml_format import dump_scene_toml
-        from workbench.trajectory.export import write_atomic
-
-        problem = self._require_problem()
-        scene = replace(problem.scene, obstacles=problem.world.obstacles,
-                        start=Target(joints=tuple(float(x) for x in self.ghosts["start"].q)),
-                        goal=Target(joints=tuple(float(x) for x in self.ghosts["goal"].q)))
-        self.export_dir.mkdir(parents=True, exist_ok=True)
-        text = dump_scene_toml(scene, base_dir=self.export_dir)
-        path = write_atomic(self.export_dir / f"{_stem(self.spec)}-edited.toml", text)
+        path = _files.save_scene(self._require_problem(), self.ghosts, self.export_dir, self.spec)
         self.last_saved_scene = path
         self.sink.message(f"saved scene to {path}")
 
@@ -509,6 +354,7 @@ class PlannerThread:
         self.sink.ghost_status("  \n".join(lines))
 
     def _ghost_changed(self, which: str, *, move_gizmo: bool) -> None:
+        self._cancel_compare()
         self._discard_plan(publish=False)
         ghosts = {which: self._ghost_frame(which, move_gizmo=move_gizmo)}
         robot = self._placements(self.ghosts["start"].q) if self._placements else None  # idle: the robot at start
@@ -540,11 +386,13 @@ class PlannerThread:
         w, x, y, z = cmd.wxyz
         n = math.sqrt(w * w + x * x + y * y + z * z) or 1.0
         pose = Pose(tuple(float(v) for v in cmd.position), (x / n, y / n, z / n, w / n))  # type: ignore[arg-type]
+        self._cancel_compare()
         problem.world.set_obstacle_pose(info.name, pose)
         problem.scene = problem.scene.with_obstacle_pose(info.name, pose)
         for which in GHOSTS:  # validity may change; the q does not
             self.ghosts[which] = self._check_ghost(which, self.ghosts[which].q, None)
-        self._publish(Frame(ghosts={w_: self._ghost_frame(w_, move_gizmo=False) for w_ in GHOSTS}))
+        moved = ((cmd.index, np.asarray(cmd.position, dtype=float), np.array([w, x, y, z], dtype=float) / n),)
+        self._publish(Frame(ghosts={w_: self._ghost_frame(w_, move_gizmo=False) for w_ in GHOSTS}, obstacles=moved))
         self._ghost_status()
 
     # -------------------------------------------------------------------------------------------- planning
@@ -556,22 +404,22 @@ class PlannerThread:
             return False
         assert self.params is not None
         self._discard_plan(publish=False)
-        self.stepper = Stepper(problem.world, self.ghosts["start"].q, self.ghosts["goal"].q, params=self.params,
-                               method=self.method)
-        self.snapshot = self.stepper.snapshot
-        self.trace = [np.array(self.snapshot.ee_position)]
+        self.stepper = make_stepper(problem.world, self.ghosts["start"].q, self.ghosts["goal"].q,
+                                    params=self.params, method=self.method)
+        self.run.add(self.stepper.snapshot)
         return True
 
     def _discard_plan(self, *, publish: bool) -> None:
         self.stepper = None
         self.running = False
-        self.snapshot = None
-        self.last_graph = None
-        self.history = []
-        self.trace = []
+        self.run = RunHistory()
         self.event_log.clear()
-        self.replay_index = None
+        self.inspect = None
+        self.selected_cell = None
+        self.paused_by = ""
+        self._run_recorded = False
         self._pending_param_checks = []
+        self.sink.clear_message()
         if publish:
             robot = self._placements(self.ghosts["start"].q) if self._placements and self.ghosts else None
             self._publish(Frame(robot=robot, status=self._status(), plot=self._plot(), events=(), clear_plan=True))
@@ -582,21 +430,36 @@ class PlannerThread:
             if not self._new_stepper():
                 return
         self.running = True
-        self.replay_index = None
-        self._publish(Frame(status=self._status()))
+        self.inspect = None
+        self.paused_by = ""
+        self._publish(self._plan_frame(robot=True, plot=True, events=True))
 
     def _on_Pause(self, cmd: Pause) -> None:
         self.running = False
+        if self.compare is not None:
+            self._cancel_compare(note="compare methods stopped")
         self._publish(Frame(status=self._status()))
 
     def _on_Step(self, cmd: Step) -> None:
+        """One iteration forward: the next kept snapshot when inspecting an earlier one, else one planner step."""
         self.running = False
+        self.paused_by = ""
+        if self.inspect is not None and self.stepper is not None and self.inspect < self.run.last_iteration:
+            nxt = self.run.at(self.inspect + 1)
+            self.inspect = nxt.iteration if nxt is not None and nxt.iteration > self.inspect else self.inspect + 1
+            if self.inspect >= self.run.last_iteration:
+                self.inspect = None
+            self.selected_cell = None
+            self._publish(self._plan_frame(robot=True, plot=True, events=False))
+            return
         if self.stepper is None or self.stepper.done:
             if not self._new_stepper():
                 return
+        self.inspect = None
         self._advance(force_publish=True)
 
     def _on_Reset(self, cmd: Reset) -> None:
+        self._cancel_compare()
         self._discard_plan(publish=True)
 
     def _on_SetSpeed(self, cmd: SetSpeed) -> None:
@@ -625,56 +488,138 @@ class PlannerThread:
                 self._pending_param_checks.append((posted, new))
         self.sink.params_changed(new)
 
+    def _on_SetAutoPause(self, cmd: SetAutoPause) -> None:
+        if cmd.kind not in self.auto_pause:
+            raise WorkbenchError(f"unknown auto-pause {cmd.kind!r} (one of {', '.join(self.auto_pause)})")
+        self.auto_pause[cmd.kind] = bool(cmd.enabled)
+
+    # -------------------------------------------------------------------------------------------- inspector
     def _on_Replay(self, cmd: Replay) -> None:
-        if self.stepper is None or self._placements is None:
+        """Inspect iteration ``index``: robot, pairs, V_i, graph, mode and tables from its snapshot. Pauses."""
+        if self.stepper is None or self.run.latest is None:
             return
-        path = self.stepper.path
-        i = int(min(max(cmd.index, 0), len(path) - 1))
-        self.replay_index = i
-        self._publish(Frame(robot=self._placements(path[i]), status=self._status()))
+        self.running = False
+        i = int(min(max(cmd.index, 0), self.run.last_iteration))
+        self.inspect = None if i >= self.run.last_iteration else i
+        self.selected_cell = None
+        self._publish(self._plan_frame(robot=True, plot=True, events=False))
+
+    def _on_SelectCell(self, cmd: SelectCell) -> None:
+        self.selected_cell = None if cmd.index < 0 else int(cmd.index)
+        self._publish(self._plan_frame(robot=False, plot=False, events=False))
+
+    def _on_LookAt(self, cmd: LookAt) -> None:
+        snap = self._inspected()
+        if cmd.target == "scene":
+            lo, hi = self.bounds
+        elif cmd.target == "graph":
+            span = self.run.span_at(snap.iteration) if snap is not None else None
+            if span is None:
+                raise WorkbenchError("look at graph: no local graph in force at this iteration")
+            lo, hi = _bounds(np.array([c.position for c in span.graph.cells if c.level == 1]
+                                      + [np.asarray(span.graph.centre)]))
+        elif cmd.target == "closest pair":
+            if snap is None or not snap.n_active:
+                raise WorkbenchError("look at closest pair: no pair within d_i at this iteration")
+            i = int(np.argmin(snap.pair_d))
+            lo, hi = _bounds(np.array([snap.pair_p1[i], snap.pair_p2[i]]))
+            centre = 0.5 * (lo + hi)
+            lo, hi = centre - 0.08, centre + 0.08
+        else:
+            raise WorkbenchError(f"look at {cmd.target!r}: expected graph, closest pair or scene")
+        centre = 0.5 * (np.asarray(lo) + np.asarray(hi))
+        radius = max(0.5 * float(np.linalg.norm(np.asarray(hi) - np.asarray(lo))), 0.05)
+        self._publish(Frame(camera=CameraGoal(tuple(float(v) for v in centre), radius)))
+
+    def _inspected(self) -> Snapshot | None:
+        return self.run.at(self.inspect) if self.inspect is not None else self.run.latest
 
     def _on_Refresh(self, cmd: Refresh) -> None:
         if self.problem is None:
             return
-        self._publish(self._plan_frame(robot=True, plot=True, events=True,
+        self._publish(self._plan_frame(robot=True, plot=True, events=True, runs=True,
                                        ghosts={w: self._ghost_frame(w, move_gizmo=True) for w in GHOSTS}))
 
     def _on_Call(self, cmd: Call) -> None:
         cmd.fn()
 
     def _on_Export(self, cmd: Export) -> None:
-        from workbench.planner.run import finish
-        from workbench.trajectory.export import dumps, write_atomic
-
         problem = self._require_problem()
         stepper = self.stepper
         if stepper is None or stepper.snapshot.mode != REACHED:
             self.sink.message("Export is available once the planner has reached the goal", level="error")
             return
         self.sink.message("exporting: time parameterisation and dense verification...")
-        checks = {}
-        for which in GHOSTS:
-            q = stepper.q_start if which == "start" else stepper.q_goal
-            clearance, pair = problem.world.clearance(q)
-            checks[which] = TargetCheck(q=q.copy(), in_limits=True, in_collision=clearance <= 0.0,
-                                        clearance_m=clearance, closest_pair=pair)
-        snapshot_problem = Problem(scene=problem.scene, world=problem.world, start=checks["start"],
-                                   goal=checks["goal"], params=stepper.params)
-        result = finish(snapshot_problem, stepper, method=stepper.method)
-        if result.document is None:
-            self.sink.message(f"nothing to export: {result.reason}", level="error")
-            return
-        if not result.success:
-            self.sink.message(f"not exported: {result.reason}", level="error")
-            return
-        text = dumps(result.document)
-        stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-        path = write_atomic(self.export_dir / f"{_stem(self.spec)}-{stepper.method}-{stamp}.json", text)
+        path, text, summary = _files.export_plan(problem, stepper, self.export_dir, self.spec)
         self.last_export = path
         if cmd.client is not None:
             self.sink.download(cmd.client, path.name, text.encode("utf-8"))
-        summary = result.verification.summary() if result.verification is not None else ""
         self.sink.message(f"exported {path} ({summary})")
+
+    # -------------------------------------------------------------------------------------------- runs
+    def _record_run(self, stepper, *, trace: np.ndarray, compared: bool, time_s: float | None = None) -> None:
+        assert self.scene_params is not None
+        self._run_number += 1
+        if time_s is None:  # compute time: the interactive run's wall clock includes pauses and the throttle
+            times = getattr(stepper, "iteration_times_ms", None)
+            time_s = float(np.sum(times)) / 1000.0 if times else float(getattr(stepper, "plan_time_s", 0.0))
+        self.runs.append(summarise(stepper, number=self._run_number, base=self.scene_params, trace=trace,
+                                   time_s=time_s, compared=compared))
+        del self.runs[:-MAX_RUNS]
+
+    def _on_ClearRuns(self, cmd: ClearRuns) -> None:
+        self.runs = []
+        self._publish(Frame(runs=()))
+
+    def _on_CompareMethods(self, cmd: CompareMethods) -> None:
+        self._require_problem()
+        bad = [f"{w} {g.message}" for w, g in self.ghosts.items() if not g.valid]
+        if bad:
+            raise WorkbenchError("cannot compare: " + "; ".join(bad))
+        methods = [m for m in (cmd.methods or METHODS) if m in METHODS]
+        unknown = [m for m in cmd.methods if m not in METHODS]
+        if unknown:
+            raise ParameterError(f"unknown method {unknown[0]!r} (one of {', '.join(METHODS)})")
+        self.running = False
+        assert self.problem is not None
+        budget = float(self.problem.params.time_budget_s)
+        self.compare = CompareJob(methods=list(methods), wall_budget_s=budget)
+        self._compare_total = len(methods)
+        self.sink.message(f"comparing {', '.join(methods)} on this problem (each within {budget:g} s)...")
+        self._publish(Frame(status=self._status()))
+
+    def _compare_work(self) -> None:
+        job = self.compare
+        assert job is not None and self.problem is not None and self.params is not None
+        problem, params = self.problem, self.params.replace(time_budget_s=job.wall_budget_s)
+
+        def make(method: str):
+            return make_stepper(problem.world, self.ghosts["start"].q, self.ghosts["goal"].q, params=params,
+                                method=method)
+
+        def finish(stepper, elapsed: float, trace: np.ndarray) -> None:
+            if not stepper.done:  # over the wall-clock budget: recorded as stopped
+                self.sink.message(f"compare: {stepper.method} stopped after {elapsed:.1f} s", level="error")
+            self._record_run(stepper, trace=trace, compared=True, time_s=elapsed)
+            self._publish(Frame(runs=tuple(self.runs), status=self._status()))
+
+        try:
+            job.work(make, finish)
+        except WorkbenchError as exc:
+            job.current = None
+            self.sink.message(f"compare: {exc}", level="error")
+        if job.done:
+            self.compare = None
+            last = self.runs[-self._compare_total:]
+            self.sink.message("compared: " + ", ".join(f"{r.method} {r.mode} ({r.iterations} it.)" for r in last))
+            self._publish(Frame(runs=tuple(self.runs), status=self._status()))
+
+    def _cancel_compare(self, note: str = "") -> None:
+        if self.compare is not None:
+            self.compare = None
+            if note:
+                self.sink.message(note)
+            self._publish(Frame(runs=tuple(self.runs), status=self._status()))
 
     # -------------------------------------------------------------------------------------------- stepping
     def _advance(self, *, force_publish: bool) -> None:
@@ -684,7 +629,7 @@ class PlannerThread:
             return
         snap = stepper.step()
         self.steps += 1
-        self.snapshot = snap
+        self.run.add(snap)
         if self._pending_param_checks:
             still = []
             for posted, params in self._pending_param_checks:
@@ -695,71 +640,86 @@ class PlannerThread:
                 else:
                     still.append((posted, params))
             self._pending_param_checks = still
-        d = snap.min_distance_m
-        self.history.append((snap.iteration, d * 1000.0 if math.isfinite(d) else math.nan, snap.n_active))
-        self.trace.append(np.array(snap.ee_position))
-        if snap.graph is not None:
-            self.last_graph = snap.graph
         if snap.events:
             self.event_log.extend(snap.events)
             self._events_dirty = True
-        now = time.perf_counter()
         done = snap.done
+        kinds = {e.kind for e in snap.events}
+        if self.running and not done:
+            hit = [label for kind, label in AUTO_PAUSE.items() if self.auto_pause[kind] and kind in kinds]
+            if hit:
+                self.running = False
+                self.paused_by = f"paused on {hit[0]} at iteration {snap.iteration}"
+                force_publish = True
+        now = time.perf_counter()
         if done:
             self.running = False
         due = now - self._last_publish >= 0.75 / self.max_render_hz  # jitter: do not halve the rate at ~max_hz
+        if done and not self._run_recorded:
+            self._run_recorded = True
+            self._record_run(stepper, trace=self.run.trace_array(), compared=False)
         if force_publish or done or due or snap.graph is not None:
             plot = done or force_publish or (now - self._last_plot >= 1.0 / self.plot_hz)
-            self._publish(self._plan_frame(robot=True, plot=plot, events=self._events_dirty or done))
+            self._publish(self._plan_frame(robot=True, plot=plot, events=self._events_dirty or done, runs=done))
         if done:
-            self.sink.plan_state(can_export=snap.mode == REACHED, path_length=len(stepper.path))
+            self.sink.plan_state(can_export=snap.mode == REACHED, path_length=len(getattr(stepper, "path", ())))
             self.sink.message(f"{snap.mode}: {snap.reason} after {snap.iteration} iterations")
 
-    def _plan_frame(self, *, robot: bool, plot: bool, events: bool,
+    def _plan_frame(self, *, robot: bool, plot: bool, events: bool, runs: bool = False,
                     ghosts: Mapping[str, GhostFrame] | None = None) -> Frame:
-        snap = self.snapshot
+        snap = self._inspected()
         placements = None
         if robot and self._placements is not None:
-            if self.stepper is not None and self.replay_index is not None:
-                placements = self._placements(self.stepper.path[self.replay_index])
-            elif snap is not None:
+            if snap is not None:
                 placements = self._placements(np.asarray(snap.q))
             elif self.ghosts:
                 placements = self._placements(self.ghosts["start"].q)
+        span = self.run.span_at(snap.iteration) if snap is not None else None
         subgoal = None
-        if snap is not None and self.stepper is not None and self.stepper.subgoal is not None and not snap.done:
-            assert self._placements is not None
-            subgoal = np.array(self._placements.ee_pose(np.asarray(snap.target)).translation)
-        trace = np.array(self.trace) if self.trace else np.zeros((0, 3))
+        escape_subgoals = None
+        inspector = None
+        if snap is not None and self._placements is not None and self.stepper is not None:
+            following = np.asarray(snap.target).shape == self.stepper.q_goal.shape and \
+                np.abs(np.asarray(snap.target) - self.stepper.q_goal).max() > 1e-9
+            if following and not snap.done:
+                subgoal = np.array(self._placements.ee_pose(np.asarray(snap.target)).translation)
+            if snap.escape is not None and snap.escape.subgoals_q:
+                escape_subgoals = np.array([self._placements.ee_pose(np.asarray(q)).translation
+                                            for q in snap.escape.subgoals_q[-20:]])
+            exact = self.inspect is None or snap.iteration == self.inspect
+            inspector = InspectorView(snapshot=snap, last_iteration=self.run.last_iteration, span=span,
+                                      selected_cell=self.selected_cell if span is not None else None, exact=exact)
         if events:
             self._events_dirty = False
-        return Frame(robot=placements, ghosts=ghosts, snapshot=snap, trace=trace, graph=self.last_graph,
-                     subgoal=subgoal, status=self._status(), plot=self._plot() if plot else None,
-                     events=tuple(self.event_log) if events else None, clear_plan=snap is None)
+        return Frame(robot=placements, ghosts=ghosts, snapshot=snap, trace=self.run.trace_array(),
+                     graph=span.graph if span is not None else None,
+                     graph_note=span.note(snap.iteration) if span is not None and snap is not None else "",
+                     selected_cell=self.selected_cell, subgoal=subgoal, escape_subgoals=escape_subgoals,
+                     inspector=inspector, status=self._status(), plot=self._plot() if plot else None,
+                     events=tuple(self.event_log) if events else None, runs=tuple(self.runs) if runs else None,
+                     clear_plan=snap is None)
 
-    def _plot(self, max_points: int = 600) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Min distance (mm) and active pairs per iteration; long runs are thinned to ``max_points`` for the page
-        (the minimum distance of each thinned bin is kept, so close calls stay visible)."""
-        if not self.history:
-            return np.zeros(1), np.full(1, np.nan), np.zeros(1)
-        h = np.array(self.history, dtype=float)
-        if len(h) > max_points:
-            bins = np.array_split(np.arange(len(h)), max_points)
-            it = np.array([h[b[-1], 0] for b in bins])
-            with np.errstate(all="ignore"):
-                d = np.array([np.nanmin(h[b, 1]) if np.isfinite(h[b, 1]).any() else np.nan for b in bins])
-            n = np.array([h[b, 2].max() for b in bins])
-            return it, d, n
-        return h[:, 0], h[:, 1], h[:, 2]
+    def _plot(self) -> tuple[np.ndarray, ...]:
+        snap = self._inspected()
+        d_i = self.params.d_i_m if self.params is not None else 0.1
+        return self.run.plot(cursor=snap.iteration if snap is not None else None, d_cap_m=d_i)
 
     def _status(self) -> Status:
-        snap = self.snapshot
+        snap = self.run.latest
+        inspected = self._inspected()
+        comparing = ""
+        if self.compare is not None:
+            k = self._compare_total - len(self.compare.methods)
+            current = getattr(self.compare.current, "method", "")
+            comparing = f"comparing methods: {current or 'starting'} ({k}/{self._compare_total})"
         return Status(mode=snap.mode if snap is not None else "idle",
                       iteration=snap.iteration if snap is not None else 0, running=self.running,
                       method=self.method, speed=self.speed,
-                      path_length=len(self.stepper.path) if self.stepper is not None else 0,
-                      replay_index=self.replay_index, reason=snap.reason if snap is not None else "",
-                      params=self.stepper.params if self.stepper is not None else None)
+                      path_length=len(getattr(self.stepper, "path", ())) if self.stepper is not None else 0,
+                      replay_index=self.inspect, reason=snap.reason if snap is not None else "",
+                      params=self.stepper.params if self.stepper is not None else None,
+                      inspected_mode=inspected.mode if inspected is not None else "", comparing=comparing,
+                      paused_by=self.paused_by)
 
     def _publish(self, frame: Frame) -> None:
         t0 = time.perf_counter()

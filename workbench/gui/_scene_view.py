@@ -275,21 +275,27 @@ class GhostView:
 
 
 class ObstacleView:
-    """A translucent obstacle mesh parented to its own transform gizmo (moving the gizmo moves the mesh)."""
+    """A translucent obstacle mesh and, beside it (not its parent: hiding the gizmo must not hide the obstacle), a
+    transform gizmo that is hidden until this obstacle is picked for moving. The mesh follows the planner's pose."""
 
     def __init__(self, server: viser.ViserServer, *, index: int, obstacle: Obstacle):
         self.name = obstacle.name
         m = se3(obstacle.pose)
+        position, wxyz = np.asarray(m.translation), wxyz_from_se3(m)
         self.gizmo: viser.TransformControlsHandle = server.scene.add_transform_controls(
-            f"/obstacles/o{index}", scale=0.7 * GIZMO_SCALE, depth_test=False, line_width=1.5,
-            position=np.asarray(m.translation), wxyz=wxyz_from_se3(m))
+            f"/obstacle_gizmos/o{index}", scale=0.7 * GIZMO_SCALE, depth_test=False, line_width=1.5,
+            position=position, wxyz=wxyz, visible=False)
         mesh = display_mesh(obstacle.shape)
         self.mesh: viser.MeshHandle = server.scene.add_mesh_simple(
-            f"/obstacles/o{index}/mesh", np.asarray(mesh.vertices, dtype=np.float32),
+            f"/obstacles/o{index}", np.asarray(mesh.vertices, dtype=np.float32),
             np.asarray(mesh.faces, dtype=np.uint32), color=OBSTACLE_RGB, opacity=OBSTACLE_OPACITY, flat_shading=True,
-            cast_shadow=False, receive_shadow=False)
-        self.label: viser.LabelHandle = server.scene.add_label(f"/obstacles/o{index}/label", obstacle.name,
-                                                               font_screen_scale=0.7, visible=False)
+            cast_shadow=False, receive_shadow=False, position=position, wxyz=wxyz)
+        self.label: viser.LabelHandle = server.scene.add_label(f"/obstacle_gizmos/o{index}/label", obstacle.name,
+                                                               font_screen_scale=0.8, visible=False)
+
+    def set_pose(self, *, position: np.ndarray, wxyz: np.ndarray) -> None:
+        self.mesh.position = np.asarray(position, dtype=float)
+        self.mesh.wxyz = np.asarray(wxyz, dtype=float)
 
     def set_gizmo_visible(self, visible: bool) -> None:
         self.gizmo.visible = visible
@@ -332,3 +338,20 @@ class SceneView:
         for o in self.obstacles:
             o.remove()
         self.obstacles = [ObstacleView(self.server, index=i, obstacle=o) for i, o in enumerate(obstacles)]
+
+
+DEFAULT_VIEW_DIRECTION = np.array([0.65, -1.1, 0.55]) / np.linalg.norm([0.65, -1.1, 0.55])  # look_at -> camera
+
+
+def fit_camera(camera, *, look_at: np.ndarray, radius_m: float, keep_direction: bool = True) -> None:
+    """Frame a sphere (``look_at``, ``radius_m``) in a client's camera, keeping its viewing direction."""
+    look_at = np.asarray(look_at, dtype=float)
+    direction = DEFAULT_VIEW_DIRECTION
+    if keep_direction:
+        d = np.asarray(camera.position, dtype=float) - np.asarray(camera.look_at, dtype=float)
+        if np.linalg.norm(d) > 1e-6 and np.isfinite(d).all():
+            direction = d / np.linalg.norm(d)
+    fov = float(camera.fov) if getattr(camera, "fov", 0) else np.deg2rad(50.0)
+    distance = 1.15 * max(float(radius_m), 0.05) / np.sin(0.5 * fov)
+    camera.look_at = look_at
+    camera.position = look_at + direction * distance
