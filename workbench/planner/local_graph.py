@@ -22,7 +22,8 @@ The sub-goal is the A* path, not only its last cell: each cell of the path was c
 configuration, so the stepper drives the path cell by cell, each cell a sub-goal (``GraphSearch.path``).
 
 Addition to the paper (``graph_tabu_radius_m``, 0 switches it off): cells this close to an earlier dead-lock or
-sub-goal position are *tabu* (skipped), so a search does not send the arm back where it was blocked before.
+sub-goal position are *tabu*: never chosen as a sub-goal (the search does not send the arm back where it was
+blocked before) but passable, so the graph can grow through them.
 """
 
 from __future__ import annotations
@@ -64,7 +65,13 @@ class Cell:
 
     @property
     def usable(self) -> bool:
+        """A candidate sub-goal."""
         return self.status == FREE
+
+    @property
+    def passable(self) -> bool:
+        """The search may expand through it (free or tabu)."""
+        return self.status in (FREE, TABU)
 
     @property
     def level(self) -> int:
@@ -166,9 +173,8 @@ class LocalGraph:
               zeta: float) -> Cell:
         robot = self.world.robot
         seed_q = parent.q
-        if params.graph_tabu_radius_m > 0 and any(np.linalg.norm(position - t) < params.graph_tabu_radius_m
-                                                  for t in tabu):
-            return Cell(offset, position, None, TABU, 0, 0.0, 1.0, math.inf, math.nan, parent.offset)
+        is_tabu = params.graph_tabu_radius_m > 0 and any(np.linalg.norm(position - t) < params.graph_tabu_radius_m
+                                                         for t in tabu)
         # Position-only IK whose redundancy is pulled toward the goal configuration (the cell's q then also
         # lowers h); the current orientation is the fallback.
         pull = np.clip(self.q_goal - seed_q, -params.graph_goal_pull_rad, params.graph_goal_pull_rad)
@@ -181,8 +187,10 @@ class LocalGraph:
                 or not self._segment_free(seed_q, res.q)):
             return Cell(offset, position, None, UNREACHABLE, 0, 0.0, 1.0, math.inf, math.nan, parent.offset)
         k, dmin, colliding, g, h, F = self.evaluate(res.q, params, zeta)
-        status = COLLISION if colliding else FREE
-        return Cell(offset, position, res.q, status, k, g, h, F if status == FREE else math.inf, dmin, parent.offset)
+        if colliding:
+            return Cell(offset, position, res.q, COLLISION, k, g, h, math.inf, dmin, parent.offset)
+        # A tabu cell is free to pass through (the search expands it) but is never a sub-goal.
+        return Cell(offset, position, res.q, TABU if is_tabu else FREE, k, g, h, F, dmin, parent.offset)
 
     def search(self, q: np.ndarray, params: PlannerParams, *, tabu: list[np.ndarray] | None = None,
                deadline: float | None = None) -> GraphSearch:
@@ -255,7 +263,7 @@ class LocalGraph:
             if chosen is not None:
                 return result(chosen, 1, "found")
             for c in new:
-                if c.usable:
+                if c.passable:
                     heapq.heappush(open_list, (c.F, c.h, next(counter), c))
             # Bigger graphs: best-first growth, one level at a time, everything evaluated so far reused.
             while True:
@@ -268,7 +276,7 @@ class LocalGraph:
                     if chosen is not None:
                         return result(chosen, level, "found")
                     for c in new:
-                        if c.usable:
+                        if c.passable:
                             heapq.heappush(open_list, (c.F, c.h, next(counter), c))
                 if not waiting:
                     return result(None, level, f"no cell better than the dead-lock: every reachable cell "

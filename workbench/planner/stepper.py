@@ -103,8 +103,10 @@ class Stepper:
         d_goal = self.world.distances(self.q_goal)[: self.world.n_pairs]
         tight = np.minimum(d_start, d_goal)
         self.d_s_pair = np.minimum(p.d_s_m, np.maximum(0.5 * tight, 0.0))
-        self.limit_damper = JointLimitDamper(self.world.robot.q_lower, self.world.robot.q_upper, p.joint_xi_rad,
-                                             p.joint_d_i_rad, p.joint_d_s_rad)
+        lo, hi = self.world.robot.q_lower, self.world.robot.q_upper
+        margin = np.minimum.reduce([self.q_start - lo, hi - self.q_start, self.q_goal - lo, hi - self.q_goal])
+        joint_d_s = np.minimum(p.joint_d_s_rad, np.maximum(0.5 * margin, 0.0))  # same rule for joint limits
+        self.limit_damper = JointLimitDamper(lo, hi, p.joint_xi_rad, p.joint_d_i_rad, joint_d_s)
 
     @property
     def done(self) -> bool:

@@ -21,6 +21,9 @@ import numpy as np
 from workbench.planner.snapshot import DetectorView
 
 
+FROZEN_RATIO = 1e-3  # in the final approach, a mean step below this x step_rad is a stall all the same
+
+
 class ZigZagDetector:
     def __init__(self, *, window: int, net_ratio: float, stall_step_ratio: float, step_rad: float,
                  progress_window: int = 0, progress_min_rad: float = 0.0, same_constraints_window: int = 0):
@@ -82,8 +85,8 @@ class ZigZagDetector:
         path = float(steps.sum())
         net = float(np.linalg.norm(qs[-1] - qs[0]))
         self._figures = (path, net, path / self.window)
-        if final_approach:
-            return None
+        if final_approach:  # small steps are expected there; standing still is not
+            return "stall" if path < FROZEN_RATIO * self.step_rad * self.window else None
         if path < self.stall_step_ratio * self.step_rad * self.window:
             return "stall"
         if net < self.net_ratio * path:
