@@ -53,7 +53,7 @@ def test_verify_accepts_the_export_and_rejects_a_collision(exported, tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(doc))
     proc = subprocess.run([sys.executable, "-m", "workbench.cli", "verify", str(bad)], capture_output=True, text=True)
-    assert proc.returncode == 1 and "FAILED" in proc.stdout
+    assert proc.returncode == 3 and "FAILED" in proc.stdout
 
 
 def test_verify_rejects_limit_violation(exported):
@@ -71,9 +71,84 @@ def test_verify_of_a_non_trajectory_is_a_clear_error(tmp_path):
 
 
 def test_plan_json_has_the_documented_keys(capsys):
-    assert main(["plan", str(SCENES / "u_trap.toml"), "--json", "--method", "constraints"]) == 1
+    assert main(["plan", str(SCENES / "u_trap.toml"), "--json", "--method", "constraints"]) == 3
     out = json.loads(capsys.readouterr().out)
     for key in ("success", "reason", "iterations", "deadlocks", "subgoals", "plan_time_s",
                 "iteration_time_ms_median", "path_length_rad", "min_clearance_m"):
         assert key in out
     assert out["success"] is False and "dead-lock" in out["reason"]
+
+
+def _bulging_document(exported, *, obstacle: bool = True) -> dict:
+    """Two points 0.2 rad apart on joint 1 only, at rest, with equal accelerations on joint 2 at both ends:
+    the straight segment turns the base, the quintic a controller executes also lifts the shoulder by
+    a T^2 / 32 = 0.21 rad (T = 1 s). A sphere sits where the hand is at mid-interval on the quintic."""
+    import pinocchio as pin
+    from workbench.robot import load_robot
+
+    doc = json.loads(exported.read_text())
+    robot = load_robot("panda")
+    q0 = np.array(doc["start"])
+    q1 = q0.copy()
+    q1[0] += 0.2
+    acc = np.zeros(7)
+    acc[1] = 0.9 * doc["robot"]["acceleration_max_rad_s2"][1]  # rad/s^2, within the limit
+    zero = [0.0] * 7
+    doc["joint_trajectory"]["points"] = [
+        {"positions": q0.tolist(), "velocities": zero, "accelerations": acc.tolist(),
+         "time_from_start": {"sec": 0, "nanosec": 0}},
+        {"positions": q1.tolist(), "velocities": zero, "accelerations": acc.tolist(),
+         "time_from_start": {"sec": 1, "nanosec": 0}}]
+    from workbench.trajectory import quintic
+
+    c = quintic.coefficients(q0, zero, acc, q1, zero, acc, 1.0)
+    q_mid = quintic.evaluate(c, [0.5])[0]
+    assert q_mid[1] - q0[1] == pytest.approx(acc[1] / 32)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q_mid)
+    hand = data.oMf[robot.ee_frame_id].translation.copy()
+    pin.framesForwardKinematics(robot.model, data, 0.5 * (q0 + q1))
+    assert np.linalg.norm(hand - data.oMf[robot.ee_frame_id].translation) > 0.1  # m: the bulge is real
+    doc["obstacles"] = [] if not obstacle else [
+        {"name": "bulge", "shape": "sphere", "radius": 0.03, "position": hand.tolist(), "quat_xyzw": [0, 0, 0, 1]}]
+    return doc
+
+
+def test_straight_segments_free_but_executed_motion_colliding_is_refused(exported, tmp_path):
+    doc = _bulging_document(exported)
+    straight = verify_document(doc, curves=("straight",))
+    assert straight.ok, straight.summary()  # what the verifier used to check: free
+    result = verify_document(doc)
+    assert not result.ok
+    assert any(c.startswith("executed interval 0->1 at t = ") and "bulge" in c for c in result.collisions)
+    assert not any(c.startswith("straight") for c in result.collisions)
+    assert result.executed_deviation_rad > 0.2  # rad: the shoulder's excursion, measured
+    bad = tmp_path / "bulge.json"
+    bad.write_text(json.dumps(doc))
+    proc = subprocess.run([sys.executable, "-m", "workbench.cli", "verify", str(bad)], capture_output=True, text=True)
+    assert proc.returncode == 3 and proc.stdout.startswith(f"{bad}: FAILED: 1 collisions")
+    assert "executed quintic" in proc.stdout and "bulge" in proc.stdout
+    # Without the sphere the same motion verifies, with its deviation published.
+    free = verify_document(_bulging_document(exported, obstacle=False))
+    assert free.ok and free.executed_deviation_rad == pytest.approx(0.9 * 7.5 / 32, rel=1e-3)
+
+
+def test_plan_writes_no_file_when_the_executed_motion_collides(exported, tmp_path, monkeypatch, capsys):
+    """The export's gate: finish() verifies what it built; an executed collision is a failure, nothing written."""
+    import workbench.planner.run as run
+
+    real = run.build_document
+
+    def build_with_bulge(**kwargs):
+        doc = real(**kwargs)
+        bulge = _bulging_document(exported)
+        doc["joint_trajectory"] = bulge["joint_trajectory"]
+        doc["obstacles"] = bulge["obstacles"]
+        return doc
+
+    monkeypatch.setattr(run, "build_document", build_with_bulge)
+    out = tmp_path / "never.json"
+    assert main(["plan", str(SCENES / "u_trap.toml"), "--out", str(out)]) == 3
+    text = capsys.readouterr().out
+    assert "FAILURE (reached, but the dense verifier rejected the path: FAILED: 1 collisions" in text
+    assert "no trajectory written" in text and not out.exists()

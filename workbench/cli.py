@@ -1,15 +1,19 @@
 """The ``workbench`` command: serve, check, plan, verify, bench.
 
-Every user error (a ``WorkbenchError``) is printed as one line on stderr with exit status 2, no traceback.
+Exit status, the same meaning for every command (``workbench.errors.EXIT_CODES``): 0 ok, 1 invalid problem
+(start or goal in collision, outside joint limits, unreachable by IK), 2 bad input (malformed file, unknown
+robot, bad parameter or option; argparse's usage errors too), 3 a valid problem without a verified result
+(planning failed, trajectory rejected), 130 interrupted (141: stdout closed early, as a shell reports SIGPIPE). Every error is one line on stderr, no traceback.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
-from workbench.errors import WorkbenchError
+from workbench.errors import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, WorkbenchError
 
 # subcommand -> module in workbench.commands with ``add_arguments(parser)`` and ``run(args) -> int``
 COMMANDS = {
@@ -22,7 +26,9 @@ COMMANDS = {
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="workbench", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="workbench", description=__doc__.splitlines()[0],
+                                     epilog="exit status: 0 ok, 1 invalid problem (start or goal), 2 bad input, "
+                                            "3 planning failed or trajectory rejected, 130 interrupted")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, help_text in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
@@ -42,7 +48,10 @@ def main(argv: list[str] | None = None) -> int:
         return exc.exit_code
     except KeyboardInterrupt:
         print(f"workbench {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:  # stdout closed early (| head): no traceback, the status a shell gives SIGPIPE
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
 
 
 if __name__ == "__main__":

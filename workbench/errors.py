@@ -1,12 +1,24 @@
-"""Typed errors. Every user-facing failure is one of these, with a one-line message."""
+"""Typed errors. Every user-facing failure is one of these, with a one-line message.
+
+Exit statuses, one meaning each across every command (README, "The command line"): see ``EXIT_CODES``.
+"""
 
 from __future__ import annotations
 
+EXIT_OK = 0  # the command did what was asked: problem valid (check), plan found and verified, file verified
+EXIT_INVALID_PROBLEM = 1  # the problem loads but its start or goal is invalid (collision, joint limits, IK)
+EXIT_BAD_INPUT = 2  # malformed file, unknown robot, bad parameter or option: nothing was run, nothing written
+EXIT_FAILED = 3  # a valid problem, no verified result: planning failed (plan) or the trajectory is rejected (verify)
+EXIT_INTERRUPTED = 130  # Ctrl-C
+EXIT_BROKEN_PIPE = 141  # stdout closed before the output was written (`| head`), as a shell reports SIGPIPE
+EXIT_CODES = {EXIT_OK: "ok", EXIT_INVALID_PROBLEM: "invalid problem", EXIT_BAD_INPUT: "bad input",
+              EXIT_FAILED: "planning failed or trajectory rejected", EXIT_INTERRUPTED: "interrupted"}
+
 
 class WorkbenchError(Exception):
-    """Base class of every error the command line reports as one line with exit status 2."""
+    """Base class of every error the command line reports as one line; bad input, exit status 2."""
 
-    exit_code = 2
+    exit_code = EXIT_BAD_INPUT
 
 
 class SceneError(WorkbenchError):
@@ -14,7 +26,7 @@ class SceneError(WorkbenchError):
 
     def __init__(self, file: object, field: str, message: str, value: object = None, *, show_value: bool = True):
         self.file = str(file)
-        self.field = field
+        self.field = str(field)  # the plain dotted path, list indices 0-based
         self.value = value
         self.detail = message
         text = f"{self.file}: {field}: {message}" if field else f"{self.file}: {message}"
@@ -23,6 +35,9 @@ class SceneError(WorkbenchError):
             if len(shown) > 80:
                 shown = shown[:77] + "..."
             text += f" (got {shown})"
+        from workbench.scene._fields import field_labels  # a path through named entries names them
+
+        text += field_labels(field)
         super().__init__(text)
 
 
@@ -35,7 +50,10 @@ class ParameterError(WorkbenchError):
 
 
 class InvalidProblem(WorkbenchError):
-    """The start or goal is in collision, outside joint limits, or unreachable by IK."""
+    """The start or goal is in collision, outside joint limits, or unreachable by IK (exit status 1, as
+    ``check`` reports the same problem)."""
+
+    exit_code = EXIT_INVALID_PROBLEM
 
 
 class IKFailed(WorkbenchError):

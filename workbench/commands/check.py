@@ -1,7 +1,8 @@
 """`workbench check PROBLEM [--json]`: load a problem and summarise robot, obstacles, collision pairs, start, goal.
 
-Exit status: 0 when start and goal are both valid, 1 when the problem loads but the start or goal is invalid
-(in collision, outside joint limits, unreachable by IK), 2 when the file is malformed (one line on stderr).
+Exit status (the same meanings as every command, see workbench.errors): 0 when start and goal are both valid,
+1 when the problem loads but the start or goal is invalid (in collision, outside joint limits, unreachable by
+IK; ``plan`` exits 1 for the same problem), 2 when the file is malformed (one line on stderr).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from workbench.errors import EXIT_INVALID_PROBLEM, EXIT_OK
 from workbench.problem import Problem, TargetCheck, load_problem
 from workbench.scene.model import Obstacle, Payload, Pose, Shape
 from workbench.world import PAIR_KINDS
@@ -32,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(summary, indent=2))
     else:
         print(format_summary(summary))
-    return 0 if problem.valid else 1
+    return EXIT_OK if problem.valid else EXIT_INVALID_PROBLEM
 
 
 # ---------------------------------------------------------------------------------------------- summary

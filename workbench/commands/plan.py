@@ -1,12 +1,18 @@
-"""`workbench plan PROBLEM`: plan one problem with one method."""
+"""`workbench plan PROBLEM`: plan one problem with one method.
+
+Exit status: 0 a plan whose executed motion verified (and, with --out, the file written), 1 invalid problem
+(start or goal in collision, outside joint limits, unreachable by IK; as ``check``), 2 bad input (file, --set),
+3 planning failed or the verifier rejected the trajectory (nothing written)."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from workbench.planner.params import METHODS
+from workbench.errors import EXIT_FAILED, EXIT_OK, ParameterError
+from workbench.planner.params import METHODS, PlannerParams
 from workbench.problem import load_problem
+from workbench.scene._fields import in_user_names, resolve_parameter
 from workbench.trajectory.export import dumps, write_atomic
 
 
@@ -20,11 +26,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-verify", action="store_true", help=argparse.SUPPRESS)
 
 
+def apply_assignments(params: PlannerParams, assignments: list[str]) -> PlannerParams:
+    """``--set NAME=VALUE`` overrides; errors say ``--set``, list long names with their short aliases, and name
+    parameters the way the command line did."""
+    used = []
+    for text in assignments:
+        if "=" not in text:
+            raise ParameterError(f"--set {text!r}: expected NAME=VALUE")
+        key = text.split("=", 1)[0].strip()
+        resolve_parameter(key, f"--set {key}")
+        used.append(key)
+    try:
+        return params.with_strings(assignments)
+    except ParameterError as exc:
+        message = str(exc)
+        raise ParameterError(in_user_names(message if message.startswith("--set") else f"--set: {message}",
+                                           used)) from None
+
+
 def run(args: argparse.Namespace) -> int:
     from workbench.planner.run import plan
 
     problem = load_problem(args.problem)
-    params = problem.params.with_strings(args.assignments)
+    params = apply_assignments(problem.params, args.assignments)
     problem.require_valid()
     result = plan(problem, method=args.method, params=params, verify=not args.no_verify)
     out = {"problem": args.problem, "method": args.method, **result.stats}
@@ -41,8 +65,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"  plan time {s['plan_time_s'] * 1e3:.1f} ms, median iteration {s['iteration_time_ms_median']:.3f} ms")
         print(f"  path length {s['path_length_rad']:.3f} rad, min clearance {s['min_clearance_m'] * 1e3:.1f} mm")
         if "duration_s" in s:
-            print(f"  trajectory duration {s['duration_s']:.2f} s (TOPP-RA)")
+            print(f"  trajectory duration {s['duration_s']:.2f} s (TOPP-RA), {s.get('points', '?')} points")
+        if s.get("executed_clearance_m") is not None:
+            print(f"  executed motion (quintic, as a joint_trajectory_controller runs it): clearance "
+                  f"{s['executed_clearance_m'] * 1e3:.1f} mm, deviation from the checked path "
+                  f"{s['executed_deviation_rad'] * 1e3:.2f} mrad (<= {s['executed_deviation_m'] * 1e3:.2f} mm)")
         if args.out:
             print(f"  wrote {args.out}" if "out" in out else "  no trajectory written (no success)")
     sys.stdout.flush()
-    return 0 if result.success else 1
+    return EXIT_OK if result.success else EXIT_FAILED

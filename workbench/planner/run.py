@@ -98,6 +98,7 @@ def finish(problem: Problem, stepper: Stepper, *, method: str, verify: bool = Tr
         traj_points = document["joint_trajectory"]["points"]
         last = traj_points[-1]["time_from_start"]
         stats["duration_s"] = last["sec"] + 1e-9 * last["nanosec"]
+        stats["points"] = len(traj_points)  # timed points: the planner's waypoints densified for the controller
         if verify:
             t0 = time.perf_counter()
             verification = verify_document(document)

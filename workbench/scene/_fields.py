@@ -1,13 +1,55 @@
-"""Typed field access for hand-written and foreign input, raising ``SceneError`` with file, field and value."""
+"""Typed field access for hand-written and foreign input, raising ``SceneError`` with file, field and value.
+
+Field paths are dotted, list indices 0-based (``obstacles[1]`` is the second obstacle). An entry of a list that
+has a name (``name``, or MoveIt's ``id``) is named in the message after the path, e.g.
+``scene.toml: obstacles[1].size[0]: must be positive (got -0.1); obstacles[1] is "shelf"``.
+"""
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Any, Iterable
 
 from workbench.errors import SceneError
 
 _MISSING = object()
+MAX_LABEL_CHARS = 60
+
+
+class FieldName(str):
+    """A field path (the plain string ``SceneError.field`` holds) that remembers the names of the named list
+    entries on it, so that messages can say which obstacle ``obstacles[1]`` is."""
+
+    labels: tuple[tuple[str, str], ...]
+
+    def __new__(cls, path: str, labels: tuple[tuple[str, str], ...] = ()) -> "FieldName":
+        obj = super().__new__(cls, path)
+        obj.labels = tuple(labels)
+        return obj
+
+    def sub(self, suffix: str, label: str | None = None) -> "FieldName":
+        """``self + suffix`` (".key" or "[i]"), naming the new entry ``label`` when it has one."""
+        path = str(self) + suffix
+        return FieldName(path, self.labels + (((path, label),) if label else ()))
+
+
+def sub_field(field: str, suffix: str) -> str:
+    return field.sub(suffix) if isinstance(field, FieldName) else field + suffix
+
+
+def field_labels(field: object) -> str:
+    """'; obstacles[1] is "shelf"' for a field path through named entries, else ''."""
+    return "".join(f"; {path} is {json.dumps(label)}" for path, label in getattr(field, "labels", ()))
+
+
+def _label(entry: Any) -> str | None:
+    if isinstance(entry, dict):
+        for key in ("name", "id"):
+            v = entry.get(key)
+            if isinstance(v, str) and v.strip() and len(v) <= MAX_LABEL_CHARS and v.isprintable():
+                return v
+    return None
 MAX_ABS_COORD_M = 1e3  # a scene coordinate beyond a kilometre is a typo, not a work cell
 MAX_SIZE_M = 1e2
 
@@ -20,10 +62,10 @@ class Fields:
             raise SceneError(file, path or "<root>", "expected a table", type(data).__name__)
         self.data = data
         self.file = file
-        self.path = path
+        self.path = path if isinstance(path, FieldName) else FieldName(path)
 
-    def name(self, key: str) -> str:
-        return f"{self.path}.{key}" if self.path else key
+    def name(self, key: str) -> FieldName:
+        return self.path.sub(f".{key}") if self.path else FieldName(key)
 
     def error(self, key: str, message: str, value: Any = None) -> SceneError:
         return SceneError(self.file, self.name(key), message, value)
@@ -56,7 +98,8 @@ class Fields:
             raise self.error(key, "expected a list of tables", type(value).__name__)
         if len(value) > max_count:
             raise self.error(key, f"too many entries (at most {max_count})", len(value))
-        return [Fields(v, file=self.file, path=f"{self.name(key)}[{i}]") for i, v in enumerate(value)]
+        base = self.name(key)
+        return [Fields(v, file=self.file, path=base.sub(f"[{i}]", _label(v))) for i, v in enumerate(value)]
 
     def string(self, key: str, default: Any = _MISSING) -> str:
         if key not in self.data and default is not _MISSING:
@@ -129,9 +172,9 @@ def check_vector(value: Any, file: str, field: str, n: int | None, *, positive: 
         raise SceneError(file, field, "too many numbers (at most 64)", len(value))
     out = []
     for i, v in enumerate(value):
-        x = check_number(v, file, f"{field}[{i}]", positive=positive)
+        x = check_number(v, file, sub_field(field, f"[{i}]"), positive=positive)
         if abs(x) > bound:
-            raise SceneError(file, f"{field}[{i}]", f"magnitude above {bound:g}", x)
+            raise SceneError(file, sub_field(field, f"[{i}]"), f"magnitude above {bound:g}", x)
         out.append(x)
     return tuple(out)
 
@@ -151,3 +194,37 @@ def normalized_quat(q: tuple[float, ...], file: str, field: str) -> tuple[float,
     if abs(norm - 1.0) > 1e-3:
         raise SceneError(file, field, f"quaternion is not unit length (norm {norm:.6g})", q)
     return tuple(c / norm for c in q)  # type: ignore[return-value]
+
+
+def parameter_names_text() -> str:
+    """Every planner parameter, with its short alias where it has one: 'xi_m (xi), d_i_m (d_i), ..., zeta'."""
+    from workbench.planner.params import ALIASES, PlannerParams
+
+    short = {long: alias for alias, long in ALIASES.items()}
+    return ", ".join(f"{n} ({short[n]})" if n in short else n for n in PlannerParams.names())
+
+
+def in_user_names(message: str, used: Iterable[str]) -> str:
+    """A ``PlannerParams`` message in the naming the input used: when it wrote a short alias (``d_s``), every
+    aliased parameter is named by its alias (``d_s_m`` -> ``d_s``, ``d_i_m`` -> ``d_i``), so one message never
+    mixes the two namings."""
+    import re
+
+    from workbench.planner.params import ALIASES
+
+    if not any(k in ALIASES for k in used):
+        return message
+    for alias, long in sorted(ALIASES.items(), key=lambda kv: -len(kv[1])):
+        message = re.sub(rf"\b{re.escape(long)}\b", alias, message)
+    return message
+
+
+def resolve_parameter(name: str, where: str) -> str:
+    """The long parameter name of ``name`` (long or alias); a ParameterError listing both namings if unknown."""
+    from workbench.errors import ParameterError
+    from workbench.planner.params import ALIASES, PlannerParams
+
+    long = ALIASES.get(name, name)
+    if long not in PlannerParams.names():
+        raise ParameterError(f"{where}: unknown parameter {name!r} (known: {parameter_names_text()})")
+    return long

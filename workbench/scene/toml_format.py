@@ -9,7 +9,8 @@ from typing import Any
 
 from workbench.errors import ParameterError, SceneError
 from workbench.planner.params import PlannerParams
-from workbench.scene._fields import MAX_SIZE_M, Fields, normalized_quat, quat_from_rpy
+from workbench.scene._fields import (MAX_SIZE_M, Fields, in_user_names, normalized_quat, parameter_names_text,
+                                     quat_from_rpy, resolve_parameter)
 from workbench.scene.model import SHAPES, Obstacle, Payload, Pose, RobotSpec, Scene, Shape, Target
 
 MAX_FILE_BYTES = 5 * 1024 * 1024  # a hand-written scene is kilobytes; refuse before parsing a 100 MB file
@@ -157,14 +158,19 @@ def scene_from_dict(data: dict[str, Any], *, file: str, base_dir: Path, assets_r
     assert pt is not None
     for key, value in pt.data.items():
         try:
+            resolve_parameter(str(key), "params")
+        except ParameterError:
+            raise SceneError(file, pt.name(str(key)), f"unknown parameter (known: {parameter_names_text()})",
+                             show_value=False) from None
+        try:
             PlannerParams().with_mapping({key: value})
         except ParameterError as exc:
-            raise SceneError(file, f"params.{key}", str(exc).split(": ", 1)[-1]) from None
+            raise SceneError(file, pt.name(str(key)), in_user_names(str(exc).split(": ", 1)[-1], [key])) from None
         params[key] = value
     try:
         PlannerParams().with_mapping(params)
     except ParameterError as exc:
-        raise SceneError(file, "params", str(exc)) from None
+        raise SceneError(file, "params", in_user_names(str(exc), params)) from None
     return Scene(name=name, source=file, robot=robot, obstacles=tuple(obstacles), start=start, goal=goal,
                  payload=payload, params=params, description=description)
 
