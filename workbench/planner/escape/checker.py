@@ -1,12 +1,18 @@
-"""Straight joint-space segments checked densely, with a clearance margin, on a private copy of the world's
-collision data (the world's own ``GeometryData`` is shared with other planners of the same process).
+"""Straight joint-space segments certified collision-free by conservative advancement.
 
-Density: no robot point moves more than ``resolution_m`` between two checked configurations, bounded per joint
-by ``reach_m[j]`` (an upper bound of the distance from joint j's origin to any point carried by it: the sum of
-the distal joint offsets plus the largest distal geometry's bounding radius), so a segment Dq gets
-``ceil(sum_j reach_m[j] |Dq_j| / resolution_m)`` checks. Each checked configuration needs ``margin_m`` clearance
-(coal's ``security_margin``); with ``margin_m >= resolution_m / 2`` every point between two checks is clear
-too. Checks run in bisection order (the middle first), so a blocked segment is usually refused after a few.
+Motion bound: a point of moving geometry g, under a joint displacement Dq, moves at most ``reach[g] . |Dq|``
+metres, ``reach[g][i]`` an upper bound (independent of the configuration) of the distance from joint i's origin
+to any point of g (the joint offsets from i down to g's joint, plus g's bounding sphere): 0 when joint i does not
+carry g. For a robot/obstacle pair the bound of g alone applies; for a self pair, the sum of both geometries'.
+
+Advancement along a -> b: at q(t) the pairs whose bounding volumes are within ``lookahead_m`` get an exact coal
+distance d_k (the others are at least ``lookahead_m`` apart); the segment is clear up to
+t + min_k (d_k - margin) / M_k(b - a). Any pair closer than ``margin_m`` fails the segment. In open space one
+distance query clears several centimetres of motion, where fixed-resolution collision checks (RRTConnect's)
+need one query per centimetre.
+
+It uses the world's own kinematics and geometry data (the planner is single-threaded); every query updates
+the placements, so nothing relies on what another caller left there.
 """
 
 from __future__ import annotations
@@ -14,77 +20,121 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from workbench.proximity import broad_phase
+
+MIN_ADVANCE = 1e-4  # fraction of the segment: a pair this close to the margin counts as blocking
+
 
 class SegmentChecker:
-    def __init__(self, world, *, resolution_m: float = 0.01, margin_m: float = 0.006):
+    def __init__(self, world, *, margin_m: float = 0.003, lookahead_m: float = 0.12):
         self.world = world
-        self.model = world.model
-        self.data = world.model.createData()
-        self.gmodel = world.geometry_model
-        self.gdata = pin.GeometryData(self.gmodel)
-        for req in self.gdata.collisionRequests:
-            req.security_margin = float(margin_m)
-        self.resolution_m = float(resolution_m)
         self.margin_m = float(margin_m)
-        self.reach_m = _reach(world)
+        self.lookahead_m = float(lookahead_m)
+        self.reach_g = _geometry_reach(world)  # (G, nv)
+        g1, g2 = world.pair_geoms[:, 0], world.pair_geoms[:, 1]
+        moving2 = world.geom_parent[g2] > 0
+        self.pair_reach = self.reach_g[g1] + np.where(moving2[:, None], self.reach_g[g2], 0.0)  # (P, nv)
+        self.max_reach = self.pair_reach.max(axis=0)
         self.lower, self.upper = world.robot.q_lower, world.robot.q_upper
-        self.checks = 0
+        self.queries = 0
+        self.quick_checks = 0
+        self.prefilter = True
+
+    def _distances(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Candidate pair indices and their signed distances at q."""
+        self.queries += 1
+        w = self.world
+        w.update_placements(q)
+        cand = broad_phase(w, self.lookahead_m)
+        gm, gd = w.geometry_model, w.geometry_data
+        d = np.array([pin.computeDistance(gm, gd, k).min_distance for k in cand.tolist()])
+        return cand, d
 
     def free(self, q: np.ndarray) -> bool:
-        self.checks += 1
         if np.any(q < self.lower - 1e-9) or np.any(q > self.upper + 1e-9):
             return False
-        return not pin.computeCollisions(self.model, self.data, self.gmodel, self.gdata, q, True)
+        _, d = self._distances(q)
+        return not (d.size and float(d.min()) < self.margin_m)
 
-    def count(self, a: np.ndarray, b: np.ndarray) -> int:
-        return max(1, int(np.ceil(float(self.reach_m @ np.abs(b - a)) / self.resolution_m)))
+    def quick_reject(self, a: np.ndarray, b: np.ndarray, spacing_rad: float = 0.1) -> bool:
+        """A cheap necessary test: plain collision checks every ``spacing_rad`` (max joint), middle first.
+        True when the segment is certainly blocked; most failing shortcuts end here."""
+        n = int(np.ceil(float(np.max(np.abs(b - a))) / spacing_rad))
+        w = self.world
+        for k in _bisection(n):
+            self.quick_checks += 1
+            if w.in_collision(a + (b - a) * (k / n)):
+                return True
+        return False
 
     def segment_free(self, a: np.ndarray, b: np.ndarray, *, ends: bool = False) -> bool:
-        """Is the straight segment a -> b clear? ``ends``: also check a and b themselves."""
-        n = self.count(a, b)
-        if ends and not (self.free(a) and self.free(b)):
+        """Is the straight segment a -> b clear by ``margin_m``? ``ends=False`` assumes a and b are valid
+        configurations (they are checked anyway as part of the advancement)."""
+        if self.prefilter and self.quick_reject(a, b):
             return False
-        for k in _bisection_order(n):
-            if not self.free(a + (b - a) * (k / n)):
-                return False
+        delta = np.abs(b - a)
+        if not np.any(delta):
+            return self.free(a)
+        M = self.pair_reach @ delta  # (P,) metres per unit of t
+        M_far = float(self.max_reach @ delta)
+        span = self.lookahead_m - self.margin_m
+        # Advance from both ends toward the middle: a blocked segment is often blocked near one end.
+        t_lo, t_hi = 0.0, 1.0
+        while t_lo < t_hi:
+            for side in (0, 1):
+                t = t_lo if side == 0 else t_hi
+                cand, d = self._distances(a + (b - a) * t)
+                if d.size and float(d.min()) < self.margin_m:
+                    return False
+                step = span / M_far if M_far > 0 else 1.0
+                if d.size:
+                    m = M[cand]
+                    with np.errstate(divide="ignore"):
+                        step = min(step, float(np.min(np.where(m > 0, (d - self.margin_m) / m, np.inf))))
+                step = max(step, MIN_ADVANCE)
+                if side == 0:
+                    t_lo += step
+                else:
+                    t_hi -= step
+                if t_lo >= t_hi:
+                    return True
         return True
 
 
-def _bisection_order(n: int) -> list[int]:
-    """1..n-1 in the order middle, quarters, eighths..."""
-    out, seen = [], set()
-    step = n
-    while step > 1:
-        half = step // 2 if step > 1 else 1
-        for k in range(half, n, step if step > 1 else 1):
-            if k not in seen and 0 < k < n:
+def _bisection(n: int) -> list[int]:
+    """1..n-1, coarse to fine (the middle first)."""
+    out, seen, step = [], set(), 1
+    while step < n:
+        step *= 2
+    while step >= 1:
+        for k in range(step, n, 2 * step) if step < n else ():
+            if k not in seen:
                 seen.add(k)
                 out.append(k)
-        step = half if half < step else step - 1
-    out += [k for k in range(1, n) if k not in seen]
-    return out
+        if step == 1:
+            break
+        step //= 2
+    return [k for k in out if 0 < k < n] + [k for k in range(1, n) if k not in seen]
 
 
-def _reach(world) -> np.ndarray:
-    """Per joint (of the reduced model, nv entries), an upper bound of the distance (m) from its origin to any
-    point of any geometry it carries, independent of the configuration."""
+def _geometry_reach(world) -> np.ndarray:
+    """(G, nv): for each geometry, per joint, an upper bound of the distance (m) from the joint's origin to any
+    point of the geometry, for every configuration; 0 for joints that do not move it."""
     model = world.model
     gm = world.geometry_model
-    nv = model.nv
-    radius_of_joint = np.zeros(model.njoints)
-    for g, r, c_local in zip(gm.geometryObjects, world.geom_radius, world.geom_centre_local):
-        j = int(g.parentJoint)
-        if j > 0:
-            radius_of_joint[j] = max(radius_of_joint[j], float(np.linalg.norm(c_local)) + float(r))
-    # reach(j) = max(own geometries, max over children (offset to child + reach(child)))
-    reach = radius_of_joint.copy()
-    for j in range(model.njoints - 1, 0, -1):
-        parent = model.parents[j]
-        if parent > 0:
-            reach[parent] = max(reach[parent], float(np.linalg.norm(model.jointPlacements[j].translation)) + reach[j])
-    out = np.zeros(nv)
-    for j in range(1, model.njoints):
-        idx = model.joints[j].idx_v
-        for k in range(model.joints[j].nv):
-            out[idx + k] = reach[j]
+    G = len(gm.geometryObjects)
+    out = np.zeros((G, model.nv))
+    for g, obj in enumerate(gm.geometryObjects):
+        j = int(obj.parentJoint)
+        if j == 0:
+            continue
+        own = float(np.linalg.norm(world.geom_centre_local[g])) + float(world.geom_radius[g])
+        dist = own  # from joint j's origin
+        k = j
+        while k > 0:
+            idx = model.joints[k].idx_v
+            for s in range(model.joints[k].nv):
+                out[g, idx + s] = dist
+            dist += float(np.linalg.norm(model.jointPlacements[k].translation))  # to the parent's origin
+            k = model.parents[k]
     return out

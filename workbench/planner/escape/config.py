@@ -28,8 +28,7 @@ class EscapeParams:
     # Stage 3: shortcut of the joined path (straight joint segments, checked densely)
     shortcut_attempts: int = 60  # random shortcuts tried
     shortcut_time_s: float = 0.05  # at most this much of the plan goes to shortcuts (and the budget's rest)
-    check_resolution_m: float = 0.01  # no robot point moves more than this between two checks of a segment
-    check_margin_m: float = 0.006  # a checked configuration needs this clearance (covers the motion between)
+    check_margin_m: float = 0.003  # a shortcut segment keeps at least this clearance everywhere (certified)
     facet: bool = False  # use the paper's eq. 7-8 two-displacement step inside runs
     seed: int = 1
 

@@ -90,6 +90,11 @@ class Run:
         pairs = active_pairs(world, self.q, p.d_i_m, features=c.facet)
         self.timings_ms["proximity"] += (time.perf_counter() - tp) * 1e3
         self.last_pairs = pairs
+        if self.iterations and len(pairs) and pairs.min_distance < 0.0:
+            # The last step went further than the pairs in influence could see (a pair beyond d_i at the previous
+            # configuration, with a step that moves a link more than d_i): undo it, the run ends there.
+            self._undo()
+            return self.status
         if len(pairs):
             self.min_distance_m = min(self.min_distance_m, pairs.min_distance)
         d_s = c.d_s_pair[pairs.pair] if len(pairs) else np.zeros(0)
@@ -117,6 +122,7 @@ class Run:
             self.q = self.target.copy()
             self.path.append(self.q.copy())
             self.status = REACHED
+            self._end_check()
             return self.status
         self.path.append(self.q.copy())
         self._dist.append(float(np.linalg.norm(self.q - self.target)))
@@ -125,7 +131,19 @@ class Run:
             self.status = STALLED
         elif self.iterations >= self.max_iterations:
             self.status = BUDGET
+        if self.done:
+            self._end_check()
         return self.status
+
+    def _undo(self) -> None:
+        self.path.pop()
+        self.q = self.path[-1].copy()
+        self.status = BLOCKED
+
+    def _end_check(self) -> None:
+        """The last configuration was not seen by a proximity query: check it before it becomes a node."""
+        if len(self.path) > 1 and self.connector.world.in_collision(self.q):
+            self._undo()
 
     def _facet(self, sol, pairs, d_s, dq_goal, G, h, lb, ub):
         from workbench.planner.facet_switch import blend, facet_switch_steps, facet_vectors

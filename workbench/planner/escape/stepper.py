@@ -100,7 +100,7 @@ class EscapeStepper:
         e = self.escape
         self.connector = Connector(self.world, self.q_start, self.q_goal, p, facet=e.facet,
                                    stall_window=e.stall_window, stall_progress_ratio=e.stall_progress_ratio)
-        self.checker = SegmentChecker(self.world, resolution_m=e.check_resolution_m, margin_m=e.check_margin_m)
+        self.checker = SegmentChecker(self.world, margin_m=e.check_margin_m)
         self.rng = np.random.default_rng(e.seed)
         self.lower, self.upper = self.world.robot.q_lower, self.world.robot.q_upper
 

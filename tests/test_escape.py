@@ -1,0 +1,176 @@
+"""The ``escape`` method (beyond the paper): a bidirectional tree whose edges are constraints-method runs.
+
+Outcome tests: the scenes and MotionBenchMaker problems that ``full`` fails today are reached, and the dense
+verifier agrees; an unsolvable problem fails within its time budget with a reason. Unit tests of the parts:
+tree paths, the dead-lock memory, the segment checker (never calls a colliding segment free) and the shortcut.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from workbench.planner import snapshot as S
+from workbench.planner.escape import EscapeParams, EscapeStepper
+from workbench.planner.escape.checker import SegmentChecker
+from workbench.planner.escape.shortcut import densify, path_length, shortcut
+from workbench.planner.escape.tree import DeadlockMemory, Tree
+from workbench.planner.methods import make_stepper, spec
+from workbench.planner.run import plan
+from workbench.problem import load_problem
+
+from conftest import DATA, SCENES
+
+MBM = DATA / "mbm"
+BUDGET_S = 3.0
+SLACK_S = 4.0  # as in test_faults: setup, the last step, a loaded machine
+
+
+def _check_solution(problem, result):
+    assert result.success, result.reason
+    assert result.verification is not None and result.verification.ok, result.verification.summary()
+    path = np.array(result.stepper.path)
+    assert np.allclose(path[0], problem.q_start) and np.allclose(path[-1], problem.q_goal)
+    step = float(np.max(np.abs(np.diff(path, axis=0))))
+    assert step <= result.stepper.params.step_rad + 1e-9, step
+
+
+@pytest.fixture(scope="module")
+def u_trap():
+    return load_problem(SCENES / "u_trap.toml")
+
+
+def test_registry_builds_the_escape_stepper(u_trap):
+    assert spec("escape").unblocking == "tree" and not spec("escape").paper
+    s = make_stepper(u_trap.world, u_trap.q_start, u_trap.q_goal, params=u_trap.params, method="escape")
+    assert isinstance(s, EscapeStepper) and s.method == "escape"
+    for name in ("step", "run", "done", "snapshot", "path", "q", "target", "subgoal", "iteration", "deadlocks",
+                 "subgoals", "events", "plan_time_s", "iteration_times_ms", "timing_totals_ms",
+                 "graph_searches_ms", "min_clearance_m", "relaxed_steps", "params", "set_params", "q_start",
+                 "q_goal"):
+        assert hasattr(s, name), name
+    assert isinstance(s.snapshot.escape, S.EscapeView) and not s.done
+
+
+def test_u_trap_one_iteration_per_step_escalates_and_draws_the_tree(u_trap):
+    s = EscapeStepper(u_trap.world, u_trap.q_start, u_trap.q_goal, params=u_trap.params)
+    stages, max_nodes, n = set(), 0, 0
+    while not s.done:
+        snap = s.step()
+        n += 1
+        assert snap.iteration == n and snap.method == "escape"
+        assert snap.escape is not None and snap.mode in S.MODES
+        assert np.all(np.isfinite(snap.q)) and not snap.q.flags.writeable
+        stages.add(snap.escape.stage)
+        max_nodes = max(max_nodes, len(snap.escape.nodes))
+        assert snap.escape.nodes.shape == (len(snap.escape.node_tree), 3)
+        if len(snap.escape.edges):
+            assert snap.escape.edges.max() < len(snap.escape.nodes)
+    assert s.snapshot.mode == S.REACHED, s.snapshot.reason
+    kinds = [e.kind for e in s.events]
+    # the direct run dead-locks in the U: the escalation says why, the dead-lock is remembered
+    assert "escalate" in kinds and "deadlock" in kinds and "connect" in kinds and kinds[-1] == "reached"
+    assert any("direct run" in e.message for e in s.events if e.kind == "escalate")
+    assert {"direct", "tree"} <= stages and max_nodes > 2
+    assert len(s.snapshot.escape.deadlocks) >= 1 and s.deadlocks >= 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene", ["u_trap", "paper_bar", "paper_insertion"])
+def test_scenes_reached_and_verified(scene):
+    problem = load_problem(SCENES / f"{scene}.toml")
+    _check_solution(problem, plan(problem, method="escape"))
+
+
+# box: full solves 1 of 100 (docs/benchmarks.md); these three all fail with full at the commit of this test.
+@pytest.mark.slow
+@pytest.mark.parametrize("ref", ["box.json#box/2", "box.json#box/3", "bookshelf_small.json#bookshelf_small/2"])
+def test_motionbenchmaker_problems_full_fails_are_reached_and_verified(ref):
+    problem = load_problem(f"{MBM / ref}")
+    result = plan(problem, method="escape")
+    _check_solution(problem, result)
+    assert result.stepper.stage == "done" and result.stepper.plan_time_s < problem.params.time_budget_s
+
+
+@pytest.mark.slow
+def test_unsolvable_problem_fails_within_budget_with_a_reason(tmp_path):
+    from test_faults import _sealed_problem, _u_trap_q  # the ship-in-a-bottle problem: no path exists
+
+    problem = load_problem(_sealed_problem(tmp_path, _u_trap_q(), closed=False))
+    assert problem.valid
+    t0 = time.perf_counter()
+    result = plan(problem, method="escape", params=problem.params.replace(time_budget_s=BUDGET_S))
+    elapsed = time.perf_counter() - t0
+    assert not result.success and result.stepper.snapshot.mode == S.FAILED
+    assert "time budget" in result.reason and "dead-locks remembered" in result.reason, result.reason
+    assert elapsed < BUDGET_S + SLACK_S, elapsed
+    assert result.stepper.events[-1].kind == "failed"
+
+
+def test_set_params_applies_at_the_next_step(u_trap):
+    s = EscapeStepper(u_trap.world, u_trap.q_start, u_trap.q_goal, params=u_trap.params)
+    s.step()
+    s.set_params(u_trap.params.replace(step_rad=0.02))
+    assert s.params.step_rad == u_trap.params.step_rad
+    s.step()
+    assert s.params.step_rad == 0.02
+
+
+def test_iteration_budget_ends_the_plan_with_a_reason(u_trap):
+    s = EscapeStepper(u_trap.world, u_trap.q_start, u_trap.q_goal, params=u_trap.params,
+                      escape=EscapeParams(max_total_iterations=30))
+    s.run()
+    assert s.snapshot.mode == S.FAILED and "iteration budget" in s.snapshot.reason
+
+
+# ---------------------------------------------------------------------------------------------- parts
+def test_tree_path_to_root_is_dense_and_ordered():
+    t = Tree(np.zeros(2), np.zeros(3), 0)
+    a = t.add(np.array([1.0, 0.0]), 0, np.array([[0.5, 0.0], [1.0, 0.0]]), np.zeros(3))
+    b = t.add(np.array([1.0, 1.0]), a, np.array([[1.0, 0.5], [1.0, 1.0]]), np.zeros(3))
+    assert np.allclose(t.path_to_root(b), [[1, 1], [1, 0.5], [1, 0], [0.5, 0], [0, 0]])
+    assert t.nearest(np.array([0.9, 0.1]))[0] == a
+
+
+def test_deadlock_memory_merges_and_widens():
+    m = DeadlockMemory(radius_rad=0.1, growth=2.0, merge_rad=0.05)
+    assert m.add(np.zeros(3), (0, 0, 0)) == (0, True)
+    assert m.add(np.full(3, 0.01), (0, 0, 0)) == (0, False) and m.hits[0] == 2
+    rng = np.random.default_rng(0)
+    lo, hi = np.full(3, -5.0), np.full(3, 5.0)
+    radii = [m.sample(rng, lo, hi)[2] for _ in range(4)]
+    assert radii == [0.1, 0.2, 0.4, 0.8]
+
+
+def test_checker_never_calls_a_colliding_segment_free():
+    problem = load_problem(f"{MBM / 'box.json#box/3'}")
+    w = problem.world
+    c = SegmentChecker(w)
+    rng = np.random.default_rng(3)
+    seen_free = seen_blocked = 0
+    for trial in range(24):
+        a = problem.q_start if trial % 2 else problem.q_goal
+        b = np.clip(a + rng.uniform(-0.5, 0.5, 7), w.robot.q_lower, w.robot.q_upper)
+        if w.in_collision(b):
+            continue
+        if c.segment_free(a, b):
+            seen_free += 1
+            assert not any(w.in_collision(a + (b - a) * k / 300) for k in range(301))
+        else:
+            seen_blocked += 1
+    assert seen_free and seen_blocked
+
+
+def test_shortcut_keeps_the_ends_never_lengthens_and_densify_bounds_the_step():
+    class Free:
+        def segment_free(self, a, b):
+            return abs(a[1] - b[1]) < 0.6 or max(a[0], b[0]) < 0.2  # a wall: only short vertical hops
+
+    path = np.array([[0.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [2.0, 0.0]])
+    out = shortcut(path, Free(), np.random.default_rng(0), attempts=50, deadline=time.perf_counter() + 5)
+    assert np.allclose(out[0], path[0]) and np.allclose(out[-1], path[-1])
+    assert path_length(out) <= path_length(path) + 1e-12
+    d = densify(out, 0.05)
+    assert np.max(np.abs(np.diff(d, axis=0))) <= 0.05 + 1e-12 and np.allclose(d[-1], path[-1])
