@@ -184,3 +184,20 @@ def test_witness_points_and_jacobians_match_the_per_pair_bindings(panda):
                 assert np.allclose(J, ref, atol=1e-12)
             kinds.add(int(ps.kind[i]))
     assert kinds == {ROBOT_OBSTACLE, PAYLOAD_OBSTACLE, PAYLOAD_ROBOT, SELF}
+
+
+def test_in_collision_agrees_with_compute_collisions(panda):
+    """World.in_collision (pinocchio's broad-phase manager) against every pair checked by computeCollisions,
+    also after an obstacle moved in place."""
+    world = _world(panda)
+    rng = np.random.default_rng(13)
+    hits = 0
+    for trial in range(400):
+        if trial == 200:
+            world.set_obstacle_pose("b0", Pose((0.35, 0.0, 0.45)))
+        q = rng.uniform(panda.q_lower, panda.q_upper)
+        ref = bool(pin.computeCollisions(world.model, world.model.createData(), world.geometry_model,
+                                         pin.GeometryData(world.geometry_model), q, True))
+        assert world.in_collision(q) == ref, trial
+        hits += ref
+    assert 20 < hits < 380, hits
