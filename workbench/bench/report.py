@@ -5,8 +5,12 @@ Accounting, per family and method:
   valid      start and goal collision-free and within limits under our collision model
   invalid    start or goal invalid: reported with the reason, not run, not counted as failures
   errors     the problem could not even be loaded (counted as attempted and failed)
-  success rate = solved / (valid + errors)
+  success rate = solved / (valid + errors); a success is a plan whose executed motion verified (the quintic a
+               ROS joint_trajectory_controller runs through the exported points, and the straight segments)
   times and path lengths are over the solved problems only.
+  executed motion, over the solved problems: the largest deviation of the executed quintic from the checked
+               straight path (rad, and its bound in mm of robot-point motion) and the smallest clearance kept
+               along it (mm).
 """
 
 from __future__ import annotations
@@ -24,7 +28,16 @@ from workbench.atomic import write_atomic, write_bytes_atomic  # noqa: F401
 
 
 COLUMNS = ("family", "index", "method", "valid", "success", "reason", "time_s", "iterations", "deadlocks",
-           "subgoals", "path_length_rad", "min_clearance_m")
+           "subgoals", "path_length_rad", "min_clearance_m", "executed_deviation_rad", "executed_deviation_m",
+           "executed_clearance_m")
+EXECUTED = ("executed_deviation_rad", "executed_deviation_m", "executed_clearance_m")  # from the verifier
+
+
+def _value(row: dict[str, Any], key: str) -> Any:
+    """A row's field; the executed-motion figures may sit in the row's ``extra`` (as the runner keeps them)."""
+    if key in row or key not in EXECUTED:
+        return row.get(key)
+    return (row.get("extra") or {}).get(key)
 METHOD_ORDER = ("full", "lookahead", "constraints", "apf", "rrtconnect")
 
 
@@ -48,7 +61,7 @@ def results_csv(rows: Sequence[dict[str, Any]]) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(COLUMNS)
     for r in rows:
-        w.writerow([_cell(r.get(c)) for c in COLUMNS])
+        w.writerow([_cell(_value(r, c)) for c in COLUMNS])
     return buf.getvalue()
 
 
@@ -60,8 +73,8 @@ def read_results_csv(path: str | Path) -> list[dict[str, Any]]:
             row: dict[str, Any] = dict(rec)
             for k in ("valid", "success"):
                 row[k] = {"true": True, "false": False}.get(rec[k])
-            for k in ("time_s", "path_length_rad", "min_clearance_m"):
-                row[k] = float(rec[k]) if rec[k] else None
+            for k in ("time_s", "path_length_rad", "min_clearance_m") + EXECUTED:
+                row[k] = float(rec[k]) if rec.get(k) else None
             for k in ("iterations", "deadlocks", "subgoals"):
                 row[k] = int(rec[k]) if rec[k] else None
             out.append(row)
@@ -125,6 +138,7 @@ def _stats(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     times = [float(r["time_s"]) for r in solved if r.get("time_s") is not None]
     lengths = [float(r["path_length_rad"]) for r in solved if r.get("path_length_rad") is not None]
     fails = Counter(reason_class(r.get("reason", "")) for r in attempted if not r.get("success"))
+    executed = {k: [float(_value(r, k)) for r in solved if _value(r, k) is not None] for k in EXECUTED}
     inv = Counter(reason_class(r.get("reason", "")) for r in invalid)
     return {
         "problems": len(rows),
@@ -137,6 +151,11 @@ def _stats(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "time_p95_s": percentile(times, 95),
         "time_mean_s": (sum(times) / len(times)) if times else None,
         "path_length_median_rad": percentile(lengths, 50),
+        "executed_measured": len(executed["executed_deviation_rad"]),  # solved rows carrying the figures
+        "executed_deviation_max_rad": max(executed["executed_deviation_rad"], default=None),
+        "executed_deviation_max_m": max(executed["executed_deviation_m"], default=None),
+        "executed_clearance_min_m": min(executed["executed_clearance_m"], default=None),
+        "executed_clearance_median_m": percentile(executed["executed_clearance_m"], 50),
         "failure_reasons": dict(fails.most_common()),
         "invalid_reasons": dict(inv.most_common()),
     }
@@ -169,6 +188,10 @@ def _fmt_time(s: float | None) -> str:
     if s < 1:
         return f"{s * 1e3:.1f} ms"
     return f"{s:.2f} s"
+
+
+def _fmt_mm(v: float | None) -> str:
+    return "–" if v is None else f"{v * 1e3:.2f} mm"
 
 
 def _fmt(v: float | None, spec: str = ".2f") -> str:
@@ -207,6 +230,20 @@ def summary_markdown(summary: dict[str, Any], *, floor_md: str | None = None) ->
             lines.append(f"| **all** | {m} | {s['valid']} / {s['problems']} | {s['solved']} | {rate} | "
                          f"{_fmt_time(s['time_median_s'])} | {_fmt_time(s['time_p95_s'])} | "
                          f"{_fmt(s['path_length_median_rad'])} rad |")
+    lines += ["", "Executed motion over the solved problems: what a ROS joint_trajectory_controller runs from the "
+              "exported points (the quintic of each interval), as verified: its largest deviation from the "
+              "checked straight path (mrad; bound in mm of robot-point motion) and the clearance it keeps.", "",
+              "| family | method | solved | measured | largest deviation executed vs checked path | "
+              "smallest clearance kept | median clearance kept |", "|---|---|---|---|---|---|---|"]
+    rows_exec = [(f, m, s) for f in summary["families"] for m, s in summary["per_family"][f].items()]
+    if len(summary["families"]) > 1:
+        rows_exec += [("**all**", m, s) for m, s in summary["overall"].items()]
+    for f, m, s in rows_exec:
+        dev, dev_m = s.get("executed_deviation_max_rad"), s.get("executed_deviation_max_m")
+        lines.append(f"| {f} | {m} | {s['solved']} | {s.get('executed_measured', 0)} | "
+                     + ("–" if dev is None else f"{dev * 1e3:.2f} mrad (<= {dev_m * 1e3:.2f} mm)") + " | "
+                     + _fmt_mm(s.get("executed_clearance_min_m")) + " | "
+                     + _fmt_mm(s.get("executed_clearance_median_m")) + " |")
     lines += ["", "## Failure reasons", ""]
     for f in summary["families"]:
         lines.append(f"### {f}")

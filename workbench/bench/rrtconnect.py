@@ -163,6 +163,9 @@ def plan_rrtconnect(problem: Problem, *, time_limit_s: float, params: PlannerPar
         t3 = time.perf_counter()
         verification = verify_document(document)
         stats["verify_time_s"] = time.perf_counter() - t3
+        from workbench.planner.run import executed_motion_stats
+
+        stats.update(executed_motion_stats(verification))  # the same figures as our methods report
         if not verification.ok:
             success = False
             reason = "reached, but the dense verifier rejected the path: " + verification.summary()

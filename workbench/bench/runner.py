@@ -240,7 +240,8 @@ def _run_method(task: Task, problem, row: dict[str, Any]) -> None:
     row["min_clearance_m"] = _num(stats.get("min_clearance_m"))
     keep = ("iteration_time_ms_median", "time_per_iteration_ms", "relaxed_qps", "waypoints", "duration_s",
             "time_parameterization_s", "verify_time_s", "solve_time_s", "simplify_time_s", "validity_checks",
-            "ompl_status", "graph_search_ms_median", "mode")
+            "ompl_status", "graph_search_ms_median", "mode",
+            "executed_deviation_rad", "executed_deviation_m", "executed_clearance_m")  # the verifier's figures
     row["extra"].update({k: stats[k] for k in keep if k in stats})
 
 
