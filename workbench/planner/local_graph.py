@@ -37,14 +37,14 @@ from typing import Callable
 
 import numpy as np
 
-from workbench.geometry.shapes import pose_from_se3
 from workbench.ik import solve_ik
 from workbench.planner.params import PlannerParams
 from workbench.proximity import active_pairs
 from workbench.world import World
 
 SEGMENT_CHECKS = 4  # interior points checked on the straight C-space segment between a cell and its parent
-MAX_IK_JUMP_RAD = 1.2  # a cell whose IK solution is this far (max joint) from its seed is not a neighbour
+MAX_IK_JUMP_RAD = 1.2
+IK_ITERATIONS = 25  # a reachable cell 6 cm away converges in 2-6 damped least-squares iterations  # a cell whose IK solution is this far (max joint) from its seed is not a neighbour
 
 FREE, COLLISION, UNREACHABLE, TABU, CENTRE = "free", "collision", "unreachable", "tabu", "centre"
 _NEIGHBOURS = tuple(d for d in itertools.product((-1, 0, 1), repeat=3) if d != (0, 0, 0))
@@ -169,28 +169,33 @@ class LocalGraph:
                 return False
         return True
 
-    def _cell(self, offset, position, parent: Cell, R_keep, params: PlannerParams, tabu: list[np.ndarray],
+    def _cell(self, offset, position, parent: Cell, params: PlannerParams, tabu: list[np.ndarray],
               zeta: float) -> Cell:
         robot = self.world.robot
         seed_q = parent.q
         is_tabu = params.graph_tabu_radius_m > 0 and any(np.linalg.norm(position - t) < params.graph_tabu_radius_m
                                                          for t in tabu)
         # Position-only IK whose redundancy is pulled toward the goal configuration (the cell's q then also
-        # lowers h); the current orientation is the fallback.
+        # lowers h); if that posture collides on the way or at the cell, the least-motion posture (pulled toward
+        # the parent's) is tried. A target the IK cannot reach in IK_ITERATIONS is unreachable.
         pull = np.clip(self.q_goal - seed_q, -params.graph_goal_pull_rad, params.graph_goal_pull_rad)
-        res = solve_ik(robot, position, None, q_init=seed_q, data=self._data, restarts=0, max_iterations=60,
-                       position_tol_m=1e-3, posture_weight=0.3, q_posture=seed_q + pull)
-        if not res.success:
-            res = solve_ik(robot, position, R_keep, q_init=seed_q, data=self._data, restarts=0, max_iterations=60,
-                           position_tol_m=1e-3, orientation_tol_rad=2e-2)
-        if (not res.success or np.max(np.abs(res.q - seed_q)) > MAX_IK_JUMP_RAD
-                or not self._segment_free(seed_q, res.q)):
-            return Cell(offset, position, None, UNREACHABLE, 0, 0.0, 1.0, math.inf, math.nan, parent.offset)
-        k, dmin, colliding, g, h, F = self.evaluate(res.q, params, zeta)
-        if colliding:
-            return Cell(offset, position, res.q, COLLISION, k, g, h, math.inf, dmin, parent.offset)
-        # A tabu cell is free to pass through (the search expands it) but is never a sub-goal.
-        return Cell(offset, position, res.q, TABU if is_tabu else FREE, k, g, h, F, dmin, parent.offset)
+        fallback: Cell | None = None
+        for q_posture in (seed_q + pull, seed_q):
+            res = solve_ik(robot, position, None, q_init=seed_q, data=self._data, restarts=0,
+                           max_iterations=IK_ITERATIONS, position_tol_m=1e-3, posture_weight=0.3,
+                           q_posture=q_posture)
+            if not res.success:
+                break  # out of reach: the other posture would not reach it either
+            if np.max(np.abs(res.q - seed_q)) > MAX_IK_JUMP_RAD or not self._segment_free(seed_q, res.q):
+                continue
+            k, dmin, colliding, g, h, F = self.evaluate(res.q, params, zeta)
+            if colliding:
+                fallback = fallback or Cell(offset, position, res.q, COLLISION, k, g, h, math.inf, dmin,
+                                            parent.offset)
+                continue
+            # A tabu cell is free to pass through (the search expands it) but is never a sub-goal.
+            return Cell(offset, position, res.q, TABU if is_tabu else FREE, k, g, h, F, dmin, parent.offset)
+        return fallback or Cell(offset, position, None, UNREACHABLE, 0, 0.0, 1.0, math.inf, math.nan, parent.offset)
 
     def search(self, q: np.ndarray, params: PlannerParams, *, tabu: list[np.ndarray] | None = None,
                deadline: float | None = None) -> GraphSearch:
@@ -199,7 +204,6 @@ class LocalGraph:
         tabu = list(tabu or [])
         M = self.world.ee_pose(q)
         p0 = np.array(M.translation)
-        R_keep = np.array(pose_from_se3(M).quat_xyzw)
         zeta = effective_zeta(params, min(1.0, self.h_ratio(q)))
         k0, d0, _, g0, h0, F0 = self.evaluate(q, params, zeta)
         centre = Cell((0, 0, 0), p0, np.array(q), CENTRE, k0, g0, h0, F0, d0)
@@ -247,7 +251,7 @@ class LocalGraph:
                     continue
                 if time.perf_counter() > deadline:
                     raise TimeoutError
-                c = self._cell(off, p0 + spacing * np.array(off), parent, R_keep, params, tabu, zeta)
+                c = self._cell(off, p0 + spacing * np.array(off), parent, params, tabu, zeta)
                 cells[off] = c
                 new.append(c)
             return new, pruned
