@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 
 CHROMIUM = Path("/usr/bin/chromium")
-# Headless chromium on this machine: no GPU (SwiftShader), no network but localhost (stack-facts.md).
+# Headless Debian chromium: no GPU, so WebGL2 through SwiftShader (the last two flags), and no network but
+# localhost (the background-networking, component-update and sync switches keep it from trying).
 CHROMIUM_FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                   "--disable-background-networking", "--disable-component-update", "--disable-sync",
                   "--use-gl=swiftshader", "--enable-unsafe-swiftshader"]
