@@ -111,3 +111,42 @@ def test_check_subprocess_valid_and_malformed(tmp_path: Path) -> None:
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in res.stderr
     assert lines[0].startswith(f"workbench check: error: {bad}: YAML syntax error at line 3")
+
+
+def test_moveit_field_path_names_the_object(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """0-based path as before, plus the object's id: which of the collision objects is wrong."""
+    for name in ("box_scene0001.yaml", "box_request0001.yaml"):
+        (tmp_path / name).write_text((DATA / "moveit" / name).read_text())
+    scene = tmp_path / "box_scene0001.yaml"
+    scene.write_text(scene.read_text().replace("dimensions: [0.7, 0.7, 0.04]", "dimensions: [0.7, -0.7, 0.04]"))
+    rc, out, err = _run(["check", str(scene)], capsys)
+    assert rc == 2 and out == ""
+    line = err.strip()
+    assert "world.collision_objects[1].primitives[0].dimensions[1]" in line
+    assert line.endswith('; world.collision_objects[1] is "base"') and "\n" not in line
+
+
+def test_parameter_errors_list_aliases_and_keep_one_naming(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    u_trap = str(ROOT / "scenes" / "u_trap.toml")
+    rc, _, err = _run(["plan", u_trap, "--set", "d_s=0.2"], capsys)
+    assert rc == 2
+    line = _one_line(err)
+    assert "d_s" in line and "d_i" in line and "d_s_m" not in line and "d_i_m" not in line
+    rc, _, err = _run(["plan", u_trap, "--set", "d_s_m=0.2"], capsys)
+    assert rc == 2 and "d_s_m" in err and "d_i_m" in err and "d_s=" not in err
+    rc, _, err = _run(["plan", u_trap, "--set", "speed=1"], capsys)
+    line = _one_line(err)
+    assert rc == 2 and line.startswith("workbench plan: error: --set speed: unknown parameter 'speed' (known: ")
+    assert "xi_m (xi)" in line and "d_s_m (d_s)" in line and "step_rad (step)" in line
+    # The same rule in a scene file's [params] table.
+    scene = tmp_path / "p.toml"
+    scene.write_text(colliding_start_toml() + "\n[params]\nd_s = 0.2\n")
+    rc, _, err = _run(["check", str(scene)], capsys)
+    line = _one_line(err)
+    assert rc == 2 and f"{scene}: params.d_s: the security distance must be below d_i (got d_s=0.2, d_i=0.1)" in line
+
+
+def _one_line(err: str) -> str:
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err
+    return lines[0]
