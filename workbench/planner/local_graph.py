@@ -42,7 +42,6 @@ from workbench.planner.params import PlannerParams
 from workbench.proximity import active_pairs
 from workbench.world import World
 
-SEGMENT_CHECKS = 4  # interior points checked on the straight C-space segment between a cell and its parent
 MAX_IK_JUMP_RAD = 1.2
 IK_ITERATIONS = 25  # a reachable cell 6 cm away converges in 2-6 damped least-squares iterations  # a cell whose IK solution is this far (max joint) from its seed is not a neighbour
 
@@ -161,10 +160,10 @@ class LocalGraph:
         g, h, F = cost(k, self.h_ratio(q), params.zeta if zeta is None else zeta)
         return k, pairs.min_distance, colliding, g, h, F
 
-    def _segment_free(self, q_a: np.ndarray, q_b: np.ndarray) -> bool:
-        """The straight C-space segment between a cell and its parent is collision-free (checked at
-        SEGMENT_CHECKS interior points): a neighbour in the graph must be reachable, not only free itself."""
-        for s in np.linspace(0.0, 1.0, SEGMENT_CHECKS + 2)[1:-1]:
+    def _segment_free(self, q_a: np.ndarray, q_b: np.ndarray, checks: int) -> bool:
+        """The straight C-space segment between a cell and its parent is collision-free (checked at ``checks``
+        interior points; addition to the paper, which tests the cell only): a neighbour must be reachable."""
+        for s in np.linspace(0.0, 1.0, checks + 2)[1:-1]:
             if self.world.in_collision(q_a + s * (q_b - q_a)):
                 return False
         return True
@@ -186,7 +185,8 @@ class LocalGraph:
                            q_posture=q_posture)
             if not res.success:
                 break  # out of reach: the other posture would not reach it either
-            if np.max(np.abs(res.q - seed_q)) > MAX_IK_JUMP_RAD or not self._segment_free(seed_q, res.q):
+            if (np.max(np.abs(res.q - seed_q)) > MAX_IK_JUMP_RAD
+                    or not self._segment_free(seed_q, res.q, params.graph_segment_checks)):
                 continue
             k, dmin, colliding, g, h, F = self.evaluate(res.q, params, zeta)
             if colliding:
