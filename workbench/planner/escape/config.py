@@ -26,8 +26,8 @@ class EscapeParams:
     deadlock_merge_rad: float = 0.15  # a new dead-lock this close (max |dq|) to a remembered one is the same one
     max_total_iterations: int = 200_000  # whole plan (the time budget usually ends it first)
     # Stage 3: shortcut of the joined path (straight joint segments, checked densely)
-    shortcut_attempts: int = 60  # random shortcuts tried
-    shortcut_time_s: float = 0.05  # at most this much of the plan goes to shortcuts (and the budget's rest)
+    shortcut_attempts: int = 80  # random shortcuts tried
+    shortcut_time_s: float = 0.08  # at most this much of the plan goes to shortcuts (and the budget's rest)
     check_margin_m: float = 0.003  # a shortcut segment keeps at least this clearance everywhere (certified)
     facet: bool = False  # use the paper's eq. 7-8 two-displacement step inside runs
     seed: int = 1
