@@ -113,9 +113,9 @@ def _two_boxes():
     return model, cm, links
 
 
-def _select(tmp_path, srdf=None, urdf_text="<robot/>", cache=True, samples=300):
+def _select(tmp_path, srdf=None, urdf_text="<robot/>", cache=True, samples=300, name="toy"):
     model, cm, links = _two_boxes()
-    return select_self_pairs(model, cm, robot_name="toy", urdf_text=urdf_text, link_of_geom=links,
+    return select_self_pairs(model, cm, robot_name=name, urdf_text=urdf_text, link_of_geom=links,
                              link_names=set(links.values()), q_home=np.zeros(2), q_lower=model.lowerPositionLimit,
                              q_upper=model.upperPositionLimit, srdf_path=srdf,
                              cache=tmp_path / "cache" if cache else False, samples=samples)
@@ -146,6 +146,13 @@ def test_cache_is_written_reused_and_recomputed_when_corrupt(tmp_path):
         assert json.loads(open(first.cache_file).read())["pairs"] == doc["pairs"]  # rewritten whole
     other = _select(tmp_path, urdf_text="<robot name='changed'/>")
     assert other.cache_file != first.cache_file and "computed" in other.source
+
+
+def test_cache_file_name_is_safe_for_any_robot_label(tmp_path):
+    model = _select(tmp_path, name="../my arm/v2")
+    assert model.cache_file is not None
+    path = (tmp_path / "cache" / "self-collision").resolve()
+    assert open(model.cache_file) and str(type(path)(model.cache_file).resolve().parent) == str(path)
 
 
 def test_unwritable_cache_still_gives_pairs(tmp_path, capsys):

@@ -30,6 +30,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import sys
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -247,7 +248,8 @@ def select_self_pairs(model: pin.Model, cmodel: pin.GeometryModel, *, robot_name
     expected = {frozenset((a, b)) for a, b, _ in _candidate_pairs(model, cmodel)}
     key = cache_key(urdf_text, cmodel, q_home, q_lower, q_upper, samples)
     folder = cache_dir() if cache is True else (Path(cache) if cache else None)
-    path = folder / "self-collision" / f"{robot_name}-{key[:16]}.json" if folder is not None else None
+    label = re.sub(r"[^A-Za-z0-9_.-]", "_", robot_name)[:40] or "robot"  # a user's label may hold any character
+    path = folder / "self-collision" / f"{label}-{key[:16]}.json" if folder is not None else None
     decisions = _read_cache(path, key, expected) if path is not None else None
     origin = "cached" if decisions is not None else "computed"
     if decisions is None:
