@@ -13,6 +13,7 @@ reference: their measured fractions sit far below the bound.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -151,8 +152,8 @@ def test_cache_is_written_reused_and_recomputed_when_corrupt(tmp_path):
 def test_cache_file_name_is_safe_for_any_robot_label(tmp_path):
     model = _select(tmp_path, name="../my arm/v2")
     assert model.cache_file is not None
-    path = (tmp_path / "cache" / "self-collision").resolve()
-    assert open(model.cache_file) and str(type(path)(model.cache_file).resolve().parent) == str(path)
+    written = (tmp_path / "cache" / "self-collision").resolve() / Path(model.cache_file).name
+    assert Path(model.cache_file).resolve() == written and written.is_file()
 
 
 def test_unwritable_cache_still_gives_pairs(tmp_path, capsys):
