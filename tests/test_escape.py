@@ -174,3 +174,22 @@ def test_shortcut_keeps_the_ends_never_lengthens_and_densify_bounds_the_step():
     assert path_length(out) <= path_length(path) + 1e-12
     d = densify(out, 0.05)
     assert np.max(np.abs(np.diff(d, axis=0))) <= 0.05 + 1e-12 and np.allclose(d[-1], path[-1])
+
+
+def test_driven_past_the_checks_never_succeeds(tmp_path):
+    """test_faults' forced-stepper test builds ``Stepper`` directly (which refuses tree methods); the same for
+    ``EscapeStepper``: from a colliding start, or to an out-of-limits goal, the plan ends and is no success."""
+    from test_faults import _invalid_problems, _u_trap_q
+
+    from workbench.planner.run import finish
+
+    files = _invalid_problems(tmp_path, _u_trap_q())
+    for name in ("start in collision", "goal outside joint limits"):
+        problem = load_problem(files[name][0])
+        t0 = time.perf_counter()
+        s = EscapeStepper(problem.world, problem.start.q, problem.goal.q,
+                          params=problem.params.replace(time_budget_s=BUDGET_S))
+        s.run()
+        result = finish(problem, s, method="escape")
+        assert not result.success and s.snapshot.done and s.snapshot.reason, (name, result.reason)
+        assert time.perf_counter() - t0 < BUDGET_S + SLACK_S + 3.0, name
