@@ -16,12 +16,20 @@ the damped pseudo-inverse dq_i = J^T (J J^T + lambda^2 I)^-1 dx_i (eq. 8), J the
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
 
 from workbench.proximity import PairSet
 from workbench.world import World
+
+_kernels = None
+if not os.environ.get("WORKBENCH_NO_NUMBA"):  # set it to measure (or run) the numpy forms
+    try:  # compiled kernels (numba, compiled at import); the numpy forms below are the fallback and the reference
+        from workbench.planner import _facet_kernels as _kernels
+    except ImportError:  # pragma: no cover
+        _kernels = None
 
 MIN_V_NORM_M = 1e-6
 
@@ -76,6 +84,46 @@ def _box_vectors(p_local: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.
 
 def facet_vectors(world: World, pairs: PairSet, rows: np.ndarray) -> FacetVectors:
     """The V_i of the obstacle pairs ``rows`` (robot/robot pairs and smooth obstacles have none)."""
+    rows = np.asarray(rows, dtype=np.int64)
+    if _kernels is None:
+        return _facet_vectors_numpy(world, pairs, rows)
+    obstacle = pairs.obstacle[rows]
+    is_box = world.obs_is_box[obstacle]
+    b = rows[is_box]
+    pair, facet, v = _kernels.box_facets(b, pairs.p2, obstacle[is_box], world.obs_rotation, world.obs_translation,
+                                         world.obs_half, _BOX_TOL_M)
+    if not is_box.all():  # hulls and prisms (cylinders): the polytope's own feature lookup
+        p_, f_, v_ = _polytope_rows(world, pairs, rows[~is_box])
+        if p_:
+            pair = np.concatenate([pair, np.array(p_, dtype=np.int64)])
+            facet = np.concatenate([facet, np.array(f_, dtype=np.int64)])
+            v = np.concatenate([v, np.array(v_).reshape(-1, 3)])
+    if pair.size == 0:
+        e = np.zeros((0, 3))
+        return FacetVectors(np.zeros(0, int), np.zeros(0, int), e, e, e, np.zeros(0), np.zeros(0, bool))
+    pair, facet, v, v_robot, score, chosen = _kernels.finish_vectors(pair, facet, np.ascontiguousarray(v),
+                                                                     pairs.n, MIN_V_NORM_M)
+    return FacetVectors(pair, facet, pairs.p2[pair], v, v_robot, score, chosen)
+
+
+def _polytope_rows(world: World, pairs: PairSet, rows: np.ndarray):
+    out_pair, out_facet, out_v = [], [], []
+    for k in rows.tolist():
+        info = world.obstacle_info[int(pairs.obstacle[k])]
+        if info.polytope is None:
+            continue
+        R, t = info.rotation, info.translation
+        x2_local = R.T @ (pairs.p2[k] - t)
+        feature = info.polytope.feature_at(x2_local)
+        for facet in feature.adjacent:
+            out_pair.append(k)
+            out_facet.append(facet)
+            out_v.append(R @ (info.polytope.closest_point_on_facet(facet, x2_local) - x2_local))
+    return out_pair, out_facet, out_v
+
+
+def _facet_vectors_numpy(world: World, pairs: PairSet, rows: np.ndarray) -> FacetVectors:
+    """The same as ``facet_vectors`` in numpy only (used when numba is not installed)."""
     out_pair, out_facet, out_v = [], [], []
     rows = np.asarray(rows, dtype=int)
     obstacle = pairs.obstacle[rows]
@@ -149,6 +197,19 @@ def facet_switch_steps(vectors: FacetVectors, pairs: PairSet, rows: np.ndarray, 
     where = {int(k): i for i, k in enumerate(rows)}
     ks = vectors.pair[sel]
     v = vectors.v[sel]
+    if _kernels is not None:
+        use_goal = dq_goal is not None and null_space_weight > 0
+        goal = np.ascontiguousarray(dq_goal, dtype=float) if use_goal else np.zeros(pairs.J1.shape[2])
+        try:
+            dq, ok = _kernels.switch_steps(np.ascontiguousarray(v), np.ascontiguousarray(pairs.J1[ks]),
+                                           float(facet_step_m), float(damping), float(step_rad), goal,
+                                           float(null_space_weight), use_goal)
+        except Exception:  # noqa: BLE001  (a singular or non-finite system: no facet step, as below)
+            return out
+        for k, row, good in zip(ks.tolist(), dq, ok.tolist()):
+            if good:
+                out[where[k]] = row
+        return out
     dx = facet_step_m * v / np.linalg.norm(v, axis=1, keepdims=True)
     J = pairs.J1[ks]  # (K, 3, nv)
     A = J @ np.swapaxes(J, 1, 2) + damping * np.eye(3)

@@ -1,0 +1,48 @@
+"""The compiled facet-switch kernels (numba) give what the numpy forms give."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import workbench.planner.facet_switch as fs
+from workbench.proximity import active_pairs
+from workbench.scene.model import Obstacle, Pose, Shape
+from workbench.world import World
+
+pytestmark = pytest.mark.skipif(fs._kernels is None, reason="numba not installed")
+
+
+def test_kernels_match_the_numpy_forms(panda, monkeypatch):
+    rng = np.random.default_rng(4)
+    obstacles = tuple(
+        Obstacle(f"b{i}", Shape("box", size=tuple(rng.uniform(0.05, 0.3, 3))),
+                 Pose(tuple(rng.uniform([0.2, -0.5, 0.0], [0.7, 0.5, 0.8])),
+                      tuple(pin.Quaternion(pin.exp3(rng.normal(size=3))).coeffs())))
+        for i in range(6)) + (Obstacle("cyl", Shape("cylinder", radius=0.05, length=0.4), Pose((0.4, 0.3, 0.3))),)
+    world = World(panda, obstacles)
+    checked = 0
+    for _ in range(150):
+        q = rng.uniform(panda.q_lower, panda.q_upper)
+        ps = active_pairs(world, q, 0.15, features=False)
+        rows = np.flatnonzero(ps.obstacle >= 0)
+        if rows.size == 0:
+            continue
+        dq_goal = rng.normal(scale=0.03, size=7)
+        fast = fs.facet_vectors(world, ps, rows)
+        steps = fs.facet_switch_steps(fast, ps, rows, 0.03, 1e-4, step_rad=0.05, dq_goal=dq_goal,
+                                      null_space_weight=1.0)
+        with monkeypatch.context() as m:
+            m.setattr(fs, "_kernels", None)
+            ref = fs.facet_vectors(world, ps, rows)
+            ref_steps = fs.facet_switch_steps(ref, ps, rows, 0.03, 1e-4, step_rad=0.05, dq_goal=dq_goal,
+                                              null_space_weight=1.0)
+        assert np.array_equal(fast.pair, ref.pair) and np.array_equal(fast.facet, ref.facet)
+        assert np.array_equal(fast.chosen, ref.chosen)
+        for a, b in ((fast.v, ref.v), (fast.v_robot, ref.v_robot), (fast.score, ref.score)):
+            assert np.allclose(a, b, atol=1e-12)
+        for a, b in zip(steps, ref_steps):
+            assert (a is None) == (b is None)
+            if a is not None:
+                assert np.allclose(a, b, atol=1e-9)
+        checked += len(fast)
+    assert checked > 100
