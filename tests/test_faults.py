@@ -18,6 +18,7 @@ from workbench.errors import InvalidProblem, ParameterError
 from workbench.planner import snapshot as S
 from workbench.planner.params import METHODS, PlannerParams
 from workbench.planner.run import finish, plan
+from workbench.planner.methods import make_stepper
 from workbench.planner.stepper import Stepper
 from workbench.problem import load_problem
 from workbench.scene.mbm import list_mbm_problems
@@ -176,7 +177,7 @@ def test_stepper_driven_past_the_checks_never_succeeds(tmp_path, u_trap, method)
         problem = load_problem(files[name][0])
         params = problem.params.replace(time_budget_s=BUDGET_S)
         t0 = time.perf_counter()
-        stepper = Stepper(problem.world, problem.start.q, problem.goal.q, params=params, method=method)
+        stepper = make_stepper(problem.world, problem.start.q, problem.goal.q, params=params, method=method)
         snap, _ = _run_checked(stepper)
         result = finish(problem, stepper, method=method)
         elapsed = time.perf_counter() - t0

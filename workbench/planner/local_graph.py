@@ -198,7 +198,9 @@ class LocalGraph:
         return fallback or Cell(offset, position, None, UNREACHABLE, 0, 0.0, 1.0, math.inf, math.nan, parent.offset)
 
     def search(self, q: np.ndarray, params: PlannerParams, *, tabu: list[np.ndarray] | None = None,
-               deadline: float | None = None) -> GraphSearch:
+               deadline: float | None = None, min_level: int = 1) -> GraphSearch:
+        """``min_level`` > 1: a sub-goal must lie at least that many cells away (a dead-lock that recurred
+        where an earlier, nearer sub-goal led back to it asks for a bigger graph)."""
         t0 = time.perf_counter()
         deadline = deadline if deadline is not None else t0 + params.graph_time_budget_s
         tabu = list(tabu or [])
@@ -215,7 +217,7 @@ class LocalGraph:
             return (c.F, c.h)  # ties go to the smaller h
 
         def better(c: Cell) -> bool:
-            return c.usable and c.F < F0
+            return c.usable and c.F < F0 and c.level >= min_level
 
         def result(chosen: Cell | None, level: int, reason: str) -> GraphSearch:
             path: list[Cell] = []

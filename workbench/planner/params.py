@@ -16,7 +16,7 @@ FACET_READINGS = ("binding", "active")
 CHOICES = {"facet_reading": FACET_READINGS, "graph_collision_rule": ("pair", "global"),
            "subgoal_path": ("cells", "last")}
 # Integer parameters for which 0 means "switched off".
-ZERO_IS_OFF = ("graph_segment_checks", "same_constraints_window", "progress_window", "graph_max_level", "subgoal_max_iterations",
+ZERO_IS_OFF = ("graph_recurrence_levels", "graph_segment_checks", "same_constraints_window", "progress_window", "graph_max_level", "subgoal_max_iterations",
                "max_deadlocks")
 
 # Presets: named groups of parameter values (``--set preset=paper``, the GUI's preset dropdown).
@@ -27,7 +27,7 @@ PRESETS: dict[str, dict[str, Any]] = {
     # its time budget, and none of our additions (no progress detector, no tabu, no sub-goal abandon, no cap).
     "paper": {"facet_reading": "active", "facet_null_space_goal": 0.0, "same_constraints_window": 12,
               "progress_window": 0, "graph_tabu_radius_m": 0.0, "subgoal_max_iterations": 0, "max_deadlocks": 0,
-              "graph_max_level": 0, "zeta_goal_boost": 0.0, "graph_segment_checks": 0},
+              "graph_max_level": 0, "zeta_goal_boost": 0.0, "graph_segment_checks": 0, "graph_recurrence_levels": 0},
 }
 
 
@@ -68,6 +68,7 @@ class PlannerParams:
     graph_segment_checks: int = 4  # addition: points checked between a cell and its parent (0: the cell only)
     graph_collision_rule: str = "pair"  # a cell collides below the stepper's per-pair d_s ("pair") or d_s_m ("global")
     subgoal_path: str = "cells"  # drive the A* path cell by cell ("cells") or straight to its last cell ("last")
+    graph_recurrence_levels: int = 1  # addition: a recurring dead-lock needs a sub-goal this many levels further (0: off)
     graph_goal_pull_rad: float = 0.25  # a cell's IK redundancy moves at most this far toward q_f (rad/joint)
     zeta_goal_boost: float = 0.0  # 3.3: zeta x (1 + boost (1 - h/zeta_goal_h)) when h < zeta_goal_h (0: off)
     zeta_goal_h: float = 0.3  # h (eq. 11) below which the robot counts as close to the goal

@@ -54,13 +54,20 @@ class LocalGraphUnblocking:
                                 accept=(lambda cell: _lookahead_ok(stepper, cell)) if lookahead else None,
                                 max_accept_checks=p.lookahead_candidates)
         self.tabu: list[np.ndarray] = []  # end-effector positions of earlier dead-locks and sub-goals, m
+        self.deadlocks: list[np.ndarray] = []  # end-effector positions of earlier dead-locks, m
 
     def unblock(self, stepper: "Stepper", verdict: str, deadline: float) -> Unblock:
         # The stepper's own collision rule (per-pair d_s); "global" is the rule before issue 9, for the ablation.
         p = stepper.params
         self.graph.d_s_pair = stepper.d_s_pair if p.graph_collision_rule == "pair" else None
-        result = self.graph.search(stepper.q, stepper.params, tabu=self.tabu, deadline=deadline)
-        self.tabu.append(np.array(stepper.world.ee_pose(stepper.q).translation))
+        ee = np.array(stepper.world.ee_pose(stepper.q).translation)
+        # Addition: a dead-lock within one cell of an earlier one recurred (the sub-goal led back to it): ask
+        # for a sub-goal graph_recurrence_levels cells further per recurrence.
+        recurrences = sum(np.linalg.norm(ee - d) < p.graph_cell_m for d in self.deadlocks)
+        min_level = 1 + p.graph_recurrence_levels * recurrences
+        self.deadlocks.append(ee)
+        result = self.graph.search(stepper.q, p, tabu=self.tabu, deadline=deadline, min_level=min_level)
+        self.tabu.append(ee)
         view = graph_view(result, stepper.iteration)
         if result.chosen is None:
             return Unblock((), f"dead-lock not escaped: {result.reason}", view, result)
