@@ -7,6 +7,7 @@ self-collision pairs come from the SRDF where there is one.
 from __future__ import annotations
 
 import math
+import os
 import re
 from dataclasses import dataclass
 from functools import lru_cache
@@ -93,11 +94,23 @@ def _home_posture(name: str, nq: int, lower: np.ndarray, upper: np.ndarray) -> n
 
 
 def _erd_paths(loader_name: str) -> tuple[str, str | None, str]:
+    """(URDF, SRDF or None, model folder) of an example-robot-data arm, from the loader's class attributes: making
+    a loader builds the whole robot (1-3 s) only to be thrown away. Falls back to that if the layout differs."""
     try:
         from example_robot_data.robots_loader import ROBOTS
+        from example_robot_data.utils import getModelPath
     except ImportError as exc:  # pragma: no cover - dependency missing
         raise RobotError(f"example-robot-data-loaders is not installed: {exc}") from None
-    loader = ROBOTS[loader_name]()
+    cls = ROBOTS[loader_name]
+    if cls.urdf_filename and not cls.sdf_filename:
+        sub = os.path.join(cls.path, cls.urdf_subpath, cls.urdf_filename)
+        model_path = cls.model_path or getModelPath(sub)
+        urdf = os.path.join(model_path, sub)
+        srdf = (os.path.join(model_path, cls.path, cls.srdf_subpath, cls.srdf_filename) if cls.srdf_filename
+                else None)
+        if os.path.isfile(urdf) and (srdf is None or os.path.isfile(srdf)):
+            return urdf, srdf, model_path
+    loader = cls()
     return loader.df_path, loader.srdf_path, loader.model_path
 
 
@@ -152,8 +165,8 @@ def _hull(points: np.ndarray):
 def _slab_hulls(geom) -> list:
     """Convex hulls of the mesh cut in slabs along its main axis (each hull covers its slab of the mesh), or []
     when one hull fits well enough."""
-    verts, tris = _mesh_arrays(geom)
-    if len(verts) < 8 or len(tris) == 0:
+    verts = np.asarray(geom.vertices(), dtype=float)
+    if len(verts) < 8 or geom.num_tris == 0:
         return []
     centred = verts - verts.mean(axis=0)
     axis = np.linalg.eigh(centred.T @ centred)[1][:, -1]
@@ -169,6 +182,7 @@ def _slab_hulls(geom) -> list:
     if not ratio > SPLIT_MIN_VOLUME_RATIO:
         return []
     n = int(math.ceil(length / SPLIT_SLAB_M))
+    tris = _mesh_arrays(geom)[1]
     cuts = np.linspace(s.min(), s.max(), n + 1)
     edges = np.unique(np.sort(np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]), axis=1), axis=0)
     sa, sb = s[edges[:, 0]], s[edges[:, 1]]
