@@ -1,7 +1,8 @@
 """Robots: example-robot-data arms by name, or any URDF (+ SRDF), reduced to the arm joints.
 
-Grippers are locked, collision geometry is replaced by convex hulls (signed distance, about 1 µs a pair),
-self-collision pairs come from the SRDF where there is one.
+Grippers are locked, collision geometry is replaced by convex hulls (signed distance, about 1 µs a pair; long
+non-convex links by one hull per slab), self-collision pairs follow MoveIt setup assistant's rules on those hulls
+with the SRDF winning pair by pair (workbench/self_collision.py, docs/scene-format.md "Robots").
 """
 
 from __future__ import annotations
