@@ -219,16 +219,33 @@ def test_dask_cluster_gives_the_same_rows(local_run: tuple[Path, list[dict]], tm
 @pytest.mark.slow
 def test_floor_and_proximity_microbenchmark(tmp_path: Path) -> None:
     out = tmp_path / "floor"
-    assert _bench([U_TRAP, "--methods", "full", "--floor", "--out", str(out)]) == 0
+    assert _bench([U_TRAP, "--methods", "full", "--floor", "--floor-repeats", "2", "--out", str(out)]) == 0
     floor = json.loads((out / "floor.json").read_text())
     (scene,) = floor["scenes"]
     assert scene["name"] == "u_trap" and scene["iterations"] > 0 and scene["iteration_ms_median"] > 0
     assert set(scene["per_iteration_ms_mean"]) == {"proximity", "facet", "qp", "graph"}
+    bd = scene["breakdown"]
+    assert bd["runs"] == 2 and bd["iterations_measured"] > 0
+    assert set(bd["part_us_mean"]) == {"proximity", "facet", "qp", "other"}
     fl = scene["floor"]
-    assert fl["compute_distances_all_pairs_us_median"] > 0 and fl["qp_piqp_us_median"] > 0
-    assert fl["floor_us"] == pytest.approx(fl["compute_distances_all_pairs_us_median"] + fl["qp_piqp_us_median"])
+    assert fl["compute_distances_all_pairs_us_median"] > 0 and fl["qp_direct_us_median"] > 0
+    assert fl["qp_qpsolvers_piqp_us_median"] > 0 and fl["qp_solver"] == "piqp"
+    assert fl["floor_us"] == pytest.approx(fl["compute_distances_all_pairs_us_median"] + fl["qp_direct_us_median"])
+    assert scene["iteration_over_floor"] == pytest.approx(bd["iteration_us_median"] / fl["floor_us"])
+    g1 = scene["graph_level1"]  # the constraints method dead-locks in the U: level 1 is timed there
+    assert g1["cells"] == 26 and g1["ms_median"] > 0 and g1["runs"] > 1
     micro = floor["proximity"]
     assert micro["boxes"] == 10 and micro["configurations"] > 50 and micro["active_pairs_us_median"] > 0
     assert micro["target_us"] == 150.0 and isinstance(micro["meets_target"], bool)
     md = (out / "summary.md").read_text()
     assert "Proximity layer micro-benchmark" in md and "| u_trap |" in md
+
+
+@pytest.mark.slow
+def test_floor_only_with_a_motionbenchmaker_sample(tmp_path: Path) -> None:
+    out = tmp_path / "floor_only"
+    assert _bench([U_TRAP, BOX, "--floor-only", "--floor-sample", "1", "--floor-repeats", "1", "--time-limit", "5",
+                   "--out", str(out)]) == 0
+    floor = json.loads((out / "floor.json").read_text())
+    assert [s["name"] for s in floor["scenes"]] == ["u_trap", "box/1"]
+    assert (out / "floor.md").exists() and not (out / "results.csv").exists()

@@ -1,24 +1,40 @@
 """Where the time of one iteration goes, against the floor of what any implementation of the step must pay.
 
-For each paper scene (the ``scenes/*.toml`` files) the ``full`` method is planned once in this process and its
-per-iteration cost is broken down (proximity, facet switch, QP, local graph: means per iteration, and the
-median wall time of one iteration). The floor, measured on the same machine in the same run at configurations
-along that plan's own path:
+For each problem (the paper scenes, and with ``--floor-sample N`` the first N problems of each
+MotionBenchMaker family given) the ``full`` method is planned ``PLAN_REPEATS`` times in this process (the
+plans are deterministic: the same iterations every time) and every part of every iteration (proximity, facet
+switch, QP, local graph, and the whole iteration) keeps its minimum over the repeats, the cost without
+interference from other processes, as the floor's best-of-``REPEATS`` does. An iteration "outside graph
+search" is one that did not run the local graph; the figures are medians over those iterations (and means by
+part), "other" being the rest of the iteration (rows stacking, bounds, dead-lock detector, bookkeeping).
+
+The floor, measured on the same machine in the same run at configurations along that plan's own path:
 
   distances  ``pin.computeDistances`` over all pairs of the world (one call: narrow phase of every pair, no
              broad phase, no Jacobians), median over the configurations;
-  QP         one solve of the step QP alone (``qpsolvers.solve_qp(..., solver="piqp")``) with the same rows the
-             planner builds at that configuration (7 variables, the velocity-damper rows of the active pairs
-             plus joint-limit rows, the step bounds), median over the configurations with at least one row.
+  QP         one solve of the step QP alone with the same rows the planner builds at that configuration (7
+             variables, the velocity-damper rows of the active pairs plus joint-limit rows, the step bounds),
+             by the planner's solver called directly with its workspace reused (piqp: a set-up
+             ``DenseSolver``, ``update`` + ``solve``; daqp: ``daqp.solve``), median over the configurations
+             with at least one row. For continuity with earlier tables the same QP through
+             ``qpsolvers.solve_qp(..., solver="piqp")`` is reported beside it (``qp_qpsolvers_piqp_us_median``).
+
+The level-1 graph evaluation (26 cells: IK, segment checks, proximity, cost) is timed at the dead-lock of the
+constraints method on each problem that has one: ``LocalGraph.search`` capped at level 1, ``GRAPH_REPEATS``
+runs, median and minimum.
 
 The proximity micro-benchmark times ``workbench.proximity.active_pairs`` (every pair within d_i with witness
 points, normals and Jacobian rows) for the Panda among 10 box obstacles, median µs over collision-free
 configurations that have active pairs; the target is at most ``PROXIMITY_TARGET_US``.
+
+The machine's load average is recorded before and after each problem: on a shared machine the medians move
+with it, the ratios measured in one run much less.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import platform
 import time
 from pathlib import Path
@@ -27,8 +43,13 @@ from typing import Any, Sequence
 import numpy as np
 
 PROXIMITY_TARGET_US = 150.0
-N_SAMPLES = 200  # configurations per scene for the floor
+ITERATION_TARGET_RATIO = 2.0  # one full iteration outside graph search, median, at most this x the floor
+LEVEL1_TARGET_MS = 2.0
+N_SAMPLES = 200  # configurations per problem for the floor
 REPEATS = 5  # timings per configuration (the minimum is kept: the cost without interference)
+PLAN_REPEATS = 5  # plans per problem for the per-iteration breakdown (the minimum per iteration is kept)
+GRAPH_REPEATS = 20
+PARTS = ("proximity", "facet", "qp", "graph")
 
 
 def _median_us(samples: Sequence[float]) -> float | None:
@@ -44,33 +65,146 @@ def _time_call(fn, repeats: int = REPEATS) -> float:
     return best
 
 
-def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[str] = ()) -> dict[str, Any]:
-    """Breakdown of ``full`` on one scene and the floor measured along its path."""
+def _load() -> list[float] | None:
+    try:
+        return [round(x, 2) for x in os.getloadavg()]
+    except OSError:  # pragma: no cover
+        return None
+
+
+class _DirectQP:
+    """The floor's QP: the planner's solver called directly with its workspace reused (see the module doc)."""
+
+    def __init__(self, solver: str):
+        self.solver = solver
+        self._piqp: dict = {}
+
+    def prepare(self, P, qv, G, h, lb, ub):
+        """A callable that solves this QP once (set-up outside the timing, as the planner's reuse does)."""
+        if self.solver == "daqp":
+            import daqp
+
+            bu = np.concatenate([ub, h])
+            bl = np.concatenate([lb, np.full(len(h), -1e30)])
+            return lambda: daqp.solve(P, qv, G, bu, bl)
+        import piqp
+
+        s = piqp.DenseSolver()
+        s.settings.verbose = False
+        s.setup(P, qv, None, None, G, None, h, lb, ub)
+        s.solve()
+
+        def run():
+            s.update(c=qv, G=G, h_u=h, x_l=lb, x_u=ub)
+            s.solve()
+        return run
+
+
+def _plan_timings(problem, params, repeats: int):
+    """(first PlanResult, per-iteration timing dicts of each run) for ``repeats`` runs of ``full``."""
+    from workbench.planner.run import plan
+
+    runs: list[list[dict]] = []
+    first = None
+    for r in range(repeats):
+        rows: list[dict] = []
+        res = plan(problem, method="full", params=params, callback=lambda snap: rows.append(dict(snap.timings_ms)),
+                   verify=(r == 0))
+        if first is None:
+            first = res
+        runs.append(rows)
+    return first, runs
+
+
+def _breakdown(runs: list[list[dict]]) -> dict[str, Any]:
+    """Per iteration the minimum over the runs of each part; medians and means over the iterations outside
+    graph search (the last, finishing step of a plan has no parts and is left out)."""
+    n = len(runs[0])
+    same = [r for r in runs if len(r) == n]  # deterministic plans: all of them
+    keys = ("total",) + PARTS
+    mins = {k: np.array([min(r[i].get(k, 0.0) for r in same) for i in range(n)]) for k in keys}
+    measured = np.array([("proximity" in runs[0][i]) for i in range(n)])
+    no_graph = measured & (mins["graph"] == 0.0) & np.array(["graph" not in runs[0][i] for i in range(n)])
+    sel = np.flatnonzero(no_graph)
+    out: dict[str, Any] = {"runs": len(same), "iterations_measured": int(sel.size),
+                           "graph_iterations": int(np.sum(measured & ~no_graph))}
+    if sel.size == 0:
+        return out
+    tot = mins["total"][sel]
+    other = tot - sum(mins[k][sel] for k in ("proximity", "facet", "qp"))
+    out["iteration_us_median"] = float(np.median(tot) * 1e3)
+    out["iteration_us_mean"] = float(np.mean(tot) * 1e3)
+    out["iteration_us_p90"] = float(np.percentile(tot, 90) * 1e3)
+    out["part_us_median"] = {k: float(np.median(mins[k][sel]) * 1e3) for k in ("proximity", "facet", "qp")}
+    out["part_us_median"]["other"] = float(np.median(other) * 1e3)
+    out["part_us_mean"] = {k: float(np.mean(mins[k][sel]) * 1e3) for k in ("proximity", "facet", "qp")}
+    out["part_us_mean"]["other"] = float(np.mean(other) * 1e3)
+    with_facet = mins["facet"][sel] > 0
+    out["facet_iterations"] = int(np.sum(with_facet))
+    out["facet_us_median_when_run"] = float(np.median(mins["facet"][sel][with_facet]) * 1e3) if with_facet.any() \
+        else None
+    return out
+
+
+def _graph_level1(problem, params, d_s_pair, repeats: int = GRAPH_REPEATS) -> dict[str, Any] | None:
+    """Level-1 evaluation at the dead-lock of the constraints method (None when it reaches the goal)."""
+    from workbench.planner.local_graph import LocalGraph
+    from workbench.planner.run import plan
+
+    res = plan(problem, method="constraints", params=params, verify=False)
+    st = res.stepper
+    if st.snapshot.mode == "reached":
+        return None
+    q = np.array(st.q)
+    p1 = params.replace(graph_max_level=1)
+    graph = LocalGraph(problem.world, problem.q_start, problem.q_goal, d_s_pair=d_s_pair)
+    r = graph.search(q, p1)  # warm-up
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        r = graph.search(q, p1)
+        times.append(time.perf_counter() - t)
+    cells = getattr(r, "cells", ())
+    statuses: dict[str, int] = {}
+    for c in cells:
+        statuses[c.status] = statuses.get(c.status, 0) + 1
+    return {"runs": repeats, "ms_median": float(np.median(times) * 1e3), "ms_min": float(min(times) * 1e3),
+            "ms_max": float(max(times) * 1e3), "cells": len(cells), "statuses": statuses,
+            "reason": getattr(r, "reason", ""), "deadlock_iteration": int(st.iteration)}
+
+
+def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[str] = (),
+                plan_repeats: int = PLAN_REPEATS, graph: bool = True) -> dict[str, Any]:
+    """Breakdown of ``full`` on one problem and the floor measured along its path."""
     import pinocchio as pin
     import qpsolvers
 
-    from workbench.planner.damper import VelocityDamper
     from workbench.planner.constraints import stack
+    from workbench.planner.damper import VelocityDamper
     from workbench.planner.limits import step_bounds
-    from workbench.planner.run import plan
     from workbench.planner.task import goal_step
     from workbench.problem import load_problem
     from workbench.proximity import active_pairs
 
     problem = load_problem(spec)
-    out: dict[str, Any] = {"scene": str(spec), "name": Path(str(spec).partition("#")[0]).stem}
+    path_part, _, frag = str(spec).partition("#")
+    out: dict[str, Any] = {"scene": str(spec), "name": frag or Path(path_part).stem,
+                           "family": frag.rpartition("/")[0] if frag else "scenes", "load_before": _load()}
     if not problem.valid:
         out["skipped"] = "invalid start or goal: " + "; ".join(
             f"{lab} {c.reason()}" for lab, c in (("start", problem.start), ("goal", problem.goal)) if not c.valid)
         return out
     params = problem.params.with_strings(list(assignments)) if assignments else problem.params
     params = params.replace(time_budget_s=float(time_limit_s))
-    result = plan(problem, method="full", params=params)
+    result, runs = _plan_timings(problem, params, max(1, int(plan_repeats)))
     st = result.stats
     stepper = result.stepper
     world = problem.world
+    bd = _breakdown(runs)
     out.update(success=bool(result.success), reason=result.reason, iterations=int(st["iterations"]),
-               iteration_ms_median=float(st["iteration_time_ms_median"]),
+               qp_solver=params.qp_solver, breakdown=bd,
+               iteration_ms_median=bd.get("iteration_us_median", 0.0) / 1e3,
+               iteration_ms_median_single_run=float(st["iteration_time_ms_median"]),
                per_iteration_ms_mean={k: float(v) for k, v in st["time_per_iteration_ms"].items()},
                pairs_total=int(len(world.geometry_model.collisionPairs)), obstacles=len(world.obstacles))
 
@@ -80,7 +214,8 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
     nv = model.nv
     P = np.eye(nv)
     lower, upper = world.robot.q_lower, world.robot.q_upper
-    t_dist, t_qp, t_prox, rows_n, active_n = [], [], [], [], []
+    direct = _DirectQP(params.qp_solver)
+    t_dist, t_qp, t_qp_qpsolvers, t_prox, rows_n, active_n = [], [], [], [], [], []
     for i in idx:
         q = path[i]
         t_dist.append(_time_call(lambda: pin.computeDistances(model, data, gm, gd, q)))
@@ -94,20 +229,35 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
         lb, ub = step_bounds(q, lower, upper, params.step_rad)
         qv = -np.clip(goal_step(q, problem.q_goal, params.step_rad), lb, ub)
         rows_n.append(int(G.shape[0]))
-        t_qp.append(_time_call(lambda: qpsolvers.solve_qp(P, qv, G, h, lb=lb, ub=ub, solver="piqp")))
+        t_qp.append(_time_call(direct.prepare(P, qv, G, h, lb, ub)))
+        t_qp_qpsolvers.append(_time_call(lambda: qpsolvers.solve_qp(P, qv, G, h, lb=lb, ub=ub, solver="piqp")))
     dist_us, qp_us = _median_us(t_dist), _median_us(t_qp)
     floor_us = (dist_us or 0.0) + (qp_us or 0.0)
+    qps_us = _median_us(t_qp_qpsolvers)
     out["floor"] = {
         "configurations": int(len(idx)),
         "compute_distances_all_pairs_us_median": dist_us,
-        "qp_piqp_us_median": qp_us,
+        "qp_solver": params.qp_solver,
+        "qp_direct_us_median": qp_us,
+        "qp_qpsolvers_piqp_us_median": qps_us,
+        "qp_piqp_us_median": qp_us if params.qp_solver == "piqp" else qps_us,  # the older field name
         "qp_rows_median": float(np.median(rows_n)) if rows_n else 0.0,
         "qp_configurations": len(t_qp),
         "floor_us": floor_us,
+        "floor_qpsolvers_us": (dist_us or 0.0) + (qps_us or 0.0),
         "active_pairs_us_median": _median_us(t_prox),
         "active_pairs_count_median": float(np.median(active_n)) if active_n else 0.0,
     }
-    out["iteration_over_floor"] = (out["iteration_ms_median"] * 1e3 / floor_us) if floor_us > 0 else None
+    it_us = bd.get("iteration_us_median")
+    out["iteration_over_floor"] = (it_us / floor_us) if (it_us and floor_us > 0) else None
+    out["iteration_over_floor_qpsolvers"] = (it_us / out["floor"]["floor_qpsolvers_us"]) \
+        if (it_us and out["floor"]["floor_qpsolvers_us"] > 0) else None
+    if graph:
+        try:
+            out["graph_level1"] = _graph_level1(problem, params, stepper.d_s_pair)
+        except Exception as exc:  # noqa: BLE001  (the graph's interface is another module's)
+            out["graph_level1"] = {"error": f"{type(exc).__name__}: {exc}"}
+    out["load_after"] = _load()
     return out
 
 
@@ -177,22 +327,34 @@ def proximity_microbenchmark(*, n_boxes: int = 10, d_i: float = 0.10, n_configs:
     }
 
 
-def run_floor(scenes: Sequence[str], *, time_limit_s: float = 20.0, assignments: Sequence[str] = ()) -> dict[str, Any]:
-    """The breakdown of every scene and the proximity micro-benchmark, in this process."""
+def _cpu() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text(encoding="utf-8").splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:  # pragma: no cover
+        pass
+    return platform.processor()
+
+
+def run_floor(scenes: Sequence[str], *, time_limit_s: float = 20.0, assignments: Sequence[str] = (),
+              plan_repeats: int = PLAN_REPEATS, graph: bool = True, micro: bool = True) -> dict[str, Any]:
+    """The breakdown of every problem and the proximity micro-benchmark, in this process."""
     t0 = time.perf_counter()
     rows = []
     for s in scenes:
         try:
-            rows.append(scene_floor(s, time_limit_s=time_limit_s, assignments=assignments))
+            rows.append(scene_floor(s, time_limit_s=time_limit_s, assignments=assignments,
+                                    plan_repeats=plan_repeats, graph=graph))
         except Exception as exc:  # noqa: BLE001  (one bad scene must not end the run)
             rows.append({"scene": str(s), "name": Path(str(s)).stem, "skipped": f"error: {type(exc).__name__}: {exc}"})
-    micro = proximity_microbenchmark()
     import pinocchio as pin
     import qpsolvers
 
-    return {"host": platform.node(), "machine": platform.machine(), "processor": platform.processor(),
+    return {"host": platform.node(), "machine": platform.machine(), "processor": _cpu(), "cpus": os.cpu_count(),
             "python": platform.python_version(), "pinocchio": pin.__version__, "qpsolvers": qpsolvers.__version__,
-            "scenes": rows, "proximity": micro, "elapsed_s": time.perf_counter() - t0}
+            "plan_repeats": plan_repeats, "scenes": rows, "proximity": proximity_microbenchmark() if micro else None,
+            "elapsed_s": time.perf_counter() - t0}
 
 
 def _f(v: Any, spec: str = ".1f") -> str:
@@ -201,26 +363,46 @@ def _f(v: Any, spec: str = ".1f") -> str:
 
 def floor_markdown(floor: dict[str, Any]) -> str:
     lines = ["## Per-iteration cost of `full` vs the floor", "",
-             f"Measured in the benchmark's main process before the tasks ran ({floor.get('host', '')}, "
-             f"pinocchio {floor.get('pinocchio', '?')}, qpsolvers {floor.get('qpsolvers', '?')}). "
-             "Means per iteration by part; the floor is `pin.computeDistances` over all pairs plus one piqp QP "
-             "solve of the same rows, medians over configurations along the plan's path.", "",
-             "| scene | result | iterations | iteration median | proximity | facet | QP | graph | "
-             "floor: distances (all pairs) | floor: QP (rows) | floor total | iteration / floor |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             f"Measured in the benchmark's main process before the tasks ran ({floor.get('host', '')}: "
+             f"{floor.get('processor', '')}, {floor.get('cpus', '?')} CPUs; pinocchio {floor.get('pinocchio', '?')}). "
+             f"`full` planned {floor.get('plan_repeats', PLAN_REPEATS)} times per problem, each part of each "
+             "iteration its minimum over the runs; iteration: median over the iterations outside graph search; "
+             "parts: means over those iterations (other = rows, bounds, detector, bookkeeping). Floor: "
+             "`pin.computeDistances` over all pairs plus one QP of the same rows by the planner's solver called "
+             "directly (medians over configurations along the plan's path, best of 5 each); the last column "
+             "takes the QP through qpsolvers instead, as earlier tables did.", "",
+             "| problem | result | iterations | iteration median | proximity | facet | QP | other | "
+             "floor: distances (all pairs) | floor: QP (rows) | floor total | iteration / floor | "
+             "level-1 graph (median) | load | iteration / floor (qpsolvers QP) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for s in floor.get("scenes", []):
         if "skipped" in s:
-            lines.append(f"| {s['name']} | skipped: {s['skipped']} |" + " |" * 10)
+            lines.append(f"| {s['name']} | skipped: {s['skipped']} |" + " |" * 13)
             continue
-        p, fl = s["per_iteration_ms_mean"], s["floor"]
-        res = "solved" if s["success"] else f"failed ({s['reason']})"
+        bd, fl = s.get("breakdown", {}), s["floor"]
+        pm = bd.get("part_us_mean", {})
+        res = "solved" if s["success"] else f"failed ({s['reason'][:40]})"
+        g1 = s.get("graph_level1") or {}
+        g1s = f"{g1['ms_median']:.2f} ms" if "ms_median" in g1 else ("no dead-lock" if not g1 else "–")
+        load = s.get("load_before")
         lines.append(
-            f"| {s['name']} | {res} | {s['iterations']} | {s['iteration_ms_median'] * 1e3:.0f} µs | "
-            f"{p.get('proximity', 0) * 1e3:.0f} µs | {p.get('facet', 0) * 1e3:.0f} µs | "
-            f"{p.get('qp', 0) * 1e3:.0f} µs | "
-            f"{p.get('graph', 0) * 1e3:.0f} µs | {_f(fl['compute_distances_all_pairs_us_median'], '.0f')} µs "
-            f"({s['pairs_total']} pairs) | {_f(fl['qp_piqp_us_median'], '.0f')} µs ({fl['qp_rows_median']:.0f}) | "
-            f"{fl['floor_us']:.0f} µs | {_f(s['iteration_over_floor'], '.1f')}× |")
+            f"| {s['name']} | {res} | {s['iterations']} | {_f(bd.get('iteration_us_median'), '.0f')} µs | "
+            f"{_f(pm.get('proximity'), '.0f')} µs | {_f(pm.get('facet'), '.0f')} µs | {_f(pm.get('qp'), '.0f')} µs | "
+            f"{_f(pm.get('other'), '.0f')} µs | {_f(fl['compute_distances_all_pairs_us_median'], '.0f')} µs "
+            f"({s['pairs_total']} pairs) | {_f(fl['qp_direct_us_median'], '.0f')} µs ({fl['qp_rows_median']:.0f}, "
+            f"{fl['qp_solver']}) | {fl['floor_us']:.0f} µs | {_f(s['iteration_over_floor'], '.2f')}× | {g1s} | "
+            f"{load[0] if load else '–'} | {_f(s.get('iteration_over_floor_qpsolvers'), '.2f')}× |")
+    ratios = [s["iteration_over_floor"] for s in floor.get("scenes", []) if s.get("iteration_over_floor")]
+    g1 = [s["graph_level1"]["ms_median"] for s in floor.get("scenes", [])
+          if isinstance(s.get("graph_level1"), dict) and "ms_median" in s["graph_level1"]]
+    if ratios:
+        lines += ["", f"Iteration / floor over {len(ratios)} problems: median {np.median(ratios):.2f}×, max "
+                      f"{max(ratios):.2f}× (target <= {ITERATION_TARGET_RATIO:g}×: "
+                      f"{'met' if max(ratios) <= ITERATION_TARGET_RATIO else 'not met'} on "
+                      f"{sum(r <= ITERATION_TARGET_RATIO for r in ratios)} of {len(ratios)})."]
+    if g1:
+        lines += [f"Level-1 graph evaluation over {len(g1)} dead-locks: median of medians {np.median(g1):.2f} ms, "
+                  f"max {max(g1):.2f} ms (target <= {LEVEL1_TARGET_MS:g} ms)."]
     m = floor.get("proximity")
     if m:
         verdict = "meets" if m["meets_target"] else "misses"

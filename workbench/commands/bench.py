@@ -45,6 +45,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--floor", action="store_true",
                         help="also measure the per-iteration cost of full vs the floor on the paper scenes and the "
                              "proximity micro-benchmark (in this process, before the tasks)")
+    parser.add_argument("--floor-sample", type=int, default=0, metavar="N",
+                        help="with --floor, also measure the first N problems of each MotionBenchMaker family "
+                             "among PROBLEMS (default 0: the scenes only)")
+    parser.add_argument("--floor-repeats", type=int, default=None, metavar="N",
+                        help="with --floor, plans per problem for the per-iteration breakdown (default 5)")
+    parser.add_argument("--floor-only", action="store_true",
+                        help="measure the floor (implies --floor) and write floor.json / floor.md, run no tasks")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.add_argument("--no-plots", action="store_true", help=argparse.SUPPRESS)
 
@@ -53,13 +60,19 @@ def _split(text: str | None) -> list[str]:
     return [s.strip() for s in (text or "").split(",") if s.strip()]
 
 
-def _floor_scenes(problems: list[str]) -> list[str]:
+def _floor_scenes(problems: list[str], refs=(), sample: int = 0) -> list[str]:
+    """The scene files given (else every paper scene), then the first ``sample`` problems of each
+    MotionBenchMaker family among ``refs``."""
     from workbench.problem import SCENES_DIR
 
     given = [p for p in problems if "#" not in p and p.lower().endswith(".toml")]
-    if given:
-        return given
-    return [str(p) for p in sorted(SCENES_DIR.glob("*.toml"))]
+    out = given or [str(p) for p in sorted(SCENES_DIR.glob("*.toml"))]
+    count: dict[str, int] = {}
+    for r in refs:
+        if "#" in r.spec and count.get(r.family, 0) < sample:
+            count[r.family] = count.get(r.family, 0) + 1
+            out.append(r.spec)
+    return out
 
 
 def _source_state() -> dict[str, str | None]:
@@ -129,13 +142,26 @@ def run(args: argparse.Namespace) -> int:
           f"; time limit {args.time_limit:g} s; writing {out}/", file=log, flush=True)
 
     floor = None
-    if args.floor:
-        from workbench.bench.floor import run_floor
+    if args.floor or args.floor_only:
+        from workbench.bench.floor import PLAN_REPEATS, floor_markdown, run_floor
 
-        scenes = _floor_scenes(list(args.problems))
-        print(f"workbench bench: floor on {len(scenes)} scene(s) and the proximity micro-benchmark...", file=log,
+        scenes = _floor_scenes(list(args.problems), refs, max(0, args.floor_sample))
+        print(f"workbench bench: floor on {len(scenes)} problem(s) and the proximity micro-benchmark...", file=log,
               flush=True)
-        floor = run_floor(scenes, time_limit_s=args.time_limit, assignments=args.assignments)
+        floor = run_floor(scenes, time_limit_s=args.time_limit, assignments=args.assignments,
+                          plan_repeats=args.floor_repeats or PLAN_REPEATS)
+        floor["command"] = meta["command"]
+        if args.floor_only:
+            import json
+
+            from workbench.bench.report import write_atomic
+
+            write_atomic(out / "floor.json", json.dumps(floor, indent=1, default=_json_default) + "\n")
+            write_atomic(out / "floor.md", floor_markdown(floor))
+            print(f"workbench bench: floor of {len(scenes)} problem(s) in {floor['elapsed_s']:.1f} s; wrote "
+                  f"floor.json, floor.md to {out}/", file=log)
+            print(floor_markdown(floor).rstrip())
+            return 0
 
     from workbench.bench.report import results_csv, results_jsonl, write_atomic
 
@@ -174,3 +200,13 @@ def run(args: argparse.Namespace) -> int:
     print((out / "summary.md").read_text(encoding="utf-8").split("## Failure reasons")[0].rstrip())
     sys.stdout.flush()
     return 0
+
+
+def _json_default(o):
+    import numpy as np
+
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o).__name__)
