@@ -28,7 +28,7 @@ from workbench.planner.constraints import stack
 from workbench.planner.damper import VelocityDamper, alpha
 from workbench.planner.displacement import DISPLACEMENTS, StepInput, StepOutput
 from workbench.planner.facet_switch import FacetVectors
-from workbench.planner.limits import JointLimitDamper, step_bounds
+from workbench.planner.limits import JointLimitDamper, SweepLimit, step_bounds
 from workbench.planner.local_graph import constraint_keys
 from workbench.planner.methods import spec
 from workbench.planner.params import PlannerParams
@@ -73,6 +73,7 @@ class Stepper:
         self.min_clearance_m = float("inf")
         self.relaxed_steps = 0
         self.displacement = DISPLACEMENTS[self.spec.displacement]()
+        self.sweep = SweepLimit(world)
         self._configure()
         self.unblocking = make_unblocking(self.spec.unblocking, self)
         pairs = active_pairs(world, self.q, self._params.d_i_m, features=False)
@@ -164,6 +165,8 @@ class Stepper:
                                   f"QP infeasible, relaxed (largest row violation {out.max_violation:.2e})"))
         if not np.all(np.isfinite(out.dq)):
             return self._finish(S.FAILED, "numerical fault: non-finite step", events, t0, pairs, out)
+        if self.displacement.constrained:  # no point may jump a pair the dampers do not see yet
+            out.dq = out.dq * self.sweep.scale(out.dq, p.d_i_m - p.d_s_m)
 
         # 3. Move; the goal or the sub-goal reached?
         self.q = self.q + out.dq
