@@ -10,7 +10,7 @@ import pytest
 from workbench.cli import main
 from workbench.trajectory.verify import verify_document, verify_file
 
-from conftest import SCENES
+from conftest import READY, SCENES
 
 
 @pytest.fixture(scope="module")
@@ -152,3 +152,21 @@ def test_plan_writes_no_file_when_the_executed_motion_collides(exported, tmp_pat
     text = capsys.readouterr().out
     assert "FAILURE (reached, but the dense verifier rejected the path: FAILED: 1 collisions" in text
     assert "no trajectory written" in text and not out.exists()
+
+
+def test_a_path_touching_a_joint_limit_is_executed_within_it(panda):
+    """Joint 5 runs into its lower limit, stays there for a few waypoints and leaves (as planner paths do): the
+    spline (and the quintic) through them dips below the limit unless the export refines there."""
+    from workbench.trajectory.quintic import limit_excess_per_interval
+    from workbench.trajectory.timing import executable_timing
+
+    lo, hi = panda.q_lower, panda.q_upper
+    s = np.linspace(0.0, 1.0, 41)[:, None]
+    path = np.array(READY) + s * np.array([0.6, 0.3, 0.0, 0.2, 0.0, 0.0, 0.4])
+    path[:, 4] = lo[4] + 0.8 * np.maximum(np.abs(s[:, 0] - 0.5) - 0.05, 0.0)  # on the limit for s in [.45, .55]
+    deviation_only, _ = executable_timing(path, panda.v_max, panda.a_max)
+    t = deviation_only
+    assert limit_excess_per_interval(t.positions, t.velocities, t.accelerations, t.times, lo, hi).max() > 1e-6
+    timed, dev = executable_timing(path, panda.v_max, panda.a_max, lower=lo, upper=hi)
+    excess = limit_excess_per_interval(timed.positions, timed.velocities, timed.accelerations, timed.times, lo, hi)
+    assert excess.max() <= 1e-7 and dev.max() <= 5e-4

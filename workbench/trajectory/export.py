@@ -132,7 +132,8 @@ def build_document(*, world: World, path: np.ndarray, method: str, params: Plann
                    timed: TimedPath | None = None) -> dict[str, Any]:
     robot = world.robot
     if timed is None:
-        timed, deviation = executable_timing(path, robot.v_max, robot.a_max)
+        timed, deviation = executable_timing(path, robot.v_max, robot.a_max, lower=robot.q_lower,
+                                             upper=robot.q_upper)
     else:
         from workbench.trajectory.quintic import deviation_per_interval
 

@@ -57,17 +57,82 @@ def segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nda
     return np.linalg.norm(points - (a + s[:, None] * d), axis=1)
 
 
+def _all_coefficients(q, v, a, t) -> tuple[np.ndarray, np.ndarray]:
+    """(6, K, n) coefficients of the K intervals at once, and their durations (K,) s."""
+    T = np.diff(t)
+    Tc = np.where(T > 0, T, 1.0)[:, None]
+    c = coefficients(q[:-1], v[:-1], a[:-1], q[1:], v[1:], a[1:], 1.0)  # shapes only; redone per T below
+    q0, v0, a0, q1, v1, a1 = q[:-1], v[:-1], a[:-1], q[1:], v[1:], a[1:]
+    T2, T3 = Tc * Tc, Tc ** 3
+    c[3] = (-20 * q0 + 20 * q1 - 3 * a0 * T2 + a1 * T2 - 12 * v0 * Tc - 8 * v1 * Tc) / (2 * T3)
+    c[4] = (30 * q0 - 30 * q1 + 3 * a0 * T2 - 2 * a1 * T2 + 16 * v0 * Tc + 14 * v1 * Tc) / (2 * T3 * Tc)
+    c[5] = (-12 * q0 + 12 * q1 - a0 * T2 + a1 * T2 - 6 * v0 * Tc - 6 * v1 * Tc) / (2 * T3 * T2)
+    return c, T
+
+
+def _samples(c: np.ndarray, T: np.ndarray, samples: int) -> np.ndarray:
+    """(K, S, n) positions at ``samples`` interior times of every interval."""
+    frac = np.linspace(0.0, 1.0, samples + 2)[1:-1]
+    tau = T[:, None] * frac[None, :]  # (K, S)
+    out = np.zeros((c.shape[1], samples, c.shape[2]))
+    for k in range(6):
+        out += c[k][:, None, :] * (tau ** k)[:, :, None]
+    return out
+
+
 def deviation_per_interval(q: np.ndarray, v: np.ndarray, a: np.ndarray, t: np.ndarray,
                            samples: int = 24) -> np.ndarray:
     """For each interval k, the largest joint-space distance (rad) between the executed quintic and the
     straight segment q_k -> q_k+1 (sampled at ``samples`` interior times)."""
+    if len(q) < 2:
+        return np.zeros(0)
+    c, T = _all_coefficients(q, v, a, t)
+    pts = _samples(c, T, samples)  # (K, S, n)
+    d = (q[1:] - q[:-1])[:, None, :]
+    L2 = np.sum(d * d, axis=2)  # (K, 1)
+    rel = pts - q[:-1][:, None, :]
+    s = np.clip(np.sum(rel * d, axis=2) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0) * (L2 > 0)
+    dev = np.linalg.norm(rel - s[:, :, None] * d, axis=2).max(axis=1)
+    return np.where(T > 0, dev, np.inf)
+
+
+def position_range(c: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint, the exact (min, max) of q over [0, T] (rad): endpoints and the real roots of dq/dt (a quartic)."""
+    n = c.shape[1]
+    lo, hi = np.zeros(n), np.zeros(n)
+    for j in range(n):
+        d1 = np.array([c[1, j], 2 * c[2, j], 3 * c[3, j], 4 * c[4, j], 5 * c[5, j]])
+        taus = [0.0, T]
+        if np.any(d1[1:] != 0):
+            roots = np.polynomial.polynomial.polyroots(d1)
+            taus += [float(r.real) for r in np.atleast_1d(roots) if abs(r.imag) < 1e-9 and 0.0 < r.real < T]
+        vals = np.polynomial.polynomial.polyval(np.array(taus), c[:, j])
+        lo[j], hi[j] = float(vals.min()), float(vals.max())
+    return lo, hi
+
+
+def limit_excess_per_interval(q: np.ndarray, v: np.ndarray, a: np.ndarray, t: np.ndarray, lower: np.ndarray,
+                              upper: np.ndarray) -> np.ndarray:
+    """For each interval, how far (rad, >= 0) the executed quintic goes beyond the joint limits: exactly (roots
+    of the velocity) on the intervals whose samples come within a margin of a limit, else 0. The margin bounds
+    how far the curve can move between two samples (sample spacing x a bound of its speed there), so an
+    interval whose samples all keep that margin cannot cross a limit."""
     out = np.zeros(max(len(q) - 1, 0))
-    frac = np.linspace(0.0, 1.0, samples + 2)[1:-1]
-    for k in range(len(q) - 1):
+    if len(q) < 2:
+        return out
+    samples = 24
+    c, T = _all_coefficients(q, v, a, t)
+    pts = np.concatenate([q[:-1][:, None, :], _samples(c, T, samples), q[1:][:, None, :]], axis=1)
+    step = T / (samples + 1)  # s between samples
+    speed = np.abs(np.diff(pts, axis=1)).max(axis=(1, 2)) / np.where(step > 0, step, 1.0)  # rad/s, sampled
+    margin = 4.0 * step * speed + 1e-6  # rad (x4: the sampled speed under-reads the peak)
+    gap = np.minimum(pts - lower, upper - pts).min(axis=(1, 2))  # rad to the nearest limit, over the samples
+    near = np.flatnonzero((gap < margin) | (T <= 0))
+    for k in near:
         T = float(t[k + 1] - t[k])
         if T <= 0:
             out[k] = np.inf
             continue
-        c = coefficients(q[k], v[k], a[k], q[k + 1], v[k + 1], a[k + 1], T)
-        out[k] = float(segment_distance(evaluate(c, frac * T), q[k], q[k + 1]).max())
+        lo, hi = position_range(coefficients(q[k], v[k], a[k], q[k + 1], v[k + 1], a[k + 1], T), T)
+        out[k] = float(max(np.max(lower - lo), np.max(hi - upper), 0.0))
     return out

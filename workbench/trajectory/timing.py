@@ -78,12 +78,31 @@ def time_parameterize(path: np.ndarray, v_max: np.ndarray, a_max: np.ndarray, *,
 # problems leave 3-5 mm of clearance.
 EXECUTED_DEVIATION_BOUND_RAD = 5e-4
 MAX_REFINEMENT_ROUNDS = 12
+AT_LIMIT_RAD = 1e-6  # a waypoint this close to a joint limit is on it (the planner's paths touch limits exactly)
+LIMIT_EXCESS_TOL_RAD = 1e-7  # the verifier allows 1e-6 rad beyond a joint limit; the export keeps 10x inside
+
+
+def _rest_at_limits(timed: TimedPath, lower: np.ndarray, upper: np.ndarray) -> TimedPath:
+    """A joint on (within ``AT_LIMIT_RAD`` of) its limit at a point is at rest there: velocity and acceleration
+    0. The spline through waypoints that run along a limit overshoots it, and so does the quintic; a joint at
+    rest on its limit does not (the verifier checks the executed curve's exact extremes either way)."""
+    q = timed.positions
+    at = (q <= lower + AT_LIMIT_RAD) | (q >= upper - AT_LIMIT_RAD)
+    if not at.any():
+        return timed
+    vel, acc = timed.velocities.copy(), timed.accelerations.copy()
+    vel[at] = 0.0
+    acc[at] = 0.0
+    return TimedPath(q, vel, acc, timed.times)
 
 
 def executable_timing(path: np.ndarray, v_max: np.ndarray, a_max: np.ndarray, *,
+                      lower: np.ndarray | None = None, upper: np.ndarray | None = None,
                       bound_rad: float = EXECUTED_DEVIATION_BOUND_RAD,
                       max_rounds: int = MAX_REFINEMENT_ROUNDS) -> tuple[TimedPath, np.ndarray]:
-    """Time ``path`` so that the executed quintic stays within ``bound_rad`` of the straight segments.
+    """Time ``path`` so that the executed quintic stays within ``bound_rad`` of the straight segments (and,
+    given ``lower``/``upper``, within the joint limits: a path that touches a limit would otherwise be executed
+    slightly beyond it).
 
     Each round times the path with TOP-RA, measures per interval the largest distance between the quintic and
     its straight segment, and inserts the midpoint of every offending interval and of its two neighbours (a
@@ -91,13 +110,26 @@ def executable_timing(path: np.ndarray, v_max: np.ndarray, a_max: np.ndarray, *,
     closer to it). Returns the timed path and its per-interval deviation (rad). Raises ``TrajectoryError``
     if the bound is still exceeded after ``max_rounds`` rounds.
     """
-    from workbench.trajectory.quintic import deviation_per_interval
+    from workbench.trajectory.quintic import deviation_per_interval, limit_excess_per_interval
 
     path = dedupe(np.asarray(path, dtype=float))
     for _ in range(max_rounds + 1):
         timed = time_parameterize(path, v_max, a_max)
         dev = deviation_per_interval(timed.positions, timed.velocities, timed.accelerations, timed.times)
-        bad = np.flatnonzero(dev > bound_rad)
+        bad_mask = dev > bound_rad
+        if lower is not None and upper is not None:
+            excess = limit_excess_per_interval(timed.positions, timed.velocities, timed.accelerations,
+                                               timed.times, lower, upper)
+            if not bad_mask.any() and excess.max(initial=0.0) > LIMIT_EXCESS_TOL_RAD:
+                rested = _rest_at_limits(timed, lower, upper)  # first try: joints on a limit at rest there
+                r_dev = deviation_per_interval(rested.positions, rested.velocities, rested.accelerations,
+                                               rested.times)
+                r_exc = limit_excess_per_interval(rested.positions, rested.velocities, rested.accelerations,
+                                                  rested.times, lower, upper)
+                if r_dev.max(initial=0.0) <= bound_rad and r_exc.max(initial=0.0) <= LIMIT_EXCESS_TOL_RAD:
+                    return rested, r_dev
+            bad_mask |= excess > LIMIT_EXCESS_TOL_RAD
+        bad = np.flatnonzero(bad_mask)
         if bad.size == 0:
             return timed, dev
         q = timed.positions
@@ -111,5 +143,6 @@ def executable_timing(path: np.ndarray, v_max: np.ndarray, a_max: np.ndarray, *,
                 rows.append(0.5 * (q[k] + q[k + 1]))
             rows.append(q[k + 1])
         path = np.array(rows)
-    raise TrajectoryError(f"the executed motion stays {float(dev.max()) * 1e3:.2f} mrad from the checked path "
-                          f"after {max_rounds} refinements (bound {bound_rad * 1e3:.2f} mrad)")
+    raise TrajectoryError(f"after {max_rounds} refinements the executed motion still strays from the checked path "
+                          f"(largest deviation {float(dev.max()) * 1e3:.2f} mrad, bound {bound_rad * 1e3:.2f} mrad) "
+                          "or beyond a joint limit")

@@ -323,11 +323,6 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
             gap = np.abs(qs - (q[i - 1] + s_par[:, None] * chord))  # (n, nq) rad, to the closest chord point
             dev_rad = max(dev_rad, float(np.linalg.norm(gap, axis=1).max()))
             dev_m = max(dev_m, float((gap @ bounds[i - 1]).max()) * REACH_MARGIN)
-            outside = np.flatnonzero(np.any(qs < lower - LIMIT_TOL_RAD, axis=1) | np.any(qs > upper + LIMIT_TOL_RAD,
-                                                                                          axis=1))
-            if outside.size:
-                violations.append(f"executed interval {i - 1}->{i}: outside joint limits at "
-                                  f"t = {t[i - 1] + taus[outside[0]]:.3f} s")
             for s, qc in enumerate(qs):
                 checks["executed"] += 1
                 d, k = clearance(qc)
@@ -337,6 +332,12 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
                     hit = collide(qc) or _pair_name(gm, k)
                     collisions.append(f"executed interval {i - 1}->{i} at t = {t[i - 1] + taus[s]:.3f} s: {hit}")
                     break
+        excess = quintic.limit_excess_per_interval(q, v, a, t, lower, upper)  # rad, exact where it matters
+        beyond = np.flatnonzero(excess > LIMIT_TOL_RAD)
+        if beyond.size:
+            k = int(beyond[0])
+            violations.append(f"executed interval {k}->{k + 1}: {excess[k] * 1e3:.3f} mrad outside the joint limits"
+                              + (f" ({beyond.size} intervals)" if beyond.size > 1 else ""))
         if np.any(peak_v > 1 + EXEC_VEL_TOL):
             j = int(np.argmax(peak_v))
             violations.append(f"executed speed above the limit: {doc['robot']['joint_names'][j]} peaks at "
