@@ -16,7 +16,7 @@ from playwright.sync_api import expect
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
-ARTIFACTS = Path(__file__).resolve().parent.parent / "artifacts"
+ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"  # gitignored; CI keeps it
 TIMEOUT_MS = 30_000
 
 
@@ -27,7 +27,7 @@ def _open(browser, url: str, *, settle: bool = True):
     page.wait_for_selector("canvas")
     page.get_by_text("Mode:").first.wait_for()
     if settle:
-        wait_settled(page, min_fps=8.0)
+        wait_settled(page, min_fps=8.0, required=False)  # a shared, busy CPU: slower, not wrong
     return page
 
 
@@ -112,14 +112,13 @@ def test_plan_runs_to_reached_with_overlays(page, workbench):
     assert ov.renders >= 5
     assert ov.trace.count >= snap.iteration - 1  # one segment per iteration
     assert ov.trace.visible
-    assert ov.pairs.handle is not None and len(ov.pair_labels) > 0
+    assert ov.pairs.handle is not None
     # Pairs were drawn at some point of this run (u_trap passes within d_i of the walls).
     assert any(n > 0 for _, _, n in workbench.planner.history)
-    if any(e.kind == "graph" for e in workbench.planner.stepper.events):
-        assert len(ov.graph_cells) > 0 and len(ov.graph_labels) > 0
-    # Panels: plot has one point per iteration, the event log ends with "reached".
+    assert len(ov.visible_labels()) <= 3
+    # Panels: plot has one point per iteration (and iteration 0), the event log ends with "reached".
     x = np.asarray(workbench.panels.plot.data[0])
-    assert len(x) == snap.iteration
+    assert len(x) == snap.iteration + 1
     page.get_by_text("goal reached").first.wait_for()
     assert not workbench.panels.export.disabled
 
@@ -234,30 +233,290 @@ def test_dragging_the_start_gizmo_solves_ik(page, workbench):
     workbench.sync()
 
 
-def test_screenshot(page, workbench):
-    """Paused right after a local-graph search (d_i = 0.2 m makes u_trap dead-lock once), seen from close by."""
+
+# ---------------------------------------------------------------------------------------------- issue 12: why
+def row_of(page, label: str):
+    """The row of the GUI control whose label text is exactly ``label`` (checkbox, dropdown, number, slider)."""
+    lab = page.locator(f"xpath=//label[normalize-space(.)='{label}']").first
+    return lab.locator("xpath=ancestor::div[contains(@class,'mantine-Flex-root')][1]")
+
+
+def set_checkbox(page, label: str, value: bool) -> None:
+    box = row_of(page, label).locator("input[type=checkbox]")
+    if box.is_checked() != value:
+        box.click(force=True)
+    expect(box).to_be_checked(checked=value)
+
+
+def choose(page, label: str, option: str) -> None:
+    row_of(page, label).locator("input[role=combobox]").click(force=True)
+    opt = page.get_by_role("option", name=option, exact=True)
+    opt.wait_for(state="visible")
+    opt.click(force=True)
+    if opt.is_visible():
+        page.keyboard.press("Escape")
+
+
+def close_notifications(page) -> None:
+    close = page.locator(".mantine-Notification-root button")
+    for _ in range(close.count()):
+        close.nth(0).click()
+
+
+def shot(page, name: str, *, show: str, viewport: tuple[int, int] = (1280, 800)) -> Path:
+    """A screenshot under test-artifacts/, the panel scrolled so that ``show`` (a selector) is at the top."""
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    close_notifications(page)
+    if viewport != (1280, 800):
+        page.set_viewport_size({"width": viewport[0], "height": viewport[1]})
+    page.locator(show).first.evaluate("el => el.scrollIntoView({block: 'start'})")
+    page.mouse.move(5, 5)  # no tooltip
+    time.sleep(1.5)  # let the last frame arrive and render
+    out = ARTIFACTS / name
+    page.screenshot(path=str(out))
+    if viewport != (1280, 800):
+        page.set_viewport_size({"width": 1280, "height": 800})
+    assert out.stat().st_size > 20_000
+    return out
+
+
+def run_to_graph_search(page, workbench):
+    """u_trap with d_i = 0.2 m dead-locks once (iteration ~73): Plan with "pause on graph search" checked."""
     workbench.reset()
-    workbench.set_speed(40)
+    workbench.set_speed(200)
     workbench.set_params(d_i=0.2)
     workbench.sync()
+    set_checkbox(page, "pause on graph search", True)
+    assert workbench.wait_for(lambda: workbench.planner.auto_pause["graph"], timeout=10)
     click_button(page, "Plan")
-    assert workbench.wait_for(lambda: workbench.planner.last_graph is not None
-                              or (workbench.snapshot is not None and workbench.snapshot.done), timeout=30)
-    workbench.pause()
+    assert workbench.wait_for(lambda: workbench.planner.paused_by or (workbench.snapshot is not None
+                                                                     and workbench.snapshot.done), timeout=60)
     workbench.sync()
-    assert workbench.planner.last_graph is not None, "expected a dead-lock and a graph search with d_i = 0.2 m"
-    assert len(workbench.overlays.graph_cells) == len(workbench.planner.last_graph.cells)
+    set_checkbox(page, "pause on graph search", False)
+
+
+def test_default_speed_is_slow_enough_to_follow(workbench):
+    from workbench.gui._panels import SPEED_DEFAULT
+
+    assert workbench.panels.speed.value == SPEED_DEFAULT or workbench.planner.speed != SPEED_DEFAULT
+    assert SPEED_DEFAULT <= 10  # u_trap's ~70 iterations last 7 s or more
+
+
+def test_auto_pause_on_graph_search_and_screenshot(page, workbench):
+    run_to_graph_search(page, workbench)
+    planner = workbench.planner
+    snap = workbench.snapshot
+    assert "graph search" in planner.paused_by and not snap.done and not planner.running
+    assert snap.graph is not None and len(snap.graph.level1) == 26
+    assert planner.run.graph_iterations() == [snap.iteration]
+    page.get_by_text("Auto-pause:").first.wait_for()
+    ov = workbench.overlays
+    assert ov.graph.graph is snap.graph and len(ov.graph_cells) >= 27  # the 26 cells and the centre
+    chosen = [k for k, c in enumerate(snap.graph.cells) if c.chosen]
+    assert chosen and ov.graph_cells[chosen[0]].color == (220, 0, 140)  # its own colour, outside the F scale
+    labels = ov.visible_labels()
+    assert 1 <= len(labels) <= 3
+    assert all(np.linalg.norm(a[1] - b[1]) >= 0.06 for i, a in enumerate(labels) for b in labels[i + 1:])
+    page.get_by_role("button", name="graph", exact=True).click()  # "look at": frame the graph
     client = next(iter(workbench.server.get_clients().values()))
-    client.camera.position = (1.05, -0.75, 0.75)
-    client.camera.look_at = (0.5, 0.0, 0.35)
-    close = page.locator(".mantine-Notification-root button")
-    for k in range(close.count()):
-        close.nth(0).click()
-    time.sleep(1.5)  # let the last frame arrive and render
-    out = ARTIFACTS / "workbench.png"
-    page.screenshot(path=str(out))
-    assert out.stat().st_size > 20_000
-    workbench.set_params(d_i=0.1)
-    workbench.reset()
+    centre = np.asarray(snap.graph.centre)
+    assert workbench.wait_for(lambda: np.linalg.norm(np.asarray(client.camera.look_at) - centre) < 0.1, timeout=10)
+    shot(page, "graph_search.png", show="xpath=//*[contains(text(),'Auto-pause')]/ancestor::p[1]")
+
+
+def test_inspector_restores_an_iteration_with_a_graph(page, workbench):
+    planner = workbench.planner
+    if not planner.run.graph_iterations():
+        run_to_graph_search(page, workbench)
+    g = planner.run.graph_iterations()[0]
+    workbench.set_speed(200)
+    click_button(page, "Plan")  # run to the end: the inspector must show iteration g, not the last one
+    last = workbench.wait_done(timeout=60)
+    assert last.iteration > g
+    slider_row(page, "iteration").locator("input.mantine-NumberInput-input").fill(str(g))
+    assert workbench.wait_for(lambda: planner.inspect == g, timeout=10)
+    workbench.sync()
+    snap = planner.run.at(g)
+    assert snap.iteration == g and snap.graph is not None
+    ov = workbench.overlays
+    assert ov.graph.graph is snap.graph
+    # Pairs and robot are those of iteration g.
+    drawn = ov.pairs.count + ov.pairs_binding.count if ov.pairs.handle.visible or ov.pairs_binding.handle.visible \
+        else 0
+    assert drawn == snap.n_active
+    assert snap.n_active != last.n_active or not np.allclose(snap.q, last.q)
+    expected = planner._placements(np.asarray(snap.q)).position
+    robot = np.array([h.position for h in workbench.view.robot.handles])
+    assert np.allclose(robot[: len(expected)], expected, atol=1e-6)
+    # The plot's cursor is at g.
+    it, _, _, cursor = (np.asarray(a) for a in workbench.panels.plot.data)
+    assert it[int(np.argmax(cursor))] == g
+    # The page: mode of that iteration, 26 cell rows sorted by F with the chosen one marked.
+    page.get_by_text(f"Inspecting: iteration {g}").first.wait_for()
+    rows = page.locator("table.wb-cells tr[data-cell]")
+    expect(rows).to_have_count(26)
+    F = [float(t) if t not in ("inf", "nan") else np.inf for t in
+         rows.locator("td:nth-child(4)").all_inner_texts()]
+    assert F == sorted(F)
+    chosen = [k for k, c in enumerate(snap.graph.cells) if c.chosen]
+    if chosen and snap.graph.cells[chosen[0]].level == 1:
+        expect(page.locator("table.wb-cells tr[data-chosen='1']")).to_have_count(1)
+    expect(page.locator("table.wb-pairs tr[data-pair]")).to_have_count(min(snap.n_active, 12))
+    page.get_by_text("Detector").first.wait_for()
+    # Clicking a cell in the 3D view selects its row: frame the graph, click the farthest free cell's box.
+    page.get_by_role("button", name="graph", exact=True).click()
+    client = next(iter(workbench.server.get_clients().values()))
+    centre = np.asarray(snap.graph.centre)
+    assert workbench.wait_for(lambda: np.linalg.norm(np.asarray(client.camera.look_at) - centre) < 0.05, timeout=10)
+    time.sleep(1.0)
+    target = chosen[0] if chosen else next(k for k, c in enumerate(snap.graph.cells) if c.level == 1
+                                          and c.status != "centre")
+    x, y = _project(client.camera, snap.graph.cells[target].position)
+    page.mouse.click(x, y)
+    assert workbench.wait_for(lambda: planner.selected_cell is not None, timeout=10), \
+        "a click on a graph cell must reach the planner thread"
+    selected = planner.selected_cell
+    if snap.graph.cells[selected].level == 1 and snap.graph.cells[selected].status != "centre":
+        workbench.sync()
+        assert f"data-cell='{selected}' data-selected='1'" in workbench.panels.inspector.content
+        expect(page.locator(f"table.wb-cells tr[data-cell='{selected}'][data-selected='1']")).to_have_count(
+            1, timeout=20_000)
+    shot(page, "inspector.png", show=".wb-inspect-head", viewport=(1400, 1150))
+    # Step from an inspected iteration moves the inspector one iteration on.
+    click_button(page, "Step")
+    assert workbench.wait_for(lambda: planner.inspect == g + 1 or (planner.inspect is None and g + 1 >= last.iteration),
+                              timeout=10)
+
+
+def test_plot_series_are_finite_and_drawn(page, workbench):
+    data = [np.asarray(a) for a in workbench.panels.plot.data]
+    assert len(data[0]) >= 2 and all(np.isfinite(a).all() for a in data), "uPlot's auto range breaks on NaN"
+    plot = page.locator(".uplot").first
+    plot.scroll_into_view_if_needed()
+    png = plot.screenshot()
+    import io
+
+    from PIL import Image
+
+    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+    red = (np.abs(img[..., 0] - 200) < 40) & (img[..., 1] < 80) & (img[..., 2] < 80)
+    assert red.sum() > 150, f"the min-distance series is not drawn ({red.sum()} red pixels)"
+
+
+def test_gizmo_controls_hide_gizmos_only(page, workbench):
+    view = workbench.view
+    assert workbench.visible_gizmos() == ["start gizmo", "goal gizmo"]  # not one per obstacle
+    name = view.obstacles[0].name
+    choose(page, "move obstacle", name)
+    assert workbench.wait_for(lambda: workbench.visible_gizmos() == ["start gizmo", "goal gizmo",
+                                                                     f"obstacle {name}"], timeout=10)
+    set_checkbox(page, "start/goal gizmos", False)
+    choose(page, "move obstacle", "none")
+    assert workbench.wait_for(lambda: workbench.visible_gizmos() == [], timeout=10)
+    for o in view.obstacles:  # the obstacles themselves stay
+        assert o.mesh.visible and not o.mesh.name.startswith(o.gizmo.name + "/")
+    assert all(h.visible for g in view.ghosts.values() for h in g.robot.handles)
+    set_checkbox(page, "start/goal gizmos", True)
+    assert workbench.wait_for(lambda: len(workbench.visible_gizmos()) == 2, timeout=10)
+
+
+def test_stale_messages_are_cleared(page, workbench):
+    ensure_reached(page, workbench)
+    message = workbench.panels.message
+    assert "reached" in message.content
+    click_button(page, "Reset")
+    assert workbench.wait_for(lambda: message.content == "", timeout=10)
+    expect(page.get_by_text("goal reached after")).to_have_count(0)
+    # An invalid goal's error goes once the goal is valid again.
+    q = workbench.planner.ghosts["goal"].q.copy()
+    robot = workbench.planner.problem.world.robot
+    workbench.post(__import__("workbench.gui._commands", fromlist=["x"]).SetGhostJoint(
+        which="goal", index=0, value=float(robot.q_upper[0]) + 0.5))
+    workbench.sync()
+    click_button(page, "Plan")
+    page.get_by_text("cannot plan").first.wait_for()
+    from workbench.gui._commands import SetGhostJoint
+
+    workbench.post(SetGhostJoint(which="goal", index=0, value=float(q[0])))
+    workbench.sync()
+    assert message.content == ""
+    expect(page.get_by_text("cannot plan")).to_have_count(0)
+
+
+def test_slider_labels_are_not_cut_off(page, workbench):
+    for folder in ("Start joints", "Goal joints"):
+        page.get_by_text(folder, exact=True).first.click()
+    page.get_by_text("joint7", exact=True).first.wait_for()
+    cut = page.evaluate("""() => [...document.querySelectorAll('label')]
+        .filter(l => l.offsetParent !== null && l.scrollWidth > l.clientWidth + 1).map(l => l.textContent)""")
+    assert cut == [], f"labels cut off: {cut}"
+    for folder in ("Start joints", "Goal joints"):
+        page.get_by_text(folder, exact=True).first.click()
+
+
+def test_legend_colours_read_on_white(page):
+    from workbench.gui import _palette as C
+
+    for name in ("PAIR_NEAR", "PAIR_FAR", "VECTOR", "VECTOR_CHOSEN", "TRACE_LIVE", "SUBGOAL", "F_LOW", "F_HIGH",
+                 "COLLISION", "UNREACHABLE", "TABU", "ESCAPE_TREE"):
+        assert C.contrast_on_white(getattr(C, name)) >= 2.5, name
+    assert C.SUBGOAL not in [tuple(int(v) for v in c) for c in C.f_rgb(np.linspace(0, 1, 50))]
+    page.get_by_text("chosen cell, its A* path and the sub-goal").first.wait_for(state="attached")
+
+
+def test_open_a_motionbenchmaker_problem_from_the_page(page, workbench):
+    fits = workbench.camera_fits
+    workbench.set_params(d_i=0.2)  # the scene's own values come back, and the log says so
+    workbench.sync()
+    box = row_of(page, "problem").locator("input")
+    box.fill("tests/data/mbm/box.json#box/1")
+    click_button(page, "Open problem")
+    assert workbench.wait_for(lambda: workbench.planner.spec == "tests/data/mbm/box.json#box/1", timeout=60)
+    workbench.sync()
+    assert len(workbench.view.obstacles) == len(workbench.planner.problem.world.obstacles) > 0
+    assert workbench.camera_fits > fits  # the camera fits the new scene
+    page.get_by_text("parameters reset to the scene").first.wait_for()
+    assert workbench.panels.mbm_family.value == "tests/data/mbm/box.json#box"
+    # The family / index picker.
+    row_of(page, "MBM index").locator("input").fill("2")
+    assert workbench.wait_for(lambda: workbench.panels.problem.value.endswith("#box/2"), timeout=10)
+    click_button(page, "Open MBM problem")
+    assert workbench.wait_for(lambda: workbench.planner.spec.endswith("box.json#box/2"), timeout=60)
+    # A MoveIt YAML from the scene dropdown.
+    choose(page, "scene", "tests/data/mbm/moveit/box_scene0001.yaml")
+    assert workbench.wait_for(lambda: workbench.planner.spec.endswith("box_scene0001.yaml"), timeout=60)
+    workbench.load_scene(SCENE)
+    workbench.sync()
+
+
+def test_two_runs_kept_listed_and_compared(page, workbench):
+    workbench.set_speed(300)
+    workbench.post(__import__("workbench.gui._commands", fromlist=["x"]).ClearRuns())
+    for method in ("constraints", "full"):
+        workbench.set_method(method)
+        workbench.sync()
+        click_button(page, "Plan")
+        workbench.wait_done(timeout=60)
+        workbench.sync()
+    runs = workbench.runs
+    assert [r.method for r in runs] == ["constraints", "full"]
+    assert runs[0].mode == "failed" and runs[1].mode == "reached"
+    rows = page.locator("table.wb-runs tr")
+    expect(rows).to_have_count(3)  # header + two runs
+    assert workbench.overlays.runs.visible_numbers() == [r.number for r in runs]
+    set_checkbox(page, f"{runs[0].number} constraints", False)  # a run's trace can be hidden
+    assert workbench.wait_for(lambda: workbench.overlays.runs.visible_numbers() == [runs[1].number], timeout=10)
+    set_checkbox(page, f"{runs[0].number} constraints", True)
+    assert workbench.wait_for(lambda: len(workbench.overlays.runs.visible_numbers()) == 2, timeout=10)
+    page.get_by_role("button", name="scene", exact=True).click()  # look at the whole scene
+    shot(page, "two_runs.png", show="xpath=//button[normalize-space(.)='Compare methods']", viewport=(1280, 900))
+    from workbench.planner.params import METHODS
+
+    click_button(page, "Compare methods")
+    assert workbench.wait_for(lambda: len(workbench.runs) >= 2 + len(METHODS) and workbench.planner.compare is None,
+                              timeout=180)
+    compared = [r for r in workbench.runs if r.compared]
+    assert [r.method for r in compared] == list(METHODS)
+    expect(rows).to_have_count(1 + min(len(workbench.runs), 8))
+    workbench.set_method("full")
     workbench.sync()

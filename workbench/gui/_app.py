@@ -365,7 +365,7 @@ class Workbench:
             if frame.snapshot is not None:
                 toggles = self._toggles()
                 self.overlays.render(snapshot=frame.snapshot, trace=frame.trace, graph=frame.graph,
-                                     graph_note=frame.graph_note, selected_cell=frame.selected_cell,
+                                     graph_iteration=frame.graph_iteration, selected_cell=frame.selected_cell,
                                      subgoal=frame.subgoal, toggles=toggles, escape_subgoals=frame.escape_subgoals)
                 self.overlays.runs.set(self.runs, self._run_visibility(), toggles.runs)
             if frame.inspector is not None:

@@ -57,7 +57,7 @@ class Frame:
     snapshot: Snapshot | None = None  # the inspected iteration (the newest one while it runs)
     trace: np.ndarray | None = None
     graph: GraphView | None = None  # the graph in force at that iteration
-    graph_note: str = ""
+    graph_iteration: int = 0  # the iteration that searched it
     selected_cell: int | None = None
     subgoal: np.ndarray | None = None
     escape_subgoals: np.ndarray | None = None  # (K, 3) end-effector positions of the escape method's sub-goals

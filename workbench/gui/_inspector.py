@@ -52,6 +52,14 @@ def _row(cells: list[str], *, style: str = "", attrs: str = "") -> str:
     return f"<tr style='{style}' {attrs}>" + "".join(f"<td style='{TD}'>{c}</td>" for c in cells) + "</tr>"
 
 
+def short_body(name: str) -> str:
+    """A body name without the robot's prefix (``panda_leftfinger_0`` -> ``leftfinger_0``): the table is narrow."""
+    for prefix in ("panda_", "ur_", "xarm_", "kinova_"):
+        if name.startswith(prefix) and len(name) > len(prefix):
+            return name[len(prefix):]
+    return name
+
+
 def _flag(arr: np.ndarray, i: int) -> bool:
     return bool(arr[i]) if i < len(arr) else False
 
@@ -68,15 +76,15 @@ def pairs_html(s: Snapshot) -> str:
         rgb = tuple(int(x) for x in C.alpha_rgb(np.array([s.pair_alpha[i]]))[0])
         binding = _flag(s.pair_binding, i)
         switched = _flag(s.pair_switched, i)
-        rows.append(_row([f"{_swatch(rgb)}{i}", html.escape(a), html.escape(b), _num(1000 * float(s.pair_d[i]), ".1f"),
-                          _num(float(s.pair_alpha[i]), ".2f"), "<b>binding</b>" if binding else "-",
-                          "yes" if switched else "-"],
+        role = ", ".join(r for r, on in (("binding", binding), ("switched", switched)) if on) or "-"
+        rows.append(_row([f"{_swatch(rgb)}{i}", html.escape(short_body(a)), html.escape(short_body(b)),
+                          _num(1000 * float(s.pair_d[i]), ".1f"), _num(float(s.pair_alpha[i]), ".2f"), role],
                          style="font-weight:600" if binding else "", attrs=f"data-pair='{i}'"))
     more = (f"<p style='margin:0;color:#555'>... and {s.n_active - MAX_PAIR_ROWS} farther pairs</p>"
             if s.n_active > MAX_PAIR_ROWS else "")
     n_bind = int(np.count_nonzero(s.pair_binding)) if len(s.pair_binding) else 0
     return (f"<p style='margin:2px 0'><b>Active pairs:</b> {s.n_active} within d_i, {n_bind} binding in the QP</p>"
-            + _table(["#", "robot body", "object", "d mm", "alpha", "QP", "switched"], rows, "wb-pairs") + more)
+            + _table(["#", "robot body", "object", "d mm", "alpha", "in QP / eq. 7"], rows, "wb-pairs") + more)
 
 
 def vectors_html(s: Snapshot) -> str:
@@ -92,7 +100,7 @@ def vectors_html(s: Snapshot) -> str:
         v = np.asarray(s.vec_v[k]) * 1000.0
         w = float(s.vec_weight[k]) if k < len(s.vec_weight) else math.nan
         rgb = C.VECTOR_CHOSEN if chosen else C.VECTOR
-        rows.append(_row([f"{_swatch(rgb)}{pi}", html.escape(f"{names[0]} / {names[1]}"),
+        rows.append(_row([f"{_swatch(rgb)}{pi}", html.escape(f"{short_body(names[0])} / {short_body(names[1])}"),
                           f"({v[0]:.0f}, {v[1]:.0f}, {v[2]:.0f})", _num(1000 * float(s.vec_score[k]), ".1f"),
                           _num(w, ".3f"), "<b>chosen</b>" if chosen else "-"],
                          style="font-weight:600" if chosen else "", attrs=f"data-vector='{k}'"))

@@ -258,7 +258,7 @@ class RunTraces:
                 if len(r.trace) < 2:
                     continue
                 seg = _Segments(self.server, f"/overlays/runs/r{r.number}", capacity=max(len(r.trace) - 1, 1),
-                                thickness=3.0, rgb=r.rgb)
+                                thickness=6.0, rgb=r.rgb)  # under the live trace (2 px): a coloured border
                 seg.set(np.stack([r.trace[:-1], r.trace[1:]], axis=1))
                 self.traces[r.number] = seg
             seg.handle.visible = show and visible.get(r.number, True) and seg.count > 0
@@ -277,7 +277,7 @@ class Overlays:
         self.vectors = _Segments(server, "/overlays/vectors", capacity=48, thickness=3.0, rgb=C.VECTOR)
         self.vectors_chosen = _Segments(server, "/overlays/vectors_chosen", capacity=24, thickness=6.0,
                                         rgb=C.VECTOR_CHOSEN)
-        self.trace = _Trace(server, "/overlays/trace", thickness=3.0, rgb=C.TRACE_LIVE)
+        self.trace = _Trace(server, "/overlays/trace", thickness=2.0, rgb=C.TRACE_LIVE)
         self.runs = RunTraces(server)
         self.graph = _GraphView3D(server, on_click=on_cell_click)
         self.subgoal: viser.IcosphereHandle = server.scene.add_icosphere(
@@ -376,7 +376,7 @@ class Overlays:
 
     # -------------------------------------------------------------------------------------------- frame
     def render(self, *, snapshot: Snapshot | None, trace: np.ndarray | None, graph: GraphView | None,
-               graph_note: str = "", selected_cell: int | None = None, subgoal: np.ndarray | None,
+               graph_iteration: int = 0, selected_cell: int | None = None, subgoal: np.ndarray | None,
                toggles: OverlayToggles, escape_subgoals: np.ndarray | None = None) -> None:
         if snapshot is None:
             self.clear()
@@ -403,7 +403,9 @@ class Overlays:
         if graph is not None and toggles.graph:
             chosen = [c for c in graph.cells if c.chosen]
             anchor = np.asarray(chosen[0].position if chosen else graph.centre) + np.array([0, 0, graph.spacing_m])
-            wanted.append((f"sub-goal, {graph_note}" if chosen else f"no cell chosen, {graph_note}", anchor))
+            it = graph_iteration or graph.iteration
+            wanted.append((f"sub-goal (graph of it. {it})" if chosen else f"no cell chosen (graph of it. {it})",
+                           anchor))
         elif subgoal is not None:
             wanted.append(("sub-goal", np.asarray(subgoal) + np.array([0, 0, 0.03])))
         if toggles.pairs and snapshot.n_active:

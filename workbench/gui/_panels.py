@@ -130,6 +130,8 @@ def build_panels(server: viser.ViserServer, *, scene_options: Sequence[str], sce
         mode = gui.add_markdown("**Mode:** idle")
         message = gui.add_markdown("")
     with gui.add_folder("Inspector"):
+        look_at = gui.add_button_group("look at", LOOK_AT, hint="Frame the local graph, the closest pair or "
+                                                                "the whole scene")
         replay = gui.add_slider("iteration", min=0, max=1, step=1, initial_value=0, disabled=True,
                                 hint="inspect any iteration of the run: robot, pairs, V_i, graph and tables")
         inspector = gui.add_html("")
@@ -158,8 +160,6 @@ def build_panels(server: viser.ViserServer, *, scene_options: Sequence[str], sce
         export = gui.add_button("Export", icon=viser.Icon.DOWNLOAD, disabled=True,
                                 hint="Trajectory JSON (time-parameterised and verified); available once reached")
     with gui.add_folder("Display"):
-        look_at = gui.add_button_group("look at", LOOK_AT, hint="Frame the local graph, the closest pair or "
-                                                                "the whole scene")
         show_pairs = gui.add_checkbox("active pairs", True)
         show_vectors = gui.add_checkbox("V_i vectors", True)
         show_graph = gui.add_checkbox("local graph", True)

@@ -516,8 +516,10 @@ class PlannerThread:
             span = self.run.span_at(snap.iteration) if snap is not None else None
             if span is None:
                 raise WorkbenchError("look at graph: no local graph in force at this iteration")
-            lo, hi = _bounds(np.array([c.position for c in span.graph.cells if c.level == 1]
+            lo, hi = _bounds(np.array([c.position for c in span.graph.cells if c.level == 1 or c.chosen]
                                       + [np.asarray(span.graph.centre)]))
+            margin = 1.5 * span.graph.spacing_m  # some of the arm and obstacles around it
+            lo, hi = lo - margin, hi + margin
         elif cmd.target == "closest pair":
             if snap is None or not snap.n_active:
                 raise WorkbenchError("look at closest pair: no pair within d_i at this iteration")
@@ -693,7 +695,7 @@ class PlannerThread:
             self._events_dirty = False
         return Frame(robot=placements, ghosts=ghosts, snapshot=snap, trace=self.run.trace_array(),
                      graph=span.graph if span is not None else None,
-                     graph_note=span.note(snap.iteration) if span is not None and snap is not None else "",
+                     graph_iteration=span.start if span is not None else 0,
                      selected_cell=self.selected_cell, subgoal=subgoal, escape_subgoals=escape_subgoals,
                      inspector=inspector, status=self._status(), plot=self._plot() if plot else None,
                      events=tuple(self.event_log) if events else None, runs=tuple(self.runs) if runs else None,

@@ -353,5 +353,5 @@ def fit_camera(camera, *, look_at: np.ndarray, radius_m: float, keep_direction: 
             direction = d / np.linalg.norm(d)
     fov = float(camera.fov) if getattr(camera, "fov", 0) else np.deg2rad(50.0)
     distance = 1.15 * max(float(radius_m), 0.05) / np.sin(0.5 * fov)
+    camera.position = look_at + direction * distance  # position first: viser moves look_at along with it
     camera.look_at = look_at
-    camera.position = look_at + direction * distance
