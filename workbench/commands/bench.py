@@ -101,13 +101,17 @@ def run(args: argparse.Namespace) -> int:
     from workbench.bench.report import write_report
     from workbench.bench.runner import (METHODS, Progress, describe, expand_problems, make_tasks, run_tasks,
                                         split_variant)
+    from workbench.commands.plan import apply_assignments
     from workbench.planner.params import PlannerParams
 
     methods = _split(args.methods)
     if not methods:
         raise WorkbenchError("--methods: no method given")
     for m in methods:  # a variant's parameters must parse here, not fail in every task
-        PlannerParams().with_strings(split_variant(m)[1])
+        try:
+            apply_assignments(PlannerParams(), split_variant(m)[1])
+        except WorkbenchError as exc:
+            raise WorkbenchError(f"--methods {m}: {str(exc).removeprefix('--set').lstrip(': ')}") from None
     unknown = [m for m in methods if split_variant(m)[0] not in METHODS]
     if unknown:
         raise WorkbenchError(f"--methods: unknown method {', '.join(map(repr, unknown))} (one of {', '.join(METHODS)})")
@@ -118,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
         raise WorkbenchError("--workers must be at least 1")
     if args.limit is not None and args.limit < 1:
         raise WorkbenchError("--limit must be a positive integer")
-    PlannerParams().with_strings(args.assignments)  # a bad --set fails here, not in every task
+    apply_assignments(PlannerParams(), args.assignments)  # a bad --set fails here, not in every task
 
     refs = expand_problems(args.problems, families=_split(args.families) or None, limit=args.limit)
     if not refs:
@@ -133,6 +137,9 @@ def run(args: argparse.Namespace) -> int:
             "methods": methods, "time_limit_s": args.time_limit, "workers": None if args.cluster else args.workers,
             "cluster": args.cluster, "parameters": list(args.assignments), "seed": args.seed, "started": started,
             "problems": len(refs), "tasks": len(tasks)}
+    from workbench.bench.runner import peer_settings
+
+    meta["peers"] = peer_settings(methods)  # how each sampling-based peer was run, to reproduce it
     import platform
     meta["host"] = platform.node()
     meta.update(_source_state())

@@ -225,6 +225,8 @@ def resolve_parameter(name: str, where: str) -> str:
     from workbench.planner.params import ALIASES, PlannerParams
 
     long = ALIASES.get(name, name)
+    if long == "preset":  # a named group of values (params.PRESETS), validated where it is applied
+        return long
     if long not in PlannerParams.names():
         raise ParameterError(f"{where}: unknown parameter {name!r} (known: {parameter_names_text()})")
     return long
