@@ -171,3 +171,10 @@ def test_active_reading_blends_every_pair_within_d_i(trap):
         if len(s.vec_pair):
             assert np.all(s.vec_weight >= 0) and np.all(s.vec_weight <= 1)
             assert math.isfinite(float(s.vec_weight.sum()))
+
+
+def test_the_command_line_takes_the_paper_preset():
+    from workbench.commands.plan import apply_assignments
+
+    p = apply_assignments(PlannerParams(), ["preset=paper", "d_i=0.2"])
+    assert p.facet_reading == "active" and p.d_i_m == 0.2 and p.max_deadlocks == 0
