@@ -8,6 +8,7 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import colliding_start_toml
 
@@ -176,6 +177,10 @@ def test_four_methods_end_to_end(local_run: tuple[Path, list[dict]]) -> None:
     assert {"valid", "invalid", "solved", "success_rate", "time_median_s", "time_p95_s", "path_length_median_rad",
             "failure_reasons"} <= set(st)
     assert "| box | rrtconnect |" in (out / "summary.md").read_text()
+    peers = summary["meta"]["peers"]  # how the peer ran, to reproduce it
+    assert set(peers) == {"rrtconnect"} and peers["rrtconnect"]["motion_resolution_m"] == 0.01
+    jl = {(r["index"], r["method"]): r for r in map(json.loads, (out / "results.jsonl").read_text().splitlines())}
+    assert jl[("u_trap", "rrtconnect")]["extra"]["motion_bound_m"] == pytest.approx(0.01)
     for png in ("success_rate.png", "time_distribution.png"):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     jsonl = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
@@ -249,3 +254,53 @@ def test_floor_only_with_a_motionbenchmaker_sample(tmp_path: Path) -> None:
     floor = json.loads((out / "floor.json").read_text())
     assert [s["name"] for s in floor["scenes"]] == ["u_trap", "box/1"]
     assert (out / "floor.md").exists() and not (out / "results.csv").exists()
+
+
+def test_peer_motion_check_step_keeps_every_point_within_a_centimetre(panda) -> None:
+    """The check step of the sampling-based peers (1 cm / ||r|| in joint space): no vertex of any robot
+    geometry moves more than 1 cm between two checks, at random configurations and directions."""
+    import pinocchio as pin
+
+    from workbench.bench.rrtconnect import motion_reach, verifier_check_step_rad
+    from workbench.world import World
+
+    world = World(panda, ())
+    step = verifier_check_step_rad(world)
+    assert 0.002 < step < 0.01  # the Panda: about 5 mrad
+    assert np.all(motion_reach(world) > 0)
+    verts = [(k, np.asarray(g.geometry.points())) for k, g in enumerate(world.geometry_model.geometryObjects)
+             if g.parentJoint > 0 and hasattr(g.geometry, "points")]
+    assert verts
+    rng = np.random.default_rng(0)
+    data = world.model.createData()
+    gd = pin.GeometryData(world.geometry_model)
+    worst = 0.0
+    for _ in range(200):
+        q = rng.uniform(panda.q_lower, panda.q_upper)
+        d = rng.normal(size=7)
+        d *= step / np.linalg.norm(d)
+        pts = []
+        for qq in (q, q + d):
+            pin.forwardKinematics(world.model, data, qq)
+            pin.updateGeometryPlacements(world.model, data, world.geometry_model, gd)
+            pts.append(np.vstack([v @ gd.oMg[k].rotation.T + gd.oMg[k].translation for k, v in verts]))
+        worst = max(worst, float(np.linalg.norm(pts[1] - pts[0], axis=1).max()))
+    assert worst <= 0.01, worst
+    assert worst > 0.002  # not absurdly conservative
+
+
+@pytest.mark.slow
+def test_pyroboplan_peer_through_the_harness(tmp_path: Path) -> None:
+    from workbench.bench.pyroboplan_peer import available
+
+    if not available():
+        pytest.skip("pyroboplan not installed (pip install --no-deps pyroboplan==1.3.1, plus the extra)")
+    out = tmp_path / "pyroboplan"
+    assert _bench([U_TRAP, "--methods", "pyroboplan_rrtconnect,rrtconnect_coarse", "--time-limit", "10",
+                   "--out", str(out)]) == 0
+    rows = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
+    assert [r["method"] for r in rows] == ["pyroboplan_rrtconnect", "rrtconnect_coarse"]
+    assert not [r for r in rows if r["reason"].startswith("error")], rows
+    peers = json.loads((out / "summary.json").read_text())["meta"]["peers"]
+    assert peers["pyroboplan_rrtconnect"]["installed"] is True and peers["pyroboplan_rrtconnect"]["shortcut"] is False
+    assert peers["rrtconnect_coarse"]["motion_resolution_fraction"] == 0.001
