@@ -33,7 +33,7 @@ def test_graph_grows_in_extent_until_its_level_cap_reusing_cells(trap):
     # Veto every candidate: the search must grow beyond level 1 and stop at the cap with that reason.
     graph = LocalGraph(problem.world, problem.q_start, problem.q_goal, d_s_pair=st.d_s_pair,
                        accept=lambda cell: False, max_accept_checks=1)
-    params = problem.params.replace(graph_max_level=2, graph_time_budget_s=30.0)
+    params = problem.params.replace(graph_max_level=2, graph_time_budget_s=30.0, graph_max_cells=0)
     res = graph.search(st.q, params)
     assert res.chosen is None and "up to level 2" in res.reason and res.level == 2
     offsets = [c.offset for c in res.cells]
@@ -51,10 +51,20 @@ def test_graph_search_stops_on_its_time_budget(trap):
                        accept=lambda cell: False, max_accept_checks=1)
     budget_s = 0.3
     t0 = time.perf_counter()
-    res = graph.search(st.q, problem.params.replace(graph_max_level=0, graph_time_budget_s=budget_s))
+    res = graph.search(st.q, problem.params.replace(graph_max_level=0, graph_time_budget_s=budget_s,
+                                                    graph_max_cells=0))
     elapsed = time.perf_counter() - t0
     assert res.chosen is None and "time budget" in res.reason
     assert elapsed < budget_s + 0.5  # one cell evaluation past the deadline at most (generous on a loaded machine)
+
+
+def test_graph_search_stops_on_its_cell_budget(trap):
+    """The default budget is counted in cells, so the outcome does not depend on the machine's load."""
+    problem, st = trap
+    graph = LocalGraph(problem.world, problem.q_start, problem.q_goal, d_s_pair=st.d_s_pair,
+                       accept=lambda cell: False, max_accept_checks=1)
+    res = graph.search(st.q, problem.params.replace(graph_max_level=0, graph_max_cells=60, graph_time_budget_s=60))
+    assert res.chosen is None and "60 cells" in res.reason and len(res.cells) == 60
 
 
 def test_cells_collide_by_the_steppers_per_pair_security_distance(trap):

@@ -14,9 +14,11 @@ ties broken by the smaller h. Level 1 evaluates all 26 cells and takes the best 
 When none is, the graph grows (3.2: "a new graph ... is constructed", 3.4: "a bigger graph is developed and a
 deeper search is performed"): level L spans +-L cells, searched best-first (A*: the open list ordered by F, then
 h) from the free cells found so far, every cell evaluated once and reused by the later levels. The search stops
-at the first collision-free cell better than the centre, or when the time budget runs out ("when a given amount
-of time has passed out, the search is stopped and failure is reported"); ``graph_max_level`` (0: none) can cap
-the growth.
+at the first collision-free cell better than the centre, or when the budget runs out ("when a given amount
+of time has passed out, the search is stopped and failure is reported"). The budget is counted in evaluated
+cells (``graph_max_cells``, so that an outcome does not depend on the machine's load) with the wall clock
+(``graph_time_budget_s``) as an outer limit; ``preset=paper`` keeps the paper's time budget alone.
+``graph_max_level`` (0: none) can cap the growth.
 
 The sub-goal is the A* path, not only its last cell: each cell of the path was checked from its parent's
 configuration, so the stepper drives the path cell by cell, each cell a sub-goal (``GraphSearch.path``).
@@ -252,7 +254,9 @@ class LocalGraph:
                     pruned = True
                     continue
                 if time.perf_counter() > deadline:
-                    raise TimeoutError
+                    raise TimeoutError("time")
+                if params.graph_max_cells and len(cells) >= params.graph_max_cells:
+                    raise TimeoutError("cells")
                 c = self._cell(off, p0 + spacing * np.array(off), parent, params, tabu, zeta)
                 cells[off] = c
                 new.append(c)
@@ -293,6 +297,9 @@ class LocalGraph:
                 for u in waiting:
                     heapq.heappush(open_list, (u.F, u.h, next(counter), u))
                 waiting = []
-        except TimeoutError:
+        except TimeoutError as exc:
+            if str(exc) == "cells":
+                return result(None, level, f"graph search budget exhausted ({params.graph_max_cells} cells, "
+                                           f"level {level})")
             return result(None, level, f"graph search time budget exhausted ({params.graph_time_budget_s:g} s, "
                                        f"level {level}, {len(cells)} cells)")

@@ -16,7 +16,7 @@ FACET_READINGS = ("binding", "active")
 CHOICES = {"facet_reading": FACET_READINGS, "graph_collision_rule": ("pair", "global"),
            "subgoal_path": ("cells", "last")}
 # Integer parameters for which 0 means "switched off".
-ZERO_IS_OFF = ("graph_recurrence_levels", "graph_segment_checks", "same_constraints_window", "progress_window", "graph_max_level", "subgoal_max_iterations",
+ZERO_IS_OFF = ("graph_max_cells", "graph_recurrence_levels", "graph_segment_checks", "same_constraints_window", "progress_window", "graph_max_level", "subgoal_max_iterations",
                "max_deadlocks")
 
 # Presets: named groups of parameter values (``--set preset=paper``, the GUI's preset dropdown).
@@ -27,7 +27,8 @@ PRESETS: dict[str, dict[str, Any]] = {
     # its time budget, and none of our additions (no progress detector, no tabu, no sub-goal abandon, no cap).
     "paper": {"facet_reading": "active", "facet_null_space_goal": 0.0, "same_constraints_window": 12,
               "progress_window": 0, "graph_tabu_radius_m": 0.0, "subgoal_max_iterations": 0, "max_deadlocks": 0,
-              "graph_max_level": 0, "zeta_goal_boost": 0.0, "graph_segment_checks": 0, "graph_recurrence_levels": 0},
+              "graph_max_level": 0, "zeta_goal_boost": 0.0, "graph_segment_checks": 0, "graph_recurrence_levels": 0, "graph_max_cells": 0,
+              "graph_time_budget_s": 1.0},
 }
 
 
@@ -63,7 +64,8 @@ class PlannerParams:
     # Local graph (section 3.2-3.4)
     graph_cell_m: float = 0.06  # spacing of the 3x3x3 graph around the end-effector, m
     graph_max_level: int = 0  # cap on the graph's growth, level L spans +-L cells (0: grow until the time budget)
-    graph_time_budget_s: float = 1.0  # per dead-lock, s (3.4: "when a given amount of time has passed out")
+    graph_max_cells: int = 600  # per dead-lock: cells evaluated before the search reports failure (0: time only)
+    graph_time_budget_s: float = 2.0  # per dead-lock, s (3.4: "when a given amount of time has passed out"): outer limit
     graph_tabu_radius_m: float = 0.03  # addition: cells this close to an earlier dead-lock or sub-goal are skipped (0: off)
     graph_segment_checks: int = 4  # addition: points checked between a cell and its parent (0: the cell only)
     graph_collision_rule: str = "pair"  # a cell collides below the stepper's per-pair d_s ("pair") or d_s_m ("global")
