@@ -27,8 +27,11 @@ The proximity micro-benchmark times ``workbench.proximity.active_pairs`` (every 
 points, normals and Jacobian rows) for the Panda among 10 box obstacles, median µs over collision-free
 configurations that have active pairs; the target is at most ``PROXIMITY_TARGET_US``.
 
-The machine's load average is recorded before and after each problem: on a shared machine the medians move
-with it, the ratios measured in one run much less.
+The machine's load average is recorded before and after each problem: on a shared machine the wall-clock
+medians move with it (the per-iteration minimum over repeats removes most of it). The level-1 graph
+evaluation, milliseconds long and so often pre-empted, is also given in the thread's CPU time
+(``time.thread_time``). (CPU time was tried for the iterations too: each of the stepper's ~15 clock reads
+per iteration is then a system call, which inflates the parts more than the waiting it removes.)
 """
 
 from __future__ import annotations
@@ -108,8 +111,8 @@ def _plan_timings(problem, params, repeats: int):
     first = None
     for r in range(repeats):
         rows: list[dict] = []
-        res = plan(problem, method="full", params=params, callback=lambda snap: rows.append(dict(snap.timings_ms)),
-                   verify=(r == 0))
+        res = plan(problem, method="full", params=params, callback=lambda snap, rows=rows: rows.append(
+            dict(snap.timings_ms)), verify=(r == 0))
         if first is None:
             first = res
         runs.append(rows)
@@ -159,17 +162,19 @@ def _graph_level1(problem, params, d_s_pair, repeats: int = GRAPH_REPEATS) -> di
     p1 = params.replace(graph_max_level=1)
     graph = LocalGraph(problem.world, problem.q_start, problem.q_goal, d_s_pair=d_s_pair)
     r = graph.search(q, p1)  # warm-up
-    times = []
+    times, cpu = [], []
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.thread_time()
         r = graph.search(q, p1)
         times.append(time.perf_counter() - t)
+        cpu.append(time.thread_time() - c)
     cells = getattr(r, "cells", ())
     statuses: dict[str, int] = {}
     for c in cells:
         statuses[c.status] = statuses.get(c.status, 0) + 1
     return {"runs": repeats, "ms_median": float(np.median(times) * 1e3), "ms_min": float(min(times) * 1e3),
-            "ms_max": float(max(times) * 1e3), "cells": len(cells), "statuses": statuses,
+            "ms_max": float(max(times) * 1e3), "cpu_ms_median": float(np.median(cpu) * 1e3),
+            "cpu_ms_min": float(min(cpu) * 1e3), "cells": len(cells), "statuses": statuses,
             "reason": getattr(r, "reason", ""), "deadlock_iteration": int(st.iteration)}
 
 
@@ -229,7 +234,8 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
         lb, ub = step_bounds(q, lower, upper, params.step_rad)
         qv = -np.clip(goal_step(q, problem.q_goal, params.step_rad), lb, ub)
         rows_n.append(int(G.shape[0]))
-        t_qp.append(_time_call(direct.prepare(P, qv, G, h, lb, ub)))
+        solve_once = direct.prepare(P, qv, G, h, lb, ub)
+        t_qp.append(_time_call(solve_once))
         t_qp_qpsolvers.append(_time_call(lambda: qpsolvers.solve_qp(P, qv, G, h, lb=lb, ub=ub, solver="piqp")))
     dist_us, qp_us = _median_us(t_dist), _median_us(t_qp)
     floor_us = (dist_us or 0.0) + (qp_us or 0.0)
@@ -383,7 +389,8 @@ def floor_markdown(floor: dict[str, Any]) -> str:
         pm = bd.get("part_us_mean", {})
         res = "solved" if s["success"] else f"failed ({s['reason'][:40]})"
         g1 = s.get("graph_level1") or {}
-        g1s = f"{g1['ms_median']:.2f} ms" if "ms_median" in g1 else ("no dead-lock" if not g1 else "–")
+        g1s = (f"{g1['ms_median']:.2f} ms (CPU {g1['cpu_ms_median']:.2f} ms)" if "ms_median" in g1
+               else ("no dead-lock" if not g1 else "–"))
         load = s.get("load_before")
         lines.append(
             f"| {s['name']} | {res} | {s['iterations']} | {_f(bd.get('iteration_us_median'), '.0f')} µs | "
@@ -401,8 +408,11 @@ def floor_markdown(floor: dict[str, Any]) -> str:
                       f"{'met' if max(ratios) <= ITERATION_TARGET_RATIO else 'not met'} on "
                       f"{sum(r <= ITERATION_TARGET_RATIO for r in ratios)} of {len(ratios)})."]
     if g1:
+        g1c = [s["graph_level1"]["cpu_ms_median"] for s in floor.get("scenes", [])
+               if isinstance(s.get("graph_level1"), dict) and "cpu_ms_median" in s["graph_level1"]]
         lines += [f"Level-1 graph evaluation over {len(g1)} dead-locks: median of medians {np.median(g1):.2f} ms, "
-                  f"max {max(g1):.2f} ms (target <= {LEVEL1_TARGET_MS:g} ms)."]
+                  f"max {max(g1):.2f} ms; CPU time {np.median(g1c):.2f} ms, max {max(g1c):.2f} ms "
+                  f"(target <= {LEVEL1_TARGET_MS:g} ms)."]
     m = floor.get("proximity")
     if m:
         verdict = "meets" if m["meets_target"] else "misses"
