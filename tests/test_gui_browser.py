@@ -520,3 +520,32 @@ def test_two_runs_kept_listed_and_compared(page, workbench):
     expect(rows).to_have_count(1 + min(len(workbench.runs), 8))
     workbench.set_method("full")
     workbench.sync()
+
+
+def test_long_runs_keep_light_history():
+    """Thousands of iterations: plain snapshots are thinned, every event / graph snapshot is kept, and any
+    iteration maps to the nearest kept one before it."""
+    import dataclasses
+
+    from workbench.gui._history import RunHistory
+    from workbench.planner.methods import make_stepper
+    from workbench.planner.snapshot import Event
+    from workbench.problem import load_problem
+
+    pr = load_problem(SCENE)
+    s = make_stepper(pr.world, pr.start.q, pr.goal.q, params=pr.params, method="constraints")
+    base = [s.snapshot] + [s.step() for _ in range(20)]
+    hist = RunHistory(max_kept=200)
+    marked = set()
+    for i in range(5000):
+        snap = dataclasses.replace(base[1 + i % 20], iteration=i, events=())
+        if i % 997 == 0:
+            snap = dataclasses.replace(snap, events=(Event(i, "qp_relaxed", "marked"),))
+            marked.add(i)
+        hist.add(snap)
+    assert len(hist) <= 400
+    kept = {hist.at(i).iteration for i in range(5000)}
+    assert marked <= kept and hist.at(4999).iteration == 4999
+    assert all(hist.at(i).iteration <= i for i in range(0, 5000, 37))
+    it, d, n, c = hist.plot(cursor=1234, d_cap_m=0.1)
+    assert len(it) <= 600 and all(np.isfinite(a).all() for a in (it, d, n, c)) and c.sum() == 1

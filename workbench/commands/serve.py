@@ -1,4 +1,7 @@
-"""`workbench serve`: the browser workbench (viser) on http://127.0.0.1:8080."""
+"""`workbench serve`: the browser workbench (viser) on http://127.0.0.1:8080.
+
+``--scene`` takes any PROBLEM: a scene TOML, a MoveIt scene YAML, or ``PATH#FAMILY/INDEX`` of a MotionBenchMaker
+file; the page opens others (a text field, a family/index picker, uploads)."""
 
 from __future__ import annotations
 
@@ -13,6 +16,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="address to listen on (default 127.0.0.1; anything else is reachable from the network)")
     parser.add_argument("--port", type=int, default=8080,
                         help="port (default 8080; when it is busy the next free one is used and printed)")
+    parser.add_argument("--speed", type=float, default=None, metavar="STEPS_PER_S",
+                        help="planner steps per second while planning (default 8: slow enough to follow by eye; "
+                             "the page's speed slider changes it)")
     parser.add_argument("--export-dir", default="exports", metavar="DIR",
                         help="where Export, Save scene and uploads write files (default ./exports)")
 
@@ -20,5 +26,5 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from workbench.gui import serve
 
-    serve(scene=args.scene, host=args.host, port=args.port, export_dir=args.export_dir)
+    serve(scene=args.scene, host=args.host, port=args.port, export_dir=args.export_dir, speed=args.speed)
     return 0

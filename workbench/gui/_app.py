@@ -344,6 +344,7 @@ class Workbench:
         with self.server.atomic():
             if frame.clear_plan:
                 self.overlays.clear()
+                self.view.set_subgoal_arms(())
                 p.inspector.content = inspector_html(None)
             if frame.robot is not None and self.view.robot is not None:
                 self.view.robot.set_placements(frame.robot)
@@ -356,6 +357,8 @@ class Workbench:
                     for k, h in enumerate(p.joints.get(which, [])):
                         value = float(np.clip(round(float(g.q[k]), 4), h.min, h.max))
                         h.value = value
+            if frame.subgoal_arms is not None:
+                self.view.set_subgoal_arms(frame.subgoal_arms)
             if frame.obstacles:
                 for i, position, wxyz in frame.obstacles:
                     if 0 <= i < len(self.view.obstacles):

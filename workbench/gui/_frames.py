@@ -61,6 +61,7 @@ class Frame:
     selected_cell: int | None = None
     subgoal: np.ndarray | None = None
     escape_subgoals: np.ndarray | None = None  # (K, 3) end-effector positions of the escape method's sub-goals
+    subgoal_arms: tuple[Placements, ...] | None = None  # ghost arms at the last few of them (() hides them)
     inspector: InspectorView | None = None
     status: Status | None = None
     plot: tuple[np.ndarray, ...] | None = None

@@ -182,8 +182,19 @@ def inspector_html(view: InspectorView | None) -> str:
             f"{html.escape(s.method or '')} step {s.step_rad:.4f} rad, closest "
             f"{_num(1000 * s.min_distance_m, '.1f')} mm" + (f"<br>events: {html.escape(events)}" if events else "")
             + "</p>")
-    return head + pairs_html(s) + vectors_html(s) + detector_html(s) + graph_html(view.span, s.iteration,
-                                                                                  view.selected_cell)
+    return (head + escape_html(s) + pairs_html(s) + vectors_html(s) + detector_html(s)
+            + graph_html(view.span, s.iteration, view.selected_cell))
+
+
+def escape_html(s: Snapshot) -> str:
+    e = s.escape
+    if e is None:
+        return ""
+    n_nodes = len(e.nodes)
+    goal_side = int(np.count_nonzero(np.asarray(e.node_tree) == 1)) if len(e.node_tree) else 0
+    return (f"<p style='margin:2px 0'><b>Escape</b>: {html.escape(e.stage or '-')}; {len(e.subgoals_q)} sub-goals "
+            f"(ghost arms: the last 3), {len(e.deadlocks)} dead-locks remembered, tree of {n_nodes} nodes "
+            f"({n_nodes - goal_side} from the start, {goal_side} from the goal), {len(e.edges)} edges</p>")
 
 
 def legend_html() -> str:

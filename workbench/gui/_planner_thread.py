@@ -679,6 +679,7 @@ class PlannerThread:
         span = self.run.span_at(snap.iteration) if snap is not None else None
         subgoal = None
         escape_subgoals = None
+        subgoal_arms: tuple = ()
         inspector = None
         if snap is not None and self._placements is not None and self.stepper is not None:
             following = np.asarray(snap.target).shape == self.stepper.q_goal.shape and \
@@ -688,6 +689,8 @@ class PlannerThread:
             if snap.escape is not None and snap.escape.subgoals_q:
                 escape_subgoals = np.array([self._placements.ee_pose(np.asarray(q)).translation
                                             for q in snap.escape.subgoals_q[-20:]])
+                if robot:
+                    subgoal_arms = tuple(self._placements(np.asarray(q)) for q in snap.escape.subgoals_q[-3:])
             exact = self.inspect is None or snap.iteration == self.inspect
             inspector = InspectorView(snapshot=snap, last_iteration=self.run.last_iteration, span=span,
                                       selected_cell=self.selected_cell if span is not None else None, exact=exact)
@@ -697,6 +700,7 @@ class PlannerThread:
                      graph=span.graph if span is not None else None,
                      graph_iteration=span.start if span is not None else 0,
                      selected_cell=self.selected_cell, subgoal=subgoal, escape_subgoals=escape_subgoals,
+                     subgoal_arms=subgoal_arms if robot else None,
                      inspector=inspector, status=self._status(), plot=self._plot() if plot else None,
                      events=tuple(self.event_log) if events else None, runs=tuple(self.runs) if runs else None,
                      clear_plan=snap is None)

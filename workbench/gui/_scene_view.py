@@ -29,6 +29,8 @@ OBSTACLE_RGB = (150, 160, 185)
 OBSTACLE_OPACITY = 0.45
 PAYLOAD_RGB = (230, 160, 40)
 GIZMO_SCALE = 0.14
+SUBGOAL_ARM_RGB = (220, 0, 140)  # the sub-goal colour of _palette
+N_SUBGOAL_ARMS = 3
 
 
 @dataclass(frozen=True)
@@ -317,6 +319,7 @@ class SceneView:
             cell_color=(205, 205, 205), section_color=(150, 150, 150), shadow_opacity=0.0)
         self.robot: RobotView | None = None
         self.ghosts: dict[str, GhostView] = {}
+        self.subgoal_arms: list[RobotView] = []  # the escape method's sub-goal configurations
         self.obstacles: list[ObstacleView] = []
         self._geometry_key: tuple | None = None
 
@@ -328,11 +331,26 @@ class SceneView:
             self.robot.remove()
         for g in self.ghosts.values():
             g.remove()
+        for arm in self.subgoal_arms:
+            arm.remove()
+        self.subgoal_arms = [RobotView(self.server, root=f"/subgoal_arms/a{k}", geometries=geometries,
+                                       ghost_rgb=SUBGOAL_ARM_RGB, opacity=0.18) for k in range(N_SUBGOAL_ARMS)]
+        for arm in self.subgoal_arms:
+            arm.set_visible(False)
         self.robot = RobotView(self.server, root="/robot", geometries=geometries)
         self.ghosts = {"start": GhostView(self.server, which="start", geometries=geometries, rgb=START_RGB),
                        "goal": GhostView(self.server, which="goal", geometries=geometries, rgb=GOAL_RGB)}
         self._geometry_key = key
         return True
+
+    def set_subgoal_arms(self, placements: Sequence[Placements]) -> None:
+        """Ghost arms at (the last few of) the escape method's sub-goal configurations; hidden when none."""
+        for k, arm in enumerate(self.subgoal_arms):
+            if k < len(placements):
+                arm.set_placements(placements[k])
+                arm.set_visible(True)
+            else:
+                arm.set_visible(False)
 
     def build_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
         for o in self.obstacles:
