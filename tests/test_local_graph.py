@@ -188,3 +188,16 @@ def test_the_command_line_takes_the_paper_preset():
 
     p = apply_assignments(PlannerParams(), ["preset=paper", "d_i=0.2"])
     assert p.facet_reading == "active" and p.d_i_m == 0.2 and p.max_deadlocks == 0
+
+
+def test_the_dead_lock_snapshot_carries_the_detector_figures_that_fired(trap):
+    problem, _ = trap
+    st = make_stepper(problem.world, problem.q_start, problem.q_goal, params=problem.params.replace(d_i_m=0.2),
+                      method="full")
+    snaps = []
+    st.run(callback=snaps.append)
+    fired = [s for s in snaps if any(e.kind == "deadlock" for e in s.events)]
+    assert fired
+    for s in fired:
+        assert s.detector is not None and s.detector.verdict is not None
+        assert s.detector.verdict in next(e.message for e in s.events if e.kind == "deadlock")

@@ -18,6 +18,7 @@ lookahead). ``step()`` is the paper's loop:
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 
@@ -72,6 +73,7 @@ class Stepper:
         self.graph_searches_ms: list[float] = []
         self.min_clearance_m = float("inf")
         self.relaxed_steps = 0
+        self._detector_view = None
         self.displacement = DISPLACEMENTS[self.spec.displacement]()
         self.sweep = SweepLimit(world)
         self._configure()
@@ -131,6 +133,7 @@ class Stepper:
         if self._t_start is None:
             self._t_start = t0
         self.iteration += 1
+        self._detector_view = None
         events: list[S.Event] = []
         timings: dict[str, float] = {}
         if self.iteration > p.max_iterations:
@@ -182,9 +185,11 @@ class Stepper:
         # 4. Dead-lock detection (section 3.1), then the unblocking.
         verdict = self.detector.update(self.q, float(np.linalg.norm(self.q - self.target)),
                                        constraint_keys(self.world, pairs.pair))
+        self._detector_view = self.detector.view()  # the figures that fired, before a sub-goal resets them
         if (verdict is None and self.subgoal is not None and p.subgoal_max_iterations
                 and self.iteration - self._subgoal_since > p.subgoal_max_iterations):
             verdict = "sub-goal not reached"
+            self._detector_view = dataclasses.replace(self._detector_view, verdict=verdict)
             events.append(S.Event(self.iteration, "subgoal_abandoned",
                                   f"sub-goal not reached in {p.subgoal_max_iterations} iterations", self._ee()))
         graph_view = None
@@ -285,7 +290,8 @@ class Stepper:
             graph=graph_view, events=tuple(events), min_distance_m=pairs.min_distance,
             step_rad=float(np.linalg.norm(out.dq)), timings_ms=dict(timings), reason=reason,
             pair_binding=fa(binding, bool), pair_switched=fa(switched, bool), vec_weight=fa(weight),
-            detector=self.detector.view(), graph_iteration=graph_view.iteration if graph_view is not None else 0,
+            detector=self._detector_view if self._detector_view is not None else self.detector.view(),
+            graph_iteration=graph_view.iteration if graph_view is not None else 0,
             method=self.method)
 
 
