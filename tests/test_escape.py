@@ -193,3 +193,47 @@ def test_driven_past_the_checks_never_succeeds(tmp_path):
         result = finish(problem, s, method="escape")
         assert not result.success and s.snapshot.done and s.snapshot.reason, (name, result.reason)
         assert time.perf_counter() - t0 < BUDGET_S + SLACK_S + 3.0, name
+
+
+def test_lean_pairs_match_active_pairs(u_trap):
+    """The run's own proximity query (escape/proximity.py) finds the same pairs, distances, witness points and
+    damper gradients dd/dq as ``active_pairs``."""
+    from workbench.planner.escape.connector import Connector
+    from workbench.proximity import active_pairs
+
+    w, p = u_trap.world, u_trap.params
+    c = Connector(w, u_trap.q_start, u_trap.q_goal, p)
+    rng = np.random.default_rng(3)
+    seen = 0
+    for _ in range(150):
+        q = rng.uniform(w.robot.q_lower, w.robot.q_upper)
+        a, b = active_pairs(w, q, p.d_i_m, features=False), c.query(q)
+        assert list(a.pair) == list(b.pair) and a.names == b.names
+        if len(a):
+            seen += len(a)
+            assert np.allclose(a.d, b.d, atol=1e-7) and np.allclose(a.grad, b.grad, atol=1e-5)
+            assert np.allclose(a.p2, b.p2, atol=1e-6) and np.allclose(a.n, b.n, atol=1e-5)
+            assert not b.grad.flags.writeable
+    assert seen > 50
+
+
+def test_straight_segment_needs_both_ends_within_limits(u_trap):
+    w = u_trap.world
+    checker = SegmentChecker(w)
+    q = u_trap.q_start.copy()
+    out = q.copy()
+    out[0] = w.robot.q_upper[0] + 0.1
+    assert not checker.segment_free(q, out) and not checker.segment_free(out, q)
+
+
+def test_shortcut_budget_counts_queries_not_seconds(u_trap):
+    """The shortcut stage is bounded by distance queries (shortcut_queries), so its result does not depend on
+    the machine's load: two plans with the same seed give the same path."""
+    e = EscapeParams(shortcut_queries=150)
+    paths = []
+    for _ in range(2):
+        s = EscapeStepper(u_trap.world, u_trap.q_start, u_trap.q_goal, params=u_trap.params, escape=e)
+        s.run()
+        assert s.snapshot.mode == S.REACHED
+        paths.append(np.array(s.path))
+    assert paths[0].shape == paths[1].shape and np.allclose(paths[0], paths[1])

@@ -20,41 +20,51 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from workbench.proximity import broad_phase
+from workbench.planner.escape.proximity import lower_bounds
 
 MIN_ADVANCE = 1e-4  # fraction of the segment: a pair this close to the margin counts as blocking
 
 
 class SegmentChecker:
-    def __init__(self, world, *, margin_m: float = 0.003, lookahead_m: float = 0.12):
+    def __init__(self, world, *, margin_m: float = 0.003, lookahead_m: float = 0.12, max_queries: int = 0):
         self.world = world
         self.margin_m = float(margin_m)
         self.lookahead_m = float(lookahead_m)
-        self.reach_g = _geometry_reach(world)  # (G, nv)
-        g1, g2 = world.pair_geoms[:, 0], world.pair_geoms[:, 1]
-        moving2 = world.geom_parent[g2] > 0
-        self.pair_reach = self.reach_g[g1] + np.where(moving2[:, None], self.reach_g[g2], 0.0)  # (P, nv)
-        self.max_reach = self.pair_reach.max(axis=0)
+        self.max_queries = int(max_queries)  # > 0: a segment needing more distance queries counts as blocked
+        self.gave_up = 0
+        self.budget: int | None = None  # distance queries left (None: unbounded); at 0 every segment is blocked
+        self.pair_reach = pair_reach(world)  # (P, nv)
         self.lower, self.upper = world.robot.q_lower, world.robot.q_upper
         self.queries = 0
         self.quick_checks = 0
+        self.exact = 0  # exact (coal) distance calls
         self.prefilter = True
 
-    def _distances(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Candidate pair indices and their signed distances at q."""
+    def _distances(self, q: np.ndarray) -> np.ndarray:
+        """Per pair, a lower bound (m) of its signed distance at q: coal's exact distance for the pairs whose
+        broad-phase bound is below ``lookahead_m``, the broad-phase bound (bounding sphere against box or
+        sphere) for the others."""
         self.queries += 1
+        if self.budget is not None:
+            self.budget -= 1
         w = self.world
         w.update_placements(q)
-        cand = broad_phase(w, self.lookahead_m)
+        lower = lower_bounds(w)
+        cand = np.flatnonzero(lower < self.lookahead_m).tolist()
         gm, gd = w.geometry_model, w.geometry_data
-        d = np.array([pin.computeDistance(gm, gd, k).min_distance for k in cand.tolist()])
-        return cand, d
+        compute = pin.computeDistance
+        for k in cand:
+            lower[k] = compute(gm, gd, k).min_distance
+        self.exact += len(cand)
+        return lower
+
+    def _within_limits(self, q: np.ndarray) -> bool:
+        return not (np.any(q < self.lower - 1e-9) or np.any(q > self.upper + 1e-9))
 
     def free(self, q: np.ndarray) -> bool:
-        if np.any(q < self.lower - 1e-9) or np.any(q > self.upper + 1e-9):
+        if not self._within_limits(q):
             return False
-        _, d = self._distances(q)
-        return not (d.size and float(d.min()) < self.margin_m)
+        return bool(self._distances(q).min() >= self.margin_m) if self.world.n_pairs else True
 
     def quick_reject(self, a: np.ndarray, b: np.ndarray, spacing_rad: float = 0.1) -> bool:
         """A cheap necessary test: plain collision checks every ``spacing_rad`` (max joint), middle first.
@@ -70,28 +80,35 @@ class SegmentChecker:
     def segment_free(self, a: np.ndarray, b: np.ndarray, *, ends: bool = False) -> bool:
         """Is the straight segment a -> b clear by ``margin_m``? ``ends=False`` assumes a and b are valid
         configurations (they are checked anyway as part of the advancement)."""
+        if not (self._within_limits(a) and self._within_limits(b)):
+            return False  # (the joint box is convex: ends inside keep the whole segment inside)
         if self.prefilter and self.quick_reject(a, b):
             return False
         delta = np.abs(b - a)
         if not np.any(delta):
             return self.free(a)
         M = self.pair_reach @ delta  # (P,) metres per unit of t
-        M_far = float(self.max_reach @ delta)
-        span = self.lookahead_m - self.margin_m
+        moving = M > 0
+        M_moving = M[moving]
+        if not M_moving.size:
+            return self.free(a)
         # Advance from both ends toward the middle: a blocked segment is often blocked near one end.
         t_lo, t_hi = 0.0, 1.0
+        n_queries = 0
         while t_lo < t_hi:
+            if (self.max_queries and n_queries >= self.max_queries) or (self.budget is not None and self.budget <= 0):
+                # A segment that grazes an obstacle needs hundreds of queries (the step is (d - margin) / M):
+                # calling it blocked is always safe, and bounds the cost of one check.
+                self.gave_up += 1
+                return False
+            n_queries += 2
             for side in (0, 1):
                 t = t_lo if side == 0 else t_hi
-                cand, d = self._distances(a + (b - a) * t)
-                if d.size and float(d.min()) < self.margin_m:
+                d = self._distances(a + (b - a) * t)
+                if float(d.min()) < self.margin_m:
                     return False
-                step = span / M_far if M_far > 0 else 1.0
-                if d.size:
-                    m = M[cand]
-                    with np.errstate(divide="ignore"):
-                        step = min(step, float(np.min(np.where(m > 0, (d - self.margin_m) / m, np.inf))))
-                step = max(step, MIN_ADVANCE)
+                # No pair can close its gap (d_k - margin) before t advances by (d_k - margin) / M_k.
+                step = max(float(np.min((d[moving] - self.margin_m) / M_moving)), MIN_ADVANCE)
                 if side == 0:
                     t_lo += step
                 else:
@@ -115,6 +132,15 @@ def _bisection(n: int) -> list[int]:
             break
         step //= 2
     return [k for k in out if 0 < k < n] + [k for k in range(1, n) if k not in seen]
+
+
+def pair_reach(world) -> np.ndarray:
+    """(P, nv): per pair and joint, metres its two geometries can approach each other per radian of that joint
+    (the bound of the moving side for a robot/obstacle pair, the sum of both for a self pair)."""
+    reach_g = _geometry_reach(world)  # (G, nv)
+    g1, g2 = world.pair_geoms[:, 0], world.pair_geoms[:, 1]
+    moving2 = world.geom_parent[g2] > 0
+    return reach_g[g1] + np.where(moving2[:, None], reach_g[g2], 0.0)
 
 
 def _geometry_reach(world) -> np.ndarray:

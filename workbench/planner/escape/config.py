@@ -14,6 +14,8 @@ from dataclasses import dataclass, fields
 class EscapeParams:
     # Stage 1: one local run start -> goal (most of the paper's successes are fast)
     direct_iterations: int = 150  # iteration budget of the first run
+    straight_first: bool = True  # before the direct run and each connect run: the certified straight segment
+    straight_queries: int = 60  # at most this many distance queries for such a segment (then: a run)
     # Stage 2: bidirectional tree whose edges are constraints-method runs
     extend_iterations: int = 20  # a run toward a sample: at most this many iterations
     connect_iterations: int = 60  # a run from the other tree toward the new node
@@ -25,10 +27,13 @@ class EscapeParams:
     deadlock_radius_growth: float = 1.5  # the radius grows by this factor each time that dead-lock is used
     deadlock_merge_rad: float = 0.15  # a new dead-lock this close (max |dq|) to a remembered one is the same one
     max_total_iterations: int = 200_000  # whole plan (the time budget usually ends it first)
-    # Stage 3: shortcut of the joined path (straight joint segments, checked densely)
-    shortcut_attempts: int = 80  # random shortcuts tried
-    shortcut_time_s: float = 0.08  # at most this much of the plan goes to shortcuts (and the budget's rest)
+    # Stage 3: shortcut of the joined path (straight joint segments, certified); budgets count checks, not seconds
+    shortcut_greedy: bool = True  # deterministic pass first: each vertex to the farthest one it reaches
+    shortcut_refine: int = 2  # bisection steps of the greedy pass toward the farthest failure
+    shortcut_attempts: int = 20  # then this many random shortcuts between points anywhere on the path
     check_margin_m: float = 0.003  # a shortcut segment keeps at least this clearance everywhere (certified)
+    certify_queries: int = 0  # > 0: a segment whose certification needs more distance queries counts as blocked
+    shortcut_queries: int = 600  # distance queries the whole shortcut stage may spend (0: unbounded)
     facet: bool = False  # use the paper's eq. 7-8 two-displacement step inside runs
     seed: int = 1
 

@@ -21,13 +21,48 @@ import numpy as np
 from workbench.errors import NoSolutionFound
 from workbench.planner.constraints import stack
 from workbench.planner.damper import VelocityDamper, alpha
+from workbench.planner.escape.proximity import PairQuery
 from workbench.planner.limits import JointLimitDamper, step_bounds
 from workbench.planner.qp import solve_step
 from workbench.planner.task import goal_step
-from workbench.proximity import PairSet, active_pairs
+from workbench.proximity import active_pairs
 
 RUNNING, REACHED, STALLED, BUDGET, BLOCKED = "running", "reached", "stalled", "budget", "blocked"
 BINDING_TOL_M = 1e-5
+
+
+class Straight:
+    """A straight joint segment the checker certified, in the place of a run (same attributes the stepper reads):
+    reached at once, its path the segment resampled at ``step_rad`` per joint."""
+
+    status = REACHED
+    done = True
+    iterations = 0
+    relaxed = 0
+    last_pairs = None
+    last_dq = None
+    straight = True
+
+    def __init__(self, q_from: np.ndarray, q_to: np.ndarray, step_rad: float):
+        from workbench.planner.escape.shortcut import densify
+
+        self.q = np.array(q_to, float)
+        self.target = self.q
+        self.path = list(densify(np.array([q_from, q_to], float), step_rad))
+        self.timings_ms = {"proximity": 0.0, "facet": 0.0, "qp": 0.0}
+
+    def step(self) -> str:
+        return self.status
+
+
+class _Free:
+    """A step that needed no QP (the unconstrained minimiser is feasible)."""
+
+    __slots__ = ("dq",)
+    relaxed = False
+
+    def __init__(self, dq: np.ndarray):
+        self.dq = dq
 
 
 class Connector:
@@ -49,6 +84,23 @@ class Connector:
         self.limit_damper = JointLimitDamper(world.robot.q_lower, world.robot.q_upper, params.joint_xi_rad,
                                              params.joint_d_i_rad, params.joint_d_s_rad)
         self.lower, self.upper = world.robot.q_lower, world.robot.q_upper
+        self.query = PairQuery(world, params.d_i_m)
+        self._eye = np.eye(world.model.nv)
+        self.qp_skipped = 0  # steps whose goal step already satisfied every row (the QP's minimiser: no solve)
+        self.qp_solved = 0
+
+    def limit_rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``JointLimitDamper.rows`` (scalar d_s), vectorised: rows only for joints within d_i of a limit."""
+        ld = self.limit_damper
+        to_low, to_high = q - self.lower, self.upper - q
+        lo, hi = np.flatnonzero(to_low < ld.d_i_rad), np.flatnonzero(to_high < ld.d_i_rad)
+        if not (lo.size or hi.size):
+            return self._eye[:0], np.zeros(0)
+        d_s = float(ld.d_s_rad)
+        k = ld.xi_rad / (ld.d_i_rad - d_s)
+        G = np.vstack([-self._eye[lo], self._eye[hi]])
+        h = np.concatenate([k * (to_low[lo] - d_s), k * (to_high[hi] - d_s)])
+        return G, h
 
     def run(self, q_from: np.ndarray, q_to: np.ndarray, max_iterations: int) -> "Run":
         return Run(self, np.array(q_from, float), np.array(q_to, float), int(max_iterations))
@@ -65,7 +117,7 @@ class Run:
     iterations: int = 0
     relaxed: int = 0
     min_distance_m: float = float("inf")
-    last_pairs: PairSet | None = None
+    last_pairs: object = None  # escape.proximity.Pairs (PairSet with facet=True)
     last_dq: np.ndarray | None = None
     timings_ms: dict = field(default_factory=lambda: {"proximity": 0.0, "facet": 0.0, "qp": 0.0})
 
@@ -87,7 +139,7 @@ class Run:
         p = c.params
         world = c.world
         tp = time.perf_counter()
-        pairs = active_pairs(world, self.q, p.d_i_m, features=c.facet)
+        pairs = active_pairs(world, self.q, p.d_i_m, features=True) if c.facet else c.query(self.q)
         self.timings_ms["proximity"] += (time.perf_counter() - tp) * 1e3
         self.last_pairs = pairs
         if self.iterations and len(pairs) and pairs.min_distance < 0.0:
@@ -97,14 +149,33 @@ class Run:
             return self.status
         if len(pairs):
             self.min_distance_m = min(self.min_distance_m, pairs.min_distance)
-        d_s = c.d_s_pair[pairs.pair] if len(pairs) else np.zeros(0)
         dq_goal = goal_step(self.q, self.target, p.step_rad)
         tq = time.perf_counter()
-        damper = VelocityDamper(pairs, p.xi_m, p.d_i_m, d_s)
-        G, h, _ = stack([damper, c.limit_damper], self.q, world.model.nv)
         lb, ub = step_bounds(self.q, c.lower, c.upper, p.step_rad)
+        if c.facet:
+            d_s = c.d_s_pair[pairs.pair] if len(pairs) else np.zeros(0)
+            damper = VelocityDamper(pairs, p.xi_m, p.d_i_m, d_s)
+            G, h, _ = stack([damper, c.limit_damper], self.q, world.model.nv)
+        else:
+            # The rows of VelocityDamper (eq. 5) and JointLimitDamper, stacked the same way.
+            Gl, hl = c.limit_rows(self.q)
+            if len(pairs):
+                d_s = c.d_s_pair[pairs.pair]
+                G = np.vstack([-pairs.grad, Gl])
+                h = np.concatenate([p.xi_m * (pairs.d - d_s) / (p.d_i_m - d_s), hl])
+            else:
+                G, h = Gl, hl
         try:
-            sol = solve_step(dq_goal, G, h, lb, ub, solver=p.qp_solver)
+            dq0 = np.clip(dq_goal, lb, ub)
+            if not c.facet and (not h.size or (np.isfinite(h).all() and np.isfinite(G).all()
+                                               and bool(np.all(G @ dq0 <= h)))):
+                # The clipped goal step satisfies every row: it is the QP's minimiser (the minimiser over the
+                # box alone), no solver call. solve_step returns the same step up to its tolerance.
+                sol = _Free(dq0)
+                c.qp_skipped += 1
+            else:
+                sol = solve_step(dq_goal, G, h, lb, ub, solver=p.qp_solver)
+                c.qp_solved += 1
             if c.facet and len(pairs) and not sol.relaxed:
                 sol = self._facet(sol, pairs, d_s, dq_goal, G, h, lb, ub)
         except NoSolutionFound:
@@ -127,7 +198,10 @@ class Run:
         self.path.append(self.q.copy())
         self._dist.append(float(np.linalg.norm(self.q - self.target)))
         w = c.stall_window
-        if len(self._dist) > w and self._dist[-1 - w] - self._dist[-1] < c.stall_progress_ratio * w * p.step_rad:
+        # Stalled: over the window, less progress than ratio x window x step, or (close to the target, where
+        # that much progress is not even possible) less than ratio x the distance left at the window's start.
+        if len(self._dist) > w and (self._dist[-1 - w] - self._dist[-1]
+                                    < c.stall_progress_ratio * min(w * p.step_rad, self._dist[-1 - w])):
             self.status = STALLED
         elif self.iterations >= self.max_iterations:
             self.status = BUDGET

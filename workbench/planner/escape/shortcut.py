@@ -1,6 +1,15 @@
-"""Shortening a joined path: random shortcuts between two points anywhere on the path (not only its vertices,
-as OMPL's ``shortcutPath`` does), each a straight joint segment accepted only when the dense checker clears
-it; then resampling so that no joint moves more than ``max_step_rad`` between two points (the exporter's grid).
+"""Shortening a joined path, with budgets counted in checks (never in seconds, so the result does not depend on
+the machine's load):
+
+1. the whole path as one straight segment;
+2. a deterministic greedy pass over the path's vertices: from the current vertex i, the farthest vertex j first,
+   then halving the distance (i + (j - i) / 2, ...), then a few bisection steps between the last failure and
+   the first success (``refine``); the path jumps to the best j found (a dense run step i -> i + 1 is always
+   kept as it is: the run checked it);
+3. random shortcuts between two points anywhere on the path (not only its vertices, as OMPL's ``shortcutPath``
+   does), ``attempts`` of them;
+each a straight joint segment accepted only when the checker clears it; then resampling so that no joint moves
+more than ``max_step_rad`` between two points (the exporter's grid).
 """
 
 from __future__ import annotations
@@ -30,17 +39,20 @@ def reduce_collinear(path: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     return path[keep]
 
 
-def shortcut(path: np.ndarray, checker, rng: np.random.Generator, *, attempts: int, deadline: float) -> np.ndarray:
-    """Shortened copy of ``path`` (waypoints, rad): first the whole path as one segment, then random pairs of
-    points on it."""
+def shortcut(path: np.ndarray, checker, rng: np.random.Generator, *, attempts: int, greedy: bool = True,
+             refine: int = 2, deadline: float | None = None) -> np.ndarray:
+    """Shortened copy of ``path`` (waypoints, rad). ``deadline`` (perf_counter seconds) only guards the plan's
+    overall time budget; the work is bounded by the check counts."""
     W = np.array(path, float)
     if len(W) < 3:
         return W
     if checker.segment_free(W[0], W[-1]):
         return W[[0, -1]]
     W = reduce_collinear(W)
+    if greedy:
+        W = greedy_pass(W, checker, refine=refine, deadline=deadline)
     for _ in range(int(attempts)):
-        if time.perf_counter() > deadline or len(W) < 3:
+        if (deadline is not None and time.perf_counter() > deadline) or len(W) < 3 or _exhausted(checker):
             break
         seg = np.linalg.norm(np.diff(W, axis=0), axis=1)
         cum = np.concatenate([[0.0], np.cumsum(seg)])
@@ -62,6 +74,51 @@ def shortcut(path: np.ndarray, checker, rng: np.random.Generator, *, attempts: i
             W = np.vstack([W[: i1 + 1], p1[None], p2[None], W[i2 + 1:]])
             W = _dedupe(W)
     return W
+
+
+def greedy_pass(W: np.ndarray, checker, *, refine: int = 2, deadline: float | None = None,
+                min_span: int = 4) -> np.ndarray:
+    """From each kept vertex i, jump to the farthest vertex a straight segment reaches: the last vertex first,
+    then halving the distance down to ``min_span`` vertices, then ``refine`` bisection steps toward the
+    nearest failure. When no jump of ``min_span`` or more is clear, the path's own vertices up to
+    i + ``min_span`` are kept (the path was valid there) and the pass goes on from there."""
+    n = len(W)
+    out = [0]
+    i = 0
+    while i < n - 1:
+        if (deadline is not None and time.perf_counter() > deadline) or _exhausted(checker):
+            out.extend(range(i + 1, n))
+            break
+        fail, found = None, None
+        span = n - 1 - i
+        while span >= min_span:
+            j = i + span
+            if checker.segment_free(W[i], W[j]):
+                found = j
+                break
+            fail = j
+            span //= 2
+        if found is None:
+            nxt = min(i + min_span, n - 1)
+            out.extend(range(i + 1, nxt + 1))
+            i = nxt
+            continue
+        for _ in range(refine if fail is not None else 0):
+            if fail - found < 2:
+                break
+            mid = (found + fail) // 2
+            if checker.segment_free(W[i], W[mid]):
+                found = mid
+            else:
+                fail = mid
+        out.append(found)
+        i = found
+    return W[out]
+
+
+def _exhausted(checker) -> bool:
+    budget = getattr(checker, "budget", None)
+    return budget is not None and budget <= 0
 
 
 def _dedupe(W: np.ndarray, eps: float = 1e-9) -> np.ndarray:

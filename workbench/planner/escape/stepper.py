@@ -28,7 +28,7 @@ from workbench.planner import snapshot as S
 from workbench.planner.damper import alpha
 from workbench.planner.escape.checker import SegmentChecker
 from workbench.planner.escape.config import EscapeParams
-from workbench.planner.escape.connector import BLOCKED, REACHED, STALLED, Connector
+from workbench.planner.escape.connector import BLOCKED, REACHED, STALLED, Connector, Straight
 from workbench.planner.escape.shortcut import densify, path_length, shortcut
 from workbench.planner.escape.tree import DeadlockMemory, Tree
 from workbench.proximity import active_pairs
@@ -68,6 +68,8 @@ class EscapeStepper:
         self.relaxed_steps = 0
         self.stage = DIRECT
         self.runs = 0
+        self.straight_checks = 0
+        self.straight_ms = 0.0
         self._configure()
         self._trees = [Tree(self.q_start, self._ee_of(self.q_start), 0), Tree(self.q_goal, self._ee_of(self.q_goal), 1)]
         self._memory = DeadlockMemory(radius_rad=self.escape.deadlock_radius_rad,
@@ -100,7 +102,7 @@ class EscapeStepper:
         e = self.escape
         self.connector = Connector(self.world, self.q_start, self.q_goal, p, facet=e.facet,
                                    stall_window=e.stall_window, stall_progress_ratio=e.stall_progress_ratio)
-        self.checker = SegmentChecker(self.world, margin_m=e.check_margin_m)
+        self.checker = SegmentChecker(self.world, margin_m=e.check_margin_m, max_queries=e.certify_queries)
         self.rng = np.random.default_rng(e.seed)
         self.lower, self.upper = self.world.robot.q_lower, self.world.robot.q_upper
 
@@ -174,8 +176,13 @@ class EscapeStepper:
         self.runs += 1
         if self.stage == DIRECT:
             self._action = ("direct",)
-            self._run = self.connector.run(self.q_start, self.q_goal, min(e.direct_iterations, p.max_iterations))
             self.subgoal = None
+            if e.straight_first and self._straight_free(self.q_start, self.q_goal):
+                self._run = Straight(self.q_start, self.q_goal, p.step_rad)
+                events.append(S.Event(self.iteration, "straight", "the straight segment start -> goal is certified "
+                                      "free: no run needed", self._ee()))
+                return
+            self._run = self.connector.run(self.q_start, self.q_goal, min(e.direct_iterations, p.max_iterations))
             return
         if self._action and self._action[0] == "extend" and self._pending_connect is not None:
             a, k_new = self._pending_connect
@@ -184,8 +191,11 @@ class EscapeStepper:
             q_new = self._trees[a].q[k_new]
             kb, _ = self._trees[b].nearest(q_new)
             self._action = ("connect", b, kb, a, k_new)
-            self._run = self.connector.run(self._trees[b].q[kb], q_new, min(e.connect_iterations, p.max_iterations))
             self.subgoal = q_new.copy()
+            if e.straight_first and self._straight_free(self._trees[b].q[kb], q_new):
+                self._run = Straight(self._trees[b].q[kb], q_new, p.step_rad)  # joined by a certified segment
+                return
+            self._run = self.connector.run(self._trees[b].q[kb], q_new, min(e.connect_iterations, p.max_iterations))
             return
         a = self._active
         self._active = 1 - a
@@ -203,6 +213,20 @@ class EscapeStepper:
         self.subgoal = q_rand
         self._action = ("extend", a, k, why)
         self._run = self.connector.run(self._trees[a].q[k], q_rand, min(e.extend_iterations, p.max_iterations))
+
+    def _straight_free(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """Is the straight segment a -> b certified free within ``straight_queries`` distance queries?"""
+        e = self.escape
+        ck = self.checker
+        ts = time.perf_counter()
+        saved, ck.max_queries = ck.max_queries, e.straight_queries
+        try:
+            ok = ck.segment_free(a, b)
+        finally:
+            ck.max_queries = saved
+        self.straight_checks += 1
+        self.straight_ms += (time.perf_counter() - ts) * 1e3
+        return ok
 
     def _on_run_end(self, run, events) -> np.ndarray | None:
         """Book-keeping at the end of a run; returns the joined path when the trees (or start and goal) meet."""
@@ -239,7 +263,9 @@ class EscapeStepper:
         self._action = ()
         self._pending_connect = None
         last = self._grow(b, kb, run)
-        if run.status == REACHED and last is not None:
+        if run.status == REACHED and last is None:
+            last = kb  # reached a target less than half a step from node kb: the run's own step joins them
+        if run.status == REACHED:
             events.append(S.Event(self.iteration, "connect",
                                   f"trees joined after {self.runs} runs ({self._trees[0].size} + "
                                   f"{self._trees[1].size} nodes, {len(self._memory)} dead-locks remembered)",
@@ -251,7 +277,10 @@ class EscapeStepper:
             else:
                 start_part = self._trees[0].path_to_root(kb_end)[::-1]
                 goal_part = self._trees[1].path_to_root(ka)
-            return np.vstack([start_part, goal_part[1:]])
+            # The two parts meet at the same configuration (the run reached node k_new), kept once; a target
+            # reached within half a step of node kb keeps both (the run's own step joins them).
+            same = np.array_equal(start_part[-1], goal_part[0])
+            return np.vstack([start_part, goal_part[1:] if same else goal_part])
         if run.status in (STALLED, BLOCKED):
             self._remember_deadlock(run, events)
         return None
@@ -289,10 +318,14 @@ class EscapeStepper:
         p, e = self._params, self.escape
         ts = time.perf_counter()
         self.stage = SHORTCUT
-        remaining = p.time_budget_s - (ts - self._t_start)
-        deadline = ts + max(0.0, min(e.shortcut_time_s, remaining))
+        # Bounded by counts (greedy pass + shortcut_attempts), not by a clock: the path does not depend on the
+        # machine's load. The plan's own time budget still guards it.
+        deadline = self._t_start + p.time_budget_s
         raw_len = path_length(joined)
-        short = shortcut(joined, self.checker, self.rng, attempts=e.shortcut_attempts, deadline=deadline)
+        self.checker.budget = e.shortcut_queries if e.shortcut_queries > 0 else None
+        short = shortcut(joined, self.checker, self.rng, attempts=e.shortcut_attempts, greedy=e.shortcut_greedy,
+                         refine=e.shortcut_refine, deadline=deadline)
+        self.checker.budget = None
         final = densify(short, p.step_rad)
         final[0], final[-1] = self.q_start, self.q_goal
         timings["shortcut"] = (time.perf_counter() - ts) * 1e3
@@ -353,19 +386,38 @@ class EscapeStepper:
 
     def _snapshot(self, mode, pairs, events, step, timings, reason) -> S.Snapshot:
         p = self._params
-        d_s = self.connector.d_s_pair[pairs.pair] if len(pairs) else np.zeros(0)
-        alphas = alpha(pairs.d, d_s, p.d_i_m) if len(pairs) else np.zeros(0)
-        fa = S.frozen_array
         view = self._escape_view()
         if view.stage != self.stage:
             self._view = None
             view = self._escape_view()
+        if len(pairs):
+            d_s = self.connector.d_s_pair[pairs.pair]
+            alphas = _ro(alpha(pairs.d, d_s, p.d_i_m))
+            # escape.proximity.Pairs arrays are fresh and read-only: shared, not copied; a PairSet's are copied.
+            d, p1, p2, n = (a if not a.flags.writeable else S.frozen_array(a)
+                            for a in (pairs.d, pairs.p1, pairs.p2, pairs.n))
+            kinds = tuple(PAIR_KINDS[int(k)] for k in pairs.kind)
+        else:
+            alphas = d = _EMPTY
+            p1 = p2 = n = _EMPTY3
+            kinds = ()
         return S.Snapshot(
-            iteration=self.iteration, mode=mode, q=fa(self.q), target=fa(self.target),
-            ee_position=fa(self._ee_of(self.q)),
-            pair_names=pairs.names, pair_kind=tuple(PAIR_KINDS[int(k)] for k in pairs.kind), pair_d=fa(pairs.d),
-            pair_alpha=fa(alphas), pair_p1=fa(pairs.p1), pair_p2=fa(pairs.p2), pair_n=fa(pairs.n),
-            vec_pair=fa(np.zeros(0), int), vec_origin=fa(np.zeros((0, 3))), vec_v=fa(np.zeros((0, 3))),
-            vec_score=fa(np.zeros(0)), vec_chosen=fa(np.zeros(0), bool),
+            iteration=self.iteration, mode=mode, q=_ro(self.q.copy()), target=_ro(np.array(self.target, float)),
+            ee_position=_ro(self._ee_of(self.q)),
+            pair_names=pairs.names, pair_kind=kinds, pair_d=d,
+            pair_alpha=alphas, pair_p1=p1, pair_p2=p2, pair_n=n,
+            vec_pair=_EMPTY_INT, vec_origin=_EMPTY3, vec_v=_EMPTY3,
+            vec_score=_EMPTY, vec_chosen=_EMPTY_BOOL,
             graph=None, events=tuple(events), min_distance_m=pairs.min_distance, step_rad=step,
             timings_ms=dict(timings), reason=reason, escape=view, method=self.method)
+
+
+def _ro(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+_EMPTY = S.frozen_array(np.zeros(0))
+_EMPTY3 = S.frozen_array(np.zeros((0, 3)))
+_EMPTY_INT = S.frozen_array(np.zeros(0), int)
+_EMPTY_BOOL = S.frozen_array(np.zeros(0), bool)
