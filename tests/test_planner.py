@@ -164,13 +164,12 @@ def test_local_graph_has_27_cells_and_picks_a_better_one(u_trap):
 
 
 def test_invalid_start_is_reported_not_crashed(tmp_path):
+    from conftest import colliding_start_toml
     from workbench.errors import InvalidProblem
     from workbench.planner.run import plan
 
-    scene = (SCENES / "u_trap.toml").read_text().replace(
-        "[start]\nposition = [0.50, -0.30, 0.25]", "[start]\nposition = [0.50, 0.0, 0.25]")
     path = tmp_path / "bad_start.toml"
-    path.write_text(scene)
+    path.write_text(colliding_start_toml())
     problem = load_problem(path)
     assert not problem.start.valid and "collision" in problem.start.reason()
     with pytest.raises(InvalidProblem, match="start"):
