@@ -55,7 +55,7 @@ def solve_ik(robot: Robot, position: np.ndarray, quat_xyzw: np.ndarray | None = 
     target_p = np.asarray(position, dtype=float)
     target_R = None
     if quat_xyzw is not None:
-        x, y, z, w = quat_xyzw
+        x, y, z, w = (float(v) for v in quat_xyzw)
         target_R = pin.Quaternion(w, x, y, z).normalized().matrix()
     lower, upper = robot.q_lower, robot.q_upper
     q0 = robot.neutral() if q_init is None else np.minimum(np.maximum(np.asarray(q_init, float), lower), upper)
