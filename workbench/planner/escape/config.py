@@ -17,10 +17,10 @@ class EscapeParams:
     straight_first: bool = True  # before the direct run and each connect run: the certified straight segment
     straight_queries: int = 60  # at most this many distance queries for such a segment (then: a run)
     # Stage 2: bidirectional tree whose edges are constraints-method runs
-    extend_iterations: int = 20  # a run toward a sample: at most this many iterations
+    extend_iterations: int = 8  # a run toward a sample: at most this many iterations
     connect_iterations: int = 60  # a run from the other tree toward the new node
     node_every: int = 5  # a run adds a tree node every this many iterations (and at its end)
-    stall_window: int = 8  # a run ends when, over this many iterations, ...
+    stall_window: int = 5  # a run ends when, over this many iterations, ...
     stall_progress_ratio: float = 0.25  # ... the distance to its target fell by less than ratio x window x step
     deadlock_bias: float = 0.35  # probability of sampling around a remembered dead-lock (Barraquand-Latombe)
     deadlock_radius_rad: float = 0.3  # first sampling radius around a dead-lock, rad per joint
@@ -28,12 +28,12 @@ class EscapeParams:
     deadlock_merge_rad: float = 0.15  # a new dead-lock this close (max |dq|) to a remembered one is the same one
     max_total_iterations: int = 200_000  # whole plan (the time budget usually ends it first)
     # Stage 3: shortcut of the joined path (straight joint segments, certified); budgets count checks, not seconds
-    shortcut_greedy: bool = True  # deterministic pass first: each vertex to the farthest one it reaches
+    shortcut_greedy: bool = False  # deterministic pass first: each vertex to the farthest one it reaches
     shortcut_refine: int = 2  # bisection steps of the greedy pass toward the farthest failure
-    shortcut_attempts: int = 20  # then this many random shortcuts between points anywhere on the path
+    shortcut_attempts: int = 80  # then this many random shortcuts between points anywhere on the path
     check_margin_m: float = 0.003  # a shortcut segment keeps at least this clearance everywhere (certified)
     certify_queries: int = 0  # > 0: a segment whose certification needs more distance queries counts as blocked
-    shortcut_queries: int = 600  # distance queries the whole shortcut stage may spend (0: unbounded)
+    shortcut_queries: int = 300  # distance queries the whole shortcut stage may spend (0: unbounded)
     facet: bool = False  # use the paper's eq. 7-8 two-displacement step inside runs
     seed: int = 1
 
