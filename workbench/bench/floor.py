@@ -372,8 +372,8 @@ def floor_markdown(floor: dict[str, Any]) -> str:
              f"Measured in the benchmark's main process before the tasks ran ({floor.get('host', '')}: "
              f"{floor.get('processor', '')}, {floor.get('cpus', '?')} CPUs; pinocchio {floor.get('pinocchio', '?')}). "
              f"`full` planned {floor.get('plan_repeats', PLAN_REPEATS)} times per problem, each part of each "
-             "iteration its minimum over the runs; iteration: median over the iterations outside graph search; "
-             "parts: means over those iterations (other = rows, bounds, detector, bookkeeping). Floor: "
+             "iteration its minimum over the runs; iteration and parts: medians over the iterations outside graph "
+             "search (other = rows, bounds, detector, bookkeeping; means in floor.json). Floor: "
              "`pin.computeDistances` over all pairs plus one QP of the same rows by the planner's solver called "
              "directly (medians over configurations along the plan's path, best of 5 each); the last column "
              "takes the QP through qpsolvers instead, as earlier tables did.", "",
@@ -386,7 +386,7 @@ def floor_markdown(floor: dict[str, Any]) -> str:
             lines.append(f"| {s['name']} | skipped: {s['skipped']} |" + " |" * 13)
             continue
         bd, fl = s.get("breakdown", {}), s["floor"]
-        pm = bd.get("part_us_mean", {})
+        pm = bd.get("part_us_median", {})
         res = "solved" if s["success"] else f"failed ({s['reason'][:40]})"
         g1 = s.get("graph_level1") or {}
         g1s = (f"{g1['ms_median']:.2f} ms (CPU {g1['cpu_ms_median']:.2f} ms)" if "ms_median" in g1
