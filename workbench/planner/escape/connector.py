@@ -69,7 +69,7 @@ class Connector:
     """Everything a run needs that does not change during a plan (one per problem and parameter set)."""
 
     def __init__(self, world, q_start: np.ndarray, q_goal: np.ndarray, params, *, facet: bool = False,
-                 stall_window: int = 8, stall_progress_ratio: float = 0.25):
+                 stall_window: int = 8, stall_progress_ratio: float = 0.25, qp_solver: str = ""):
         self.world = world
         self.params = params
         self.facet = facet
@@ -86,8 +86,25 @@ class Connector:
         self.lower, self.upper = world.robot.q_lower, world.robot.q_upper
         self.query = PairQuery(world, params.d_i_m)
         self._eye = np.eye(world.model.nv)
+        self.qp_solver = qp_solver or params.qp_solver
         self.qp_skipped = 0  # steps whose goal step already satisfied every row (the QP's minimiser: no solve)
         self.qp_solved = 0
+
+    def solve(self, dq0, dq_goal, G, h, lb, ub):
+        """The step QP. With ``qp_solver="daqp"`` DAQP is called directly (about 8 us against 27 us through
+        ``solve_step``'s checks, on 64 binding QPs of box/41, table_pick/41, bookshelf_small/41); anything but a
+        clean feasible solve goes through ``solve_step`` (its relaxation and error handling)."""
+        if self.qp_solver == "daqp" and G.shape[0]:
+            import daqp
+
+            m = G.shape[0]
+            G = np.ascontiguousarray(G, dtype=float)
+            x, _, exitflag, _ = daqp.solve(self._eye, -dq0, G, np.concatenate([ub, h]),
+                                           np.concatenate([lb, np.full(m, -1e30)]))
+            x = np.asarray(x)
+            if exitflag > 0 and np.all(np.isfinite(x)) and bool(np.all(G @ x - h <= 1e-6)):
+                return _Free(np.clip(x, lb, ub))
+        return solve_step(dq_goal, G, h, lb, ub, solver=self.qp_solver)
 
     def limit_rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``JointLimitDamper.rows`` (scalar d_s), vectorised: rows only for joints within d_i of a limit."""
@@ -174,7 +191,7 @@ class Run:
                 sol = _Free(dq0)
                 c.qp_skipped += 1
             else:
-                sol = solve_step(dq_goal, G, h, lb, ub, solver=p.qp_solver)
+                sol = c.solve(dq0, dq_goal, G, h, lb, ub)
                 c.qp_solved += 1
             if c.facet and len(pairs) and not sol.relaxed:
                 sol = self._facet(sol, pairs, d_s, dq_goal, G, h, lb, ub)

@@ -101,7 +101,8 @@ class EscapeStepper:
         self.escape = EscapeParams.from_planner_params(p, self._escape_base)
         e = self.escape
         self.connector = Connector(self.world, self.q_start, self.q_goal, p, facet=e.facet,
-                                   stall_window=e.stall_window, stall_progress_ratio=e.stall_progress_ratio)
+                                   stall_window=e.stall_window, stall_progress_ratio=e.stall_progress_ratio,
+                                   qp_solver=e.qp_solver)
         self.checker = SegmentChecker(self.world, margin_m=e.check_margin_m, max_queries=e.certify_queries)
         self.rng = np.random.default_rng(e.seed)
         self.lower, self.upper = self.world.robot.q_lower, self.world.robot.q_upper
