@@ -241,3 +241,13 @@ def test_sweep_limit_bounds_the_motion_of_every_robot_point(u_trap):
         world.update_placements(q)
         s = sweep.scale(dq, 0.01)
         assert 0 < s <= 1 and float(np.abs(s * dq) @ sweep.reach_m()) <= 0.01 + 1e-12
+
+
+def test_an_oscillation_next_to_the_goal_is_still_a_zigzag():
+    """Within one step of the target small steps are expected (no stall), but going back and forth is a
+    dead-lock (the literal eq. 7 keeps switching near goals that touch an obstacle)."""
+    det = ZigZagDetector(window=6, net_ratio=0.15, stall_step_ratio=0.05, step_rad=0.05)
+    a, b = np.zeros(3), np.array([0.015, 0, 0])
+    assert "zigzag" in [det.update(a if i % 2 else b, 0.01) for i in range(10)]
+    det.reset()  # a slow, steady final approach is fine
+    assert all(det.update(np.full(3, 1e-3 * i), 0.02 - 1e-3 * i) is None for i in range(15))

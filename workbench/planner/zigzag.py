@@ -21,7 +21,7 @@ import numpy as np
 from workbench.planner.snapshot import DetectorView
 
 
-FROZEN_RATIO = 1e-3  # in the final approach, a mean step below this x step_rad is a stall all the same
+FROZEN_RATIO = 1e-3  # in the final approach (small steps expected), only a mean step below this x step_rad stalls
 
 
 class ZigZagDetector:
@@ -85,11 +85,10 @@ class ZigZagDetector:
         path = float(steps.sum())
         net = float(np.linalg.norm(qs[-1] - qs[0]))
         self._figures = (path, net, path / self.window)
-        if final_approach:  # small steps are expected there; standing still is not
-            return "stall" if path < FROZEN_RATIO * self.step_rad * self.window else None
-        if path < self.stall_step_ratio * self.step_rad * self.window:
+        stall_ratio = FROZEN_RATIO if final_approach else self.stall_step_ratio  # small steps expected there
+        if path < stall_ratio * self.step_rad * self.window:
             return "stall"
-        if net < self.net_ratio * path:
+        if net < self.net_ratio * path:  # an oscillation, in the final approach too
             return "zigzag"
         return None
 
