@@ -485,6 +485,14 @@ def test_open_a_motionbenchmaker_problem_from_the_page(page, workbench):
     # A MoveIt YAML from the scene dropdown.
     choose(page, "scene", "tests/data/mbm/moveit/box_scene0001.yaml")
     assert workbench.wait_for(lambda: workbench.planner.spec.endswith("box_scene0001.yaml"), timeout=60)
+    # Upload takes a MotionBenchMaker file: stored under the export directory, its first problem opened, and its
+    # family offered by the picker.
+    data = Path(__file__).resolve().parent / "data" / "mbm" / "table_pick.json"
+    page.locator("input[type=file]").first.set_input_files(str(data))
+    assert workbench.wait_for(lambda: "#table_pick/" in workbench.planner.spec
+                              and workbench.planner.spec.startswith(str(workbench.export_dir)), timeout=60)
+    workbench.sync()
+    assert any(f.startswith(str(workbench.export_dir)) for f in workbench.panels.mbm_family.options)
     workbench.load_scene(SCENE)
     workbench.sync()
 

@@ -662,12 +662,15 @@ class PlannerThread:
             self._record_run(stepper, trace=self.run.trace_array(), compared=False)
         if force_publish or done or due or snap.graph is not None:
             plot = done or force_publish or (now - self._last_plot >= 1.0 / self.plot_hz)
-            self._publish(self._plan_frame(robot=True, plot=plot, events=self._events_dirty or done, runs=done))
+            # The inspector's tables go at the plot's rate while running: re-rendering them at 30 Hz costs a
+            # software-rendered page more than the 3D view does.
+            self._publish(self._plan_frame(robot=True, plot=plot, events=self._events_dirty or done, runs=done,
+                                           inspector=plot or snap.graph is not None or not self.running))
         if done:
             self.sink.plan_state(can_export=snap.mode == REACHED, path_length=len(getattr(stepper, "path", ())))
             self.sink.message(f"{snap.mode}: {snap.reason} after {snap.iteration} iterations")
 
-    def _plan_frame(self, *, robot: bool, plot: bool, events: bool, runs: bool = False,
+    def _plan_frame(self, *, robot: bool, plot: bool, events: bool, runs: bool = False, inspector: bool = True,
                     ghosts: Mapping[str, GhostFrame] | None = None) -> Frame:
         snap = self._inspected()
         placements = None
@@ -680,6 +683,7 @@ class PlannerThread:
         subgoal = None
         escape_subgoals = None
         subgoal_arms: tuple = ()
+        want_inspector = inspector
         inspector = None
         if snap is not None and self._placements is not None and self.stepper is not None:
             following = np.asarray(snap.target).shape == self.stepper.q_goal.shape and \
@@ -692,8 +696,9 @@ class PlannerThread:
                 if robot:
                     subgoal_arms = tuple(self._placements(np.asarray(q)) for q in snap.escape.subgoals_q[-3:])
             exact = self.inspect is None or snap.iteration == self.inspect
-            inspector = InspectorView(snapshot=snap, last_iteration=self.run.last_iteration, span=span,
-                                      selected_cell=self.selected_cell if span is not None else None, exact=exact)
+            if want_inspector:
+                inspector = InspectorView(snapshot=snap, last_iteration=self.run.last_iteration, span=span,
+                                          selected_cell=self.selected_cell if span is not None else None, exact=exact)
         if events:
             self._events_dirty = False
         return Frame(robot=placements, ghosts=ghosts, snapshot=snap, trace=self.run.trace_array(),

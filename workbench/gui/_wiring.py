@@ -23,7 +23,8 @@ def user(fn: Callable[[Any], None]) -> Callable[[Any], None]:
 
 
 def wire_panels(wb: "Workbench", p: Panels) -> None:
-    post = wb.post
+    def post(cmd: C.Command) -> None:  # looked up at call time (a test may wrap Workbench.post)
+        wb.post(cmd)
     p.plan.on_click(lambda e: post(C.Plan()))
     p.pause.on_click(lambda e: post(C.Pause()))
     p.step.on_click(lambda e: post(C.Step()))
