@@ -23,19 +23,16 @@ class JointLimitDamper:
 
     def rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nv = q.shape[0]
-        to_low, to_high = q - self.lower, self.upper - q
         d_s = np.broadcast_to(np.asarray(self.d_s_rad, dtype=float), (nv,))
-        rows, rhs = [], []
-        eye = np.eye(nv)
-        for j in np.flatnonzero(to_low < self.d_i_rad):
-            rows.append(-eye[j])  # -dq_j <= ...  (moving toward the lower limit)
-            rhs.append(self.xi_rad * (to_low[j] - d_s[j]) / (self.d_i_rad - d_s[j]))
-        for j in np.flatnonzero(to_high < self.d_i_rad):
-            rows.append(eye[j])
-            rhs.append(self.xi_rad * (to_high[j] - d_s[j]) / (self.d_i_rad - d_s[j]))
-        if not rows:
+        dist = np.concatenate([q - self.lower, self.upper - q])  # to the lower limits, then to the upper ones
+        near = np.flatnonzero(dist < self.d_i_rad)
+        if near.size == 0:
             return np.zeros((0, nv)), np.zeros(0)
-        return np.array(rows), np.array(rhs)
+        j = near % nv
+        G = np.zeros((near.size, nv))
+        G[np.arange(near.size), j] = np.where(near < nv, -1.0, 1.0)  # -dq_j (toward lower), +dq_j (toward upper)
+        h = self.xi_rad * (dist[near] - d_s[j]) / (self.d_i_rad - d_s[j])
+        return G, h
 
 
 def step_bounds(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, step_rad: float) -> tuple[np.ndarray, np.ndarray]:
@@ -78,14 +75,20 @@ class SweepLimit:
         self.carries = np.array([[self.joint_of_v[v] in ancestors[int(p)] for p in parent]
                                  for v in range(model.nv)], dtype=bool)  # (nv, G)
         self.parent = parent
-        self.centre_local = world.geom_centre_local[moving]  # bounding-sphere centres in their joint frames, m
+        self.joints = np.unique(np.concatenate([parent, self.joint_of_v]))
+        slot = {int(j): i for i, j in enumerate(self.joints)}
+        self.parent_slot = np.array([slot[int(p)] for p in parent])
+        self.v_slot = np.array([slot[int(j)] for j in self.joint_of_v])
+        # bounding-sphere centres in their joint frames, homogeneous, m
+        self.centre_h = np.hstack([world.geom_centre_local[moving], np.ones((len(moving), 1))])
         self.radius = world.geom_radius[moving]
 
     def reach_m(self) -> np.ndarray:
         """(nv,) r_j at the configuration of the last forward kinematics."""
-        data = self.world.data
-        centres = np.array([data.oMi[int(p)].act(c) for p, c in zip(self.parent, self.centre_local)])
-        origins = np.array([data.oMi[int(j)].translation for j in self.joint_of_v])  # (nv, 3)
+        oMi = self.world.data.oMi
+        H = np.array([oMi[j].homogeneous for j in self.joints.tolist()])  # one read per joint
+        centres = np.einsum("gij,gj->gi", H[self.parent_slot, :3], self.centre_h)  # (G, 3)
+        origins = H[self.v_slot, :3, 3]  # (nv, 3)
         dist = np.linalg.norm(centres[None, :, :] - origins[:, None, :], axis=2) + self.radius[None, :]  # (nv, G)
         r = np.where(self.carries, dist, 0.0).max(axis=1)
         return np.where(self.prismatic, 1.0, r)

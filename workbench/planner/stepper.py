@@ -183,8 +183,8 @@ class Stepper:
             mode = S.SUBGOAL if self.subgoal is not None else S.MOVING
 
         # 4. Dead-lock detection (section 3.1), then the unblocking.
-        verdict = self.detector.update(self.q, float(np.linalg.norm(self.q - self.target)),
-                                       constraint_keys(self.world, pairs.pair))
+        active = constraint_keys(self.world, pairs.pair) if p.same_constraints_window else None
+        verdict = self.detector.update(self.q, float(np.linalg.norm(self.q - self.target)), active)
         self._detector_view = self.detector.view()  # the figures that fired, before a sub-goal resets them
         if (verdict is None and self.subgoal is not None and p.subgoal_max_iterations
                 and self.iteration - self._subgoal_since > p.subgoal_max_iterations):
