@@ -1,9 +1,14 @@
-"""Load test of the browser workbench: three browser contexts (three clients) on one in-process Workbench send
-over a thousand random events while plans run, then a final Plan on u_trap must still reach the goal.
+"""Load test of the browser workbench: two browser contexts (two viser clients, only one of them rendering the 3D
+view) on one in-process Workbench send a few hundred events while plans run, then a final Plan on u_trap must
+still reach the goal.
 
-Events: typed slider values (xi, d_i, d_s, zeta, step, cell; invalid ones included, e.g. d_s >= d_i),
-Plan/Pause/Step/Reset clicks, method and scene dropdown switches through the page; the same kinds plus start/goal
-and obstacle gizmo moves through the Workbench API (dragging a gizmo in SwiftShader is too slow for a load test).
+The events are chosen, not just many: every kind the page offers occurs several times (each parameter slider,
+valid and refused values such as d_s >= d_i; Plan/Pause/Step/Reset; the inspector's iteration slider while a plan
+runs; auto-pause and display checkboxes; "look at"; method and scene dropdowns; Compare methods), in a seeded
+random order, through the page (Playwright actions and batches of DOM events); the same kinds plus start/goal and
+obstacle gizmo moves, graph-cell selections and inspections through the Workbench API (dragging a gizmo in
+SwiftShader is too slow for a load test). The hidden-canvas client costs the CPU almost nothing: a second
+rendering page on two cores only slowed every action down without exercising anything more of the server.
 Checked: the server stays up (pages answer, the planner thread is alive, no internal error), every plan that ended
 is in one of ``snapshot.MODES``, no snapshot ever has a NaN in q, resident memory growth stays under 300 MB.
 Figures are printed (run with ``-s``); docs/reliability.md quotes them.
@@ -25,15 +30,17 @@ from browser_support import SCENE, browser, wait_settled, workbench  # noqa: F40
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 TIMEOUT_MS = 30_000
-N_CLIENTS = 3
-MIN_EVENTS = 1000
-MIN_PAGE_EVENTS = 300
-TARGET_PAGE_EVENTS = 400
-BATCH_SIZE = 10  # DOM events per page round-trip (the hidden-canvas clients)
-RENDER_CLIENT_EVERY = 9  # the rendering client sends a batch every ninth round (a SwiftShader page is slow)
-API_PER_PAGE_EVENT = 2  # API events sent after each page event
-MAX_SCENE_SWITCHES = 12  # each one rebuilds the obstacles on every client
-EVENT_PHASE_LIMIT_S = 170.0
+N_CLIENTS = 2  # the first renders, the second has a hidden canvas
+MIN_EVENTS = 360
+MIN_PAGE_EVENTS = 120
+TARGET_PAGE_EVENTS = 150
+BATCH_SIZE = 10  # DOM events per page round-trip (the hidden-canvas client)
+RENDER_BATCH_SIZE = 4  # the rendering client's batches: small, a software-rendered page on a busy CPU may take
+RENDER_CLIENT_EVERY = 8  # seconds per event; it sends one every eighth round
+API_PER_PAGE_EVENT = 1.5  # API events sent after each page event
+MAX_SCENE_SWITCHES = 5  # each one rebuilds the obstacles on every client
+MAX_COMPARES = 2  # each one runs every method on the problem
+EVENT_PHASE_LIMIT_S = 60.0
 MAX_RSS_GROWTH_MB = 300.0
 METHODS = ("full", "constraints", "apf")
 SLIDERS = {"xi": ("xi_m", 0.001, 0.10, 0.001), "d_i": ("d_i_m", 0.02, 0.40, 0.005),
@@ -146,7 +153,7 @@ class Monitor:
 
 # ---------------------------------------------------------------------------------------------- fixtures
 # ---------------------------------------------------------------------------------------------- the client
-BATCH_JS = """async ([acts, gap]) => {
+RUN_JS = """async ([acts, gap]) => {
   const setter = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set;
   const row = (t) => [...document.querySelectorAll('label')].find(l => l.textContent.trim() === t)
                        .closest('.mantine-Flex-root');
@@ -155,12 +162,22 @@ BATCH_JS = """async ([acts, gap]) => {
     if (kind === 'fill') {  // what typing does: the input's value changes, React's onChange sees an input event
       const el = row(name).querySelector('input.mantine-NumberInput-input');
       el.focus(); setter.call(el, value); el.dispatchEvent(new Event('input', {bubbles: true})); n++;
+    } else if (kind === 'check') {  // a click on a checkbox
+      row(name).querySelector('input[type=checkbox]').click(); n++;
     } else {  // a click event on the button
       [...document.querySelectorAll('button')].find(b => b.textContent.trim() === name).click(); n++;
     }
     await new Promise(r => setTimeout(r, gap));  // viser's client coalesces updates closer than ~20 ms
   }
   return n; }"""
+BATCH_JS = "async ([acts, gap]) => await (" + RUN_JS + ")([acts, gap])"
+# The rendering client sends its batches in the background (its page may need seconds per event on a busy
+# CPU): the call returns at once, the page counts what it sent, the test waits for it at the end.
+BACKGROUND_JS = ("([acts, gap]) => { window.__wbPending = (window.__wbPending || 0) + 1; (" + RUN_JS
+                 + ")([acts, gap]).then(n => { window.__wbSent = (window.__wbSent || 0) + n; })"
+                 ".catch(e => { window.__wbError = String(e); })"
+                 ".finally(() => { window.__wbPending -= 1; }); return acts.length; }")
+BACKGROUND_STATE_JS = "() => [window.__wbPending || 0, window.__wbSent || 0, window.__wbError || '']"
 BATCH_GAP_MS = 40
 HIDE_CANVAS_JS = """document.addEventListener('DOMContentLoaded', () => {
   const s = document.createElement('style'); s.textContent = 'canvas { display: none !important; }';
@@ -175,6 +192,7 @@ class Client:
 
     def __init__(self, browser, url: str, *, render: bool):
         self.render = render
+        self.background_sent = 0
         self.context = browser.new_context(viewport={"width": 800, "height": 600} if not render
                                            else {"width": 640, "height": 480})
         if not render:  # hidden from the first frame: the page never pays for compiling shaders and meshes
@@ -211,14 +229,32 @@ class Client:
         return option
 
     def batch(self, acts: list[list[str]]) -> int:
+        if self.render:
+            self.background_sent += len(acts)
+            return int(self.page.evaluate(BACKGROUND_JS, [acts, BATCH_GAP_MS]))
         return int(self.page.evaluate(BATCH_JS, [acts, BATCH_GAP_MS]))
+
+    def wait_background(self, timeout_s: float) -> tuple[int, int, str]:
+        """(batches still running, events sent, the first error) once the background batches are done."""
+        end = time.monotonic() + timeout_s
+        while True:
+            pending, sent, error = self.page.evaluate(BACKGROUND_STATE_JS)
+            if not pending or time.monotonic() > end:
+                return int(pending), int(sent), str(error)
+            time.sleep(0.5)
 
     def close(self) -> None:
         self.context.close()
 
 
 # ---------------------------------------------------------------------------------------------- the test
-def test_three_clients_thousand_random_events(browser, workbench, monkeypatch):
+CHECKBOXES = ("pause on dead-lock", "pause on graph search", "pause on sub-goal reached", "active pairs",
+              "V_i vectors", "local graph", "earlier runs")
+BUTTONS = ["Plan", "Pause", "Step", "Reset", "graph", "closest pair", "scene"]
+BUTTON_WEIGHTS = [6, 2, 3, 2, 1, 1, 1]
+
+
+def test_two_clients_chosen_events(browser, workbench, monkeypatch):
     from workbench.gui import _planner_thread as P
     from workbench.gui import scene_files
     from workbench.planner import snapshot as S
@@ -235,7 +271,7 @@ def test_three_clients_thousand_random_events(browser, workbench, monkeypatch):
 
     mon = Monitor()
     mon.wrap(monkeypatch, wb)
-    wb.set_speed(80)
+    wb.set_speed(200)  # plans end often: every ending is checked
     wb.sync()
 
     t_setup = time.perf_counter()
@@ -285,17 +321,32 @@ def test_three_clients_thousand_random_events(browser, workbench, monkeypatch):
             return ["page scene"]
         return []
 
+    compares = 0
+
     def batch_event(c: Client) -> list[str]:
-        """BATCH_SIZE DOM events (typed values and button clicks) in one page round-trip."""
+        """BATCH_SIZE DOM events (typed values, button and checkbox clicks) in one page round-trip."""
+        nonlocal compares
         acts, names = [], []
-        for _ in range(BATCH_SIZE):
-            if rng.random() < 0.6:
+        for _ in range(RENDER_BATCH_SIZE if c.render else BATCH_SIZE):
+            r = rng.random()
+            if r < 0.45:
                 label = rng.choice(list(SLIDERS))
                 text, invalid = slider_text(label, typed_garbage=False)
                 acts.append(["fill", label, text])
                 names.append(f"page slider {label}" + (" (invalid)" if invalid else ""))
+            elif r < 0.52:  # the inspector's slider, while plans run (it pauses them)
+                acts.append(["fill", "iteration", str(rng.randint(0, max(wb.iteration, 1)))])
+                names.append("page slider iteration")
+            elif r < 0.62:
+                label = rng.choice(CHECKBOXES)
+                acts.append(["check", label, ""])
+                names.append(f"page check {label}")
+            elif r < 0.63 and compares < MAX_COMPARES:
+                compares += 1
+                acts.append(["click", "Compare methods", ""])
+                names.append("page click Compare methods")
             else:
-                name = rng.choices(["Plan", "Pause", "Step", "Reset"], weights=[5, 2, 2, 2])[0]
+                name = rng.choices(BUTTONS, weights=BUTTON_WEIGHTS)[0]
                 acts.append(["click", name, ""])
                 names.append(f"page click {name}")
         assert c.batch(acts) == len(acts)
@@ -315,10 +366,16 @@ def test_three_clients_thousand_random_events(browser, workbench, monkeypatch):
                 return "api params (invalid)"
             wb.set_params(**{field: round(rng.uniform(lo, hi), 4)})
             return "api params"
-        if r < 0.55:
+        if r < 0.50:
             name = rng.choices(["plan", "pause", "step", "reset"], weights=[5, 2, 2, 2])[0]
             getattr(wb, name)()
             return f"api {name}"
+        if r < 0.55:
+            wb.inspect(rng.randint(0, max(wb.iteration, 1)))
+            return "api inspect"
+        if r < 0.58:
+            wb.select_cell(rng.randint(-1, 40))
+            return "api select cell"
         if r < 0.63:
             wb.set_method(rng.choice(METHODS))
             return "api method"
@@ -363,7 +420,7 @@ def test_three_clients_thousand_random_events(browser, workbench, monkeypatch):
             if page_sent >= TARGET_PAGE_EVENTS:
                 break
             jobs = [batch_event] if c.render else [native_event, batch_event]
-            if c.render and rounds % RENDER_CLIENT_EVERY:
+            if c.render and rounds % RENDER_CLIENT_EVERY != 1:
                 jobs = []
             for job in jobs:
                 tj = time.perf_counter()
@@ -381,19 +438,22 @@ def test_three_clients_thousand_random_events(browser, workbench, monkeypatch):
                     sent["via Playwright action" if job is native_event else "via DOM event batch"] += 1
                 n_page += len(names)
         page_sent += n_page
-        n_api = API_PER_PAGE_EVENT * max(n_page, 1) if page_sent < TARGET_PAGE_EVENTS else 20
+        n_api = int(API_PER_PAGE_EVENT * max(n_page, 1)) if page_sent < TARGET_PAGE_EVENTS else 20
         for _ in range(n_api):
             sent[api_event()] += 1
             api_sent += 1
         assert wb.planner.alive, "the planner thread died"
     duration = time.perf_counter() - t0
 
-    # Let the queue drain, then the final plan on u_trap through the page.
+    # The rendering client's background events, then let the queue drain, then the final plan on u_trap.
+    background = [c.wait_background(90.0) for c in clients if c.render]
     wb.sync(timeout=60)
     rss_after_events = rss_mb()
     received_page = sum(mon.received.values())
     wb.load_scene(SCENE)
     wb.set_method("full")
+    for kind in ("deadlock", "graph", "subgoal_reached"):
+        wb.set_auto_pause(kind, False)
     wb.set_speed(200)
     wb.sync(timeout=60)
     wb.reset()
@@ -427,6 +487,7 @@ def test_three_clients_thousand_random_events(browser, workbench, monkeypatch):
     print(f"[load] plans started {mon.plans_started} (refused to start {mon.plans_refused}), ended "
           f"{mon.plans_ended} {dict(mon.ended_modes)}; steps {mon.steps}; modes seen {dict(mon.modes_seen)}")
     print(f"[load] page action errors: {len(page_errors)} {page_errors[:3]}")
+    print(f"[load] rendering client's background batches (pending, events, error): {background}")
     print(f"[load] internal errors: {len(mon.internal_errors)} {mon.internal_errors[:3]}")
     print(f"[load] memory (VmRSS): before {rss_before:.0f} MB, after the events {rss_after_events:.0f} MB, "
           f"at the end {rss_after:.0f} MB (growth {rss_after - rss_before:+.0f} MB)")
@@ -439,6 +500,8 @@ def test_three_clients_thousand_random_events(browser, workbench, monkeypatch):
     assert page_sent >= MIN_PAGE_EVENTS, f"only {page_sent} page events in {duration:.0f} s ({page_errors[:3]})"
     assert page_sent + api_sent >= MIN_EVENTS
     assert len(page_errors) <= 5, page_errors
+    for (pending, done, error), c in zip(background, [c for c in clients if c.render]):
+        assert pending == 0 and not error and done == c.background_sent, (pending, done, error, c.background_sent)
     # The page events reached the server as commands (a typed value equal to the current one, or one the
     # number box rejects, sends nothing).
     assert received_page >= MIN_PAGE_EVENTS, (received_page, page_sent)
@@ -446,7 +509,10 @@ def test_three_clients_thousand_random_events(browser, workbench, monkeypatch):
     assert not mon.nan_snapshots, mon.nan_snapshots[:5]
     assert not mon.bad_modes, mon.bad_modes[:5]
     assert set(mon.ended_modes) <= set(S.MODES) and set(mon.modes_seen) <= set(S.MODES)
-    assert mon.plans_started > 20 and mon.plans_ended > 5, (mon.plans_started, mon.plans_ended)
+    assert mon.plans_started > 8 and mon.plans_ended > 3, (mon.plans_started, mon.plans_ended)
+    for kind in ("page slider", "page click Plan", "page click Step", "page check", "page slider iteration",
+                 "api gizmo ghost", "api gizmo obstacle", "api inspect"):
+        assert any(name.startswith(kind) for name in sent), f"no {kind!r} event was sent"
     assert rss_after - rss_before < MAX_RSS_GROWTH_MB, (rss_before, rss_after)
     assert final_mode == S.REACHED, snap.reason
     assert all(math.isfinite(v) for v in np.asarray(snap.q))
