@@ -237,3 +237,34 @@ def test_shortcut_budget_counts_queries_not_seconds(u_trap):
         assert s.snapshot.mode == S.REACHED
         paths.append(np.array(s.path))
     assert paths[0].shape == paths[1].shape and np.allclose(paths[0], paths[1])
+
+
+def test_run_step_qp_shortcuts_agree_with_solve_step():
+    """A run skips the QP when the clipped goal step satisfies every row (then it is the minimiser) and calls
+    DAQP directly otherwise: both give solve_step's step (piqp) to the solvers' tolerance."""
+    from workbench.planner.escape.connector import Connector
+    from workbench.planner.limits import step_bounds
+    from workbench.planner.qp import solve_step
+    from workbench.planner.task import goal_step
+
+    problem = load_problem(f"{MBM / 'box.json#box/41'}")
+    w, p = problem.world, problem.params
+    c = Connector(w, problem.q_start, problem.q_goal, p, qp_solver="daqp")
+    run = c.run(problem.q_start, problem.q_goal, 150)
+    binding = 0
+    while not run.done:
+        q = run.q.copy()
+        run.step()
+        if run.last_dq is None or np.array_equal(run.q, q):
+            continue
+        pairs = run.last_pairs
+        Gl, hl = c.limit_rows(q)
+        d_s = c.d_s_pair[pairs.pair]
+        G = np.vstack([-pairs.grad, Gl]) if len(pairs) else Gl
+        h = np.concatenate([p.xi_m * (pairs.d - d_s) / (p.d_i_m - d_s), hl]) if len(pairs) else hl
+        lb, ub = step_bounds(q, c.lower, c.upper, p.step_rad)
+        ref = solve_step(goal_step(q, run.target, p.step_rad), G, h, lb, ub, solver="piqp")
+        assert np.allclose(run.last_dq, ref.dq, atol=2e-4)
+        dq0 = np.clip(goal_step(q, run.target, p.step_rad), lb, ub)
+        binding += int(bool(len(h)) and not np.all(G @ dq0 <= h))
+    assert c.qp_skipped > 0 and c.qp_solved > 0 and binding == c.qp_solved
