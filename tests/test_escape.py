@@ -268,3 +268,19 @@ def test_run_step_qp_shortcuts_agree_with_solve_step():
         dq0 = np.clip(goal_step(q, run.target, p.step_rad), lb, ub)
         binding += int(bool(len(h)) and not np.all(G @ dq0 <= h))
     assert c.qp_skipped > 0 and c.qp_solved > 0 and binding == c.qp_solved
+
+
+def test_escape_parameters_in_planner_params_match_and_override_escape_defaults():
+    import dataclasses
+
+    from workbench.planner.escape.config import EscapeParams
+    from workbench.planner.params import PlannerParams
+
+    base = EscapeParams()
+    assert EscapeParams.from_planner_params(PlannerParams()) == base  # same defaults on both sides
+    names = [f.name for f in dataclasses.fields(PlannerParams) if f.name.startswith("escape_")]
+    assert names
+    for name in names:
+        assert getattr(PlannerParams(), name) == getattr(base, name.removeprefix("escape_"))
+    tuned = EscapeParams.from_planner_params(PlannerParams().with_strings(["escape_extend_iterations=12"]))
+    assert tuned.extend_iterations == 12

@@ -16,7 +16,7 @@ FACET_READINGS = ("binding", "active")
 CHOICES = {"facet_reading": FACET_READINGS, "graph_collision_rule": ("pair", "global"),
            "subgoal_path": ("cells", "last")}
 # Integer parameters for which 0 means "switched off".
-ZERO_IS_OFF = ("graph_max_cells", "graph_recurrence_levels", "graph_segment_checks", "same_constraints_window", "progress_window", "graph_max_level", "subgoal_max_iterations",
+ZERO_IS_OFF = ("escape_shortcut_attempts", "escape_shortcut_queries", "graph_max_cells", "graph_recurrence_levels", "graph_segment_checks", "same_constraints_window", "progress_window", "graph_max_level", "subgoal_max_iterations",
                "max_deadlocks")
 
 # Presets: named groups of parameter values (``--set preset=paper``, the GUI's preset dropdown).
@@ -81,6 +81,14 @@ class PlannerParams:
     lookahead_iterations: int = 25  # length of the trial run from a candidate cell
     lookahead_progress: float = 0.2  # required progress toward q_f, as a fraction of iterations x step_rad
     lookahead_candidates: int = 6  # candidates tried per graph level
+    # escape (beyond the paper, workbench/planner/escape/config.py has the rest, with the same defaults)
+    escape_direct_iterations: int = 150  # iteration budget of the first local run start -> goal
+    escape_extend_iterations: int = 8  # a tree run toward a sample: at most this many iterations
+    escape_connect_iterations: int = 60  # a run from the other tree toward the new node
+    escape_stall_window: int = 5  # a run is stalled when it progressed too little over this many iterations
+    escape_deadlock_bias: float = 0.35  # probability of sampling around a remembered dead-lock
+    escape_shortcut_attempts: int = 80  # random straight-segment shortcuts of the final path (0: none)
+    escape_shortcut_queries: int = 200  # distance queries the whole shortcut stage may spend (0: unbounded)
     # APF (Khatib) baseline
     apf_eta: float = 0.002  # repulsive gain, m^3 per iteration
     # Solver
