@@ -7,5 +7,7 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -e '.[test]'
+.venv/bin/python -m pip install --quiet -e '.[test,pyroboplan]'
+# The pyroboplan benchmark peer pins pin==4.0.0; its planners run on our pinocchio, so it goes in without its pins.
+.venv/bin/python -m pip install --quiet --no-deps pyroboplan==1.3.1
 echo "workbench installed in .venv ($(.venv/bin/python -c 'import workbench; print(workbench.__version__)'))"

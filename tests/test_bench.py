@@ -209,7 +209,7 @@ def test_invalid_problems_reported_apart(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_dask_cluster_gives_the_same_rows(local_run: tuple[Path, list[dict]], tmp_path: Path) -> None:
-    distributed = pytest.importorskip("distributed")
+    import distributed  # a dependency (dask[distributed]): its absence is a failure
     out = tmp_path / "dask"
     with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
                                   dashboard_address=None) as cluster:
@@ -293,8 +293,8 @@ def test_peer_motion_check_step_keeps_every_point_within_a_centimetre(panda) -> 
 def test_pyroboplan_peer_through_the_harness(tmp_path: Path) -> None:
     from workbench.bench.pyroboplan_peer import available
 
-    if not available():
-        pytest.skip("pyroboplan not installed (pip install --no-deps pyroboplan==1.3.1, plus the extra)")
+    # scripts/setup.sh installs the peer (CI runs it), so a missing peer is a failure, not a skip.
+    assert available(), "pyroboplan not installed: bash scripts/setup.sh (pip install --no-deps pyroboplan==1.3.1)"
     out = tmp_path / "pyroboplan"
     assert _bench([U_TRAP, "--methods", "pyroboplan_rrtconnect,rrtconnect_coarse", "--time-limit", "10",
                    "--out", str(out)]) == 0

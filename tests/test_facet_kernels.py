@@ -9,7 +9,14 @@ from workbench.proximity import active_pairs
 from workbench.scene.model import Obstacle, Pose, Shape
 from workbench.world import World
 
-pytestmark = pytest.mark.skipif(fs._kernels is None, reason="numba not installed")
+
+
+def test_the_compiled_kernels_are_in_use():
+    """numba is a dependency: the planner must run the compiled kernels, not silently the numpy fallback
+    (which WORKBENCH_NO_NUMBA=1 selects on purpose)."""
+    import os
+
+    assert os.environ.get("WORKBENCH_NO_NUMBA") or fs._kernels is not None
 
 
 def test_kernels_match_the_numpy_forms(panda, monkeypatch):
