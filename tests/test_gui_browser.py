@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from browser_support import SCENE, browser, wait_settled, workbench  # noqa: F401  (pytest fixtures)
+from browser_support import FRAME_RATE_JS, SCENE, browser, wait_settled, workbench  # noqa: F401  (fixtures)
 from playwright.sync_api import expect
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
@@ -65,6 +65,13 @@ def ensure_reached(page, workbench) -> None:
     snap = workbench.wait_done(timeout=30)
     assert snap.mode == "reached", snap.reason
     wait_mode(page, "reached")
+
+
+def settle_camera(page) -> None:
+    """A camera set from the server is the server's state at once; the page applies it on its next frames."""
+    time.sleep(0.5)
+    for _ in range(2):
+        page.evaluate(FRAME_RATE_JS, 300)
 
 
 def _project(camera, point) -> tuple[float, float]:
@@ -213,6 +220,7 @@ def test_dragging_the_start_gizmo_solves_ik(page, workbench):
     client.camera.position = (1.2, -1.05, 0.85)  # a known view (the default one)
     client.camera.look_at = (0.55, 0.05, 0.3)
     assert workbench.wait_for(lambda: np.allclose(client.camera.position, (1.2, -1.05, 0.85), atol=1e-3), timeout=10)
+    settle_camera(page)  # the scene load fitted the camera elsewhere
     gizmo = workbench.view.ghosts["start"].gizmo
     import viser.transforms as tf
 
@@ -368,7 +376,7 @@ def test_inspector_restores_an_iteration_with_a_graph(page, workbench):
     client = next(iter(workbench.server.get_clients().values()))
     centre = np.asarray(snap.graph.centre)
     assert workbench.wait_for(lambda: np.linalg.norm(np.asarray(client.camera.look_at) - centre) < 0.05, timeout=10)
-    time.sleep(1.0)
+    settle_camera(page)
     target = chosen[0] if chosen else next(k for k, c in enumerate(snap.graph.cells) if c.level == 1
                                           and c.status != "centre")
     x, y = _project(client.camera, snap.graph.cells[target].position)
