@@ -565,3 +565,14 @@ def test_long_runs_keep_light_history():
     assert all(hist.at(i).iteration <= i for i in range(0, 5000, 37))
     it, d, n, c = hist.plot(cursor=1234, d_cap_m=0.1)
     assert len(it) <= 600 and all(np.isfinite(a).all() for a in (it, d, n, c)) and c.sum() == 1
+
+
+def test_paper_preset_from_the_page(page, workbench):
+    """The preset dropdown gives the paper's literal reading (issue 9) and "default" undoes it."""
+    choose(page, "preset", "paper")
+    assert workbench.wait_for(lambda: workbench.planner.params.facet_reading == "active", timeout=15)
+    p = workbench.planner.params
+    assert p.facet_null_space_goal == 0.0 and p.max_deadlocks == 0 and p.progress_window == 0
+    choose(page, "preset", "default")
+    assert workbench.wait_for(lambda: workbench.planner.params.facet_reading == "binding", timeout=15)
+    assert workbench.planner.params.max_deadlocks == 60

@@ -66,7 +66,7 @@ class SetMethod:
 
 @dataclass(frozen=True, kw_only=True)
 class SetParams:
-    changes: Mapping[str, float]
+    changes: Mapping[str, float | str]  # parameter values, or {"preset": name} (params.PRESETS)
     posted_iteration: int = -1  # stepper iteration when the GUI posted it (for the latency figure)
 
 

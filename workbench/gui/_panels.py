@@ -9,7 +9,7 @@ from typing import Sequence
 import numpy as np
 import viser
 
-from workbench.planner.params import METHODS, PlannerParams
+from workbench.planner.params import METHODS, PRESETS, PlannerParams
 
 
 @dataclass(frozen=True)
@@ -59,6 +59,7 @@ class Panels:
     mode: viser.GuiMarkdownHandle
     message: viser.GuiMarkdownHandle
     params: dict[str, viser.GuiSliderHandle[float]]
+    preset: viser.GuiDropdownHandle[str]
     param_status: viser.GuiMarkdownHandle
     replay: viser.GuiSliderHandle[int]
     inspector: viser.GuiHtmlHandle
@@ -150,6 +151,9 @@ def build_panels(server: viser.ViserServer, *, scene_options: Sequence[str], sce
         clear_runs = gui.add_button("Clear runs", icon=viser.Icon.TRASH)
         runs_table = gui.add_html("")
     with gui.add_folder("Parameters"):
+        preset = gui.add_dropdown("preset", tuple(PRESETS), initial_value="default",
+                                  hint="paper: the paper's literal reading of everything, none of our additions "
+                                       "(docs/planner.md); default: our readings and additions")
         sliders: dict[str, viser.GuiSliderHandle[float]] = {}
         for spec in PARAM_SPECS:
             value = float(getattr(params, spec.field))
@@ -173,7 +177,7 @@ def build_panels(server: viser.ViserServer, *, scene_options: Sequence[str], sce
     return Panels(scene=scene, problem=problem, open_problem=open_problem, mbm_family=mbm_family,
                   mbm_index=mbm_index, open_mbm=open_mbm, upload=upload, save_scene=save_scene,
                   scene_status=scene_status, plan=plan, pause=pause, step=step, reset=reset, speed=speed,
-                  method=method, auto_pause=auto_pause, mode=mode, message=message, params=sliders,
+                  method=method, auto_pause=auto_pause, mode=mode, message=message, params=sliders, preset=preset,
                   param_status=param_status, replay=replay, inspector=inspector, plot=plot, events=events,
                   runs_table=runs_table, compare=compare, clear_runs=clear_runs, runs_folder=runs_folder,
                   export=export, look_at=look_at, show_pairs=show_pairs, show_vectors=show_vectors,

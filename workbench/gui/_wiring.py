@@ -63,6 +63,9 @@ def wire_panels(wb: "Workbench", p: Panels) -> None:
 
     p.upload.on_upload(on_upload)
 
+    p.preset.on_update(user(lambda e: post(C.SetParams(changes={"preset": str(p.preset.value)},
+                                                        posted_iteration=wb.iteration))))
+
     for spec in PARAM_SPECS:
         handle = p.params[spec.field]
 

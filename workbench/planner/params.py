@@ -21,7 +21,7 @@ ZERO_IS_OFF = ("escape_shortcut_attempts", "escape_shortcut_queries", "graph_max
 
 # Presets: named groups of parameter values (``--set preset=paper``, the GUI's preset dropdown).
 PRESETS: dict[str, dict[str, Any]] = {
-    "default": {},
+    "default": {},  # filled below: the defaults of every parameter a preset sets, so "default" undoes "paper"
     # The paper's literal reading of everything: eq. 8 as printed (no null-space term), eq. 7 over every pair
     # within d_i, dead-lock = zig-zag/stall or an unchanged set of active constraints, a graph that grows until
     # its time budget, and none of our additions (no progress detector, no tabu, no sub-goal abandon, no cap).
@@ -96,6 +96,7 @@ class PlannerParams:
 
     def __post_init__(self) -> None:
         self.validate()
+
 
     def validate(self) -> None:
         for f in fields(self):
@@ -191,3 +192,13 @@ class PlannerParams:
 
 ALIASES = {"xi": "xi_m", "d_i": "d_i_m", "d_s": "d_s_m", "step": "step_rad", "cell": "graph_cell_m",
            "time_budget": "time_budget_s", "iterations": "max_iterations"}
+
+
+def _fill_default_preset() -> None:
+    base = PlannerParams()
+    for values in list(PRESETS.values()):
+        for name in values:
+            PRESETS["default"].setdefault(name, getattr(base, name))
+
+
+_fill_default_preset()
