@@ -2,7 +2,6 @@
 
 import numpy as np
 import pinocchio as pin
-import pytest
 
 import workbench.planner.facet_switch as fs
 from workbench.proximity import active_pairs

@@ -67,7 +67,6 @@ def _box_vectors(p_local: np.ndarray, half: np.ndarray) -> tuple[np.ndarray, np.
 
     The closest point of face (axis a, sign s) to p is clip(p, -h, h) with coordinate a set to s h_a.
     """
-    K = p_local.shape[0]
     C = np.repeat(np.clip(p_local, -half, half)[:, None, :], 6, axis=1)
     C[:, np.arange(6), _BOX_AXIS] = _BOX_SIGN[None, :] * half[:, _BOX_AXIS]
     V = C - p_local[:, None, :]

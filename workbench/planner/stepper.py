@@ -19,11 +19,11 @@ lookahead). ``step()`` is the paper's loop:
 from __future__ import annotations
 
 import dataclasses
-import threading
 import time
 
 import numpy as np
 
+from workbench.planner._surface import ParamsInbox, checked_configurations
 from workbench.planner import snapshot as S
 from workbench.planner.constraints import stack
 from workbench.planner.damper import VelocityDamper, alpha
@@ -49,13 +49,8 @@ class Stepper:
             raise ParameterError(f"method {method!r} has a driver of its own: build it with methods.make_stepper")
         self.world = world
         self.method = method
-        self.q_start = np.array(q_start, dtype=float)
-        self.q_goal = np.array(q_goal, dtype=float)
-        for label, q in (("start", self.q_start), ("goal", self.q_goal)):
-            if q.shape != (world.model.nq,) or not np.all(np.isfinite(q)):
-                raise ParameterError(f"{label} configuration must be {world.model.nq} finite numbers")
-        self._lock = threading.Lock()
-        self._pending: PlannerParams | None = None
+        self.q_start, self.q_goal = checked_configurations(world, q_start, q_goal)
+        self._inbox = ParamsInbox()
         self._params = params
         self.q = self.q_start.copy()
         self.path: list[np.ndarray] = [self.q.copy()]
@@ -89,9 +84,7 @@ class Stepper:
 
     def set_params(self, params: PlannerParams) -> None:
         """Replace the parameters; takes effect at the next step (safe from another thread)."""
-        params.validate()
-        with self._lock:
-            self._pending = params
+        self._inbox.post(params)
 
     def _configure(self) -> None:
         p = self._params
@@ -123,9 +116,8 @@ class Stepper:
     def step(self) -> S.Snapshot:
         if self.done:
             return self.snapshot
-        with self._lock:
-            pending, self._pending = self._pending, None
-        if pending is not None and pending != self._params:
+        pending = self._inbox.take(self._params)
+        if pending is not None:
             self._params = pending
             self._configure()
         p = self._params

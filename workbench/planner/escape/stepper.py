@@ -18,12 +18,11 @@ returns an immutable ``Snapshot`` (with ``escape``: sub-goals, dead-locks, the t
 
 from __future__ import annotations
 
-import threading
 import time
 
 import numpy as np
 
-from workbench.errors import ParameterError
+from workbench.planner._surface import ParamsInbox, checked_configurations
 from workbench.planner import snapshot as S
 from workbench.planner.damper import alpha
 from workbench.planner.escape.checker import SegmentChecker
@@ -43,13 +42,8 @@ class EscapeStepper:
                  escape: EscapeParams | None = None):
         self.world = world
         self.method = method
-        self.q_start = np.array(q_start, dtype=float)
-        self.q_goal = np.array(q_goal, dtype=float)
-        for label, q in (("start", self.q_start), ("goal", self.q_goal)):
-            if q.shape != (world.model.nq,) or not np.all(np.isfinite(q)):
-                raise ParameterError(f"{label} configuration must be {world.model.nq} finite numbers")
-        self._lock = threading.Lock()
-        self._pending = None
+        self.q_start, self.q_goal = checked_configurations(world, q_start, q_goal)
+        self._inbox = ParamsInbox()
         self._params = params
         self._escape_base = escape
         self.q = self.q_start.copy()
@@ -92,9 +86,7 @@ class EscapeStepper:
 
     def set_params(self, params) -> None:
         """Replace the parameters; takes effect at the next step (safe from another thread)."""
-        params.validate()
-        with self._lock:
-            self._pending = params
+        self._inbox.post(params)
 
     def _configure(self) -> None:
         p = self._params
@@ -119,9 +111,8 @@ class EscapeStepper:
     def step(self) -> S.Snapshot:
         if self.done:
             return self.snapshot
-        with self._lock:
-            pending, self._pending = self._pending, None
-        if pending is not None and pending != self._params:
+        pending = self._inbox.take(self._params)
+        if pending is not None:
             self._params = pending
             self._configure()
         p, e = self._params, self.escape
@@ -231,7 +222,6 @@ class EscapeStepper:
 
     def _on_run_end(self, run, events) -> np.ndarray | None:
         """Book-keeping at the end of a run; returns the joined path when the trees (or start and goal) meet."""
-        e = self.escape
         kind = self._action[0]
         self._run = None
         self._view = None
