@@ -159,6 +159,7 @@ class Stepper:
             events.append(S.Event(self.iteration, "qp_relaxed",
                                   f"QP infeasible, relaxed (largest row violation {out.max_violation:.2e})"))
         if not np.all(np.isfinite(out.dq)):
+            out.dq = np.zeros_like(out.dq)  # the step is not taken: the snapshot shows none
             return self._finish(S.FAILED, "numerical fault: non-finite step", events, t0, pairs, out)
         if self.displacement.constrained:  # no point may jump a pair the dampers do not see yet
             out.dq = out.dq * self.sweep.scale(out.dq, p.d_i_m - p.d_s_m)
