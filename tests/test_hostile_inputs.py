@@ -2,6 +2,7 @@
 a one-line message naming the file (never another exception), and the command line exits 2 with no output file."""
 
 import json
+import re
 import math
 import subprocess
 import sys
@@ -144,7 +145,9 @@ def test_hundred_megabyte_file_is_refused_before_parsing(tmp_path):
 
 def test_cli_exits_2_without_partial_output(tmp_path):
     path = tmp_path / "broken.toml"
-    path.write_text(TOML_TEXT.replace("size = [0.40, 0.03, 0.45]", "size = [0.40, nan, 0.45]"))
+    broken = re.sub(r"size = \[([0-9.]+), ([0-9.]+),", r"size = [\1, nan,", TOML_TEXT, count=1)
+    assert broken != TOML_TEXT  # the first obstacle's size really has a NaN now
+    path.write_text(broken)
     out = tmp_path / "out.json"
     proc = subprocess.run([sys.executable, "-m", "workbench.cli", "plan", str(path), "--out", str(out)],
                           capture_output=True, text=True)
