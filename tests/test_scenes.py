@@ -122,6 +122,7 @@ def test_start_outside_limits_is_reported(tmp_path, capsys):
 # adding what the one before could not do. Each (scene, method) is planned once per session through
 # ``workbench.planner.run.plan`` (the verifier included); the pair kinds of every snapshot are collected.
 # Measured with the planner of commit 85a4687 (graph budget in cells, so outcomes do not depend on the load).
+# paper_bar.toml (example 2, the bar/arm pair binding) was re-tuned and measured at commit 31b6892.
 
 from workbench.planner.run import plan as _plan  # noqa: E402
 
@@ -151,8 +152,9 @@ def _story_run(scene: str, method: str) -> dict:
 
 PAPER_SCENES = ("paper_insertion.toml", "paper_bar.toml", "u_trap.toml")
 LADDER_SCENES = PAPER_SCENES  # facet dead-locks where full needs the graph
-MIN_SUBGOALS = {"paper_insertion.toml": 2, "u_trap.toml": 1}  # the paper's example 1: "three more times"
+MIN_SUBGOALS = {"paper_insertion.toml": 2, "paper_bar.toml": 1, "u_trap.toml": 1}  # example 1: "three more times"
 FACET_REASONS = {"paper_insertion.toml": ("dead-lock (zigzag)", "dead-lock (stall)"),
+                 "paper_bar.toml": ("dead-lock (zigzag)", "dead-lock (stall)"),
                  "u_trap.toml": ("dead-lock (zigzag)", "dead-lock (stall)")}
 
 
@@ -206,3 +208,14 @@ def test_full_method_needs_local_graph_sub_goals(scene):
     s = run["stats"]
     assert s["mode"] == "reached" and s["success"], _describe(run)
     assert s["subgoals"] >= MIN_SUBGOALS[scene], _describe(run)
+
+
+@pytest.mark.slow
+def test_bar_binds_against_the_arm():
+    """Example 2: "the bar can at any moment get in collision with the manipulator". During full's run a bar/arm
+    pair comes within d_i, its damper row binds the step, and it keeps the security distance."""
+    run = _story_run("paper_bar.toml", "full")
+    problem = load_problem(SCENES / "paper_bar.toml")
+    assert "payload-robot" in run["seen"] and "payload-robot" in run["binding"], _describe(run)
+    closest = run["min_d"]["payload-robot"]  # m; 1.17 cm measured (bar / link5), d_s = 1 cm, d_i = 10 cm
+    assert problem.params.d_s_m <= closest < run["d_i"], (closest, _describe(run))
