@@ -74,14 +74,22 @@ def settle_camera(page) -> None:
         page.evaluate(FRAME_RATE_JS, 300)
 
 
-def _project(camera, point) -> tuple[float, float]:
-    """Pixel of a world point in a client's view (viser cameras follow OpenCV: +z forward, +y down)."""
+def _project(camera, point, page=None) -> tuple[float, float]:
+    """Pixel of a world point in a client's view (viser cameras follow OpenCV: +z forward, +y down). The camera
+    reports its image in the renderer's pixels, which may differ from the page's CSS pixels (seen: 1120 x 700
+    for a 1280 x 800 canvas): with ``page``, the point is scaled onto the canvas as the page lays it out."""
     import viser.transforms as tf
 
     R = tf.SO3(np.asarray(camera.wxyz)).as_matrix()
     p = R.T @ (np.asarray(point, dtype=float) - np.asarray(camera.position))
     f = 0.5 * camera.image_height / np.tan(0.5 * camera.fov)
-    return camera.image_width / 2 + f * p[0] / p[2], camera.image_height / 2 + f * p[1] / p[2]
+    x, y = camera.image_width / 2 + f * p[0] / p[2], camera.image_height / 2 + f * p[1] / p[2]
+    if page is not None:
+        box = page.locator("canvas").first.bounding_box()
+        if box and camera.image_width > 0 and camera.image_height > 0:
+            x = box["x"] + x * box["width"] / camera.image_width
+            y = box["y"] + y * box["height"] / camera.image_height
+    return x, y
 
 
 # ---------------------------------------------------------------------------------------------- tests
@@ -227,7 +235,7 @@ def test_dragging_the_start_gizmo_solves_ik(page, workbench):
     origin = np.asarray(gizmo.position)
     x_axis = tf.SO3(np.asarray(gizmo.wxyz)).as_matrix()[:, 0]
     q_before = workbench.planner.ghosts["start"].q.copy()
-    x, y = _project(client.camera, origin + 0.8 * 0.14 * x_axis)  # on the gizmo's x arrow
+    x, y = _project(client.camera, origin + 0.8 * 0.14 * x_axis, page)  # on the gizmo's x arrow
     page.mouse.move(x, y)
     page.mouse.down()
     for k in range(1, 4):
@@ -377,12 +385,15 @@ def test_inspector_restores_an_iteration_with_a_graph(page, workbench):
     centre = np.asarray(snap.graph.centre)
     assert workbench.wait_for(lambda: np.linalg.norm(np.asarray(client.camera.look_at) - centre) < 0.05, timeout=10)
     settle_camera(page)
-    target = chosen[0] if chosen else next(k for k, c in enumerate(snap.graph.cells) if c.level == 1
-                                          and c.status != "centre")
-    x, y = _project(client.camera, snap.graph.cells[target].position)
-    page.mouse.click(x, y)
-    assert workbench.wait_for(lambda: planner.selected_cell is not None, timeout=10), \
-        "a click on a graph cell must reach the planner thread"
+    # The chosen cell first, then other first-level cells: the arm may hide a box from this viewpoint.
+    level1 = [k for k, c in enumerate(snap.graph.cells) if c.level == 1 and c.status != "centre"]
+    targets = (chosen[:1] + [k for k in level1 if k not in chosen[:1]])[:8]
+    for target in targets:
+        x, y = _project(client.camera, snap.graph.cells[target].position, page)
+        page.mouse.click(x, y)
+        if workbench.wait_for(lambda: planner.selected_cell is not None, timeout=5):
+            break
+    assert planner.selected_cell is not None, "a click on a graph cell must reach the planner thread"
     selected = planner.selected_cell
     if snap.graph.cells[selected].level == 1 and snap.graph.cells[selected].status != "centre":
         workbench.sync()
