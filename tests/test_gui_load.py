@@ -443,6 +443,11 @@ def test_two_clients_chosen_events(browser, workbench, monkeypatch):
             sent[api_event()] += 1
             api_sent += 1
         assert wb.planner.alive, "the planner thread died"
+    # A slow machine ends the phase on its clock with fewer page events: the API events (no browser involved) make
+    # up the total, so the planner thread always takes the full load whatever the machine's speed.
+    while page_sent + api_sent < MIN_EVENTS:
+        sent[api_event()] += 1
+        api_sent += 1
     duration = time.perf_counter() - t0
 
     # The rendering client's background events, then let the queue drain, then the final plan on u_trap.

@@ -124,29 +124,42 @@ def test_start_outside_limits_is_reported(tmp_path, capsys):
 # Measured with the planner of commit 85a4687 (graph budget in cells, so outcomes do not depend on the load).
 # paper_bar.toml (example 2, the bar/arm pair binding) was re-tuned and measured at commit 31b6892.
 
-from workbench.planner.run import plan as _plan  # noqa: E402
-
 _RUNS: dict[tuple[str, str], dict] = {}
+
+# Each story run is planned in a fresh interpreter, as `workbench plan` does: the knife-edge scenes (paper_bar's
+# grasp) diverge on the last digits of a step, and in a long pytest session one run of paper_bar.toml took another
+# path than the command line's (2301 iterations instead of 493) for a cause not found yet (process state left by
+# earlier tests). The story is the command line's.
+_STORY_SCRIPT = r"""
+import json, sys
+from workbench.planner.run import plan
+from workbench.problem import load_problem
+problem = load_problem(sys.argv[1])
+seen, binding, min_d = set(), set(), {}
+def collect(snap):
+    for kind, d, b in zip(snap.pair_kind, snap.pair_d, snap.pair_binding):
+        seen.add(kind)
+        if b:
+            binding.add(kind)
+        min_d[kind] = min(min_d.get(kind, float("inf")), float(d))
+result = plan(problem, method=sys.argv[2], callback=collect)
+print(json.dumps({"stats": result.stats, "seen": sorted(seen), "binding": sorted(binding), "min_d": min_d,
+                  "d_i": problem.params.d_i_m,
+                  "verified": result.verification is not None and bool(result.verification.ok)}))
+"""
 
 
 def _story_run(scene: str, method: str) -> dict:
     key = (scene, method)
     if key not in _RUNS:
-        problem = load_problem(SCENES / scene)
-        seen: set[str] = set()  # pair kinds within d_i at some iteration
-        binding: set[str] = set()  # pair kinds whose damper row bound the step at some iteration
-        min_d: dict[str, float] = {}  # closest approach per pair kind, m
+        proc = subprocess.run([sys.executable, "-c", _STORY_SCRIPT, str(SCENES / scene), method],
+                              capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        import json
 
-        def collect(snap):
-            for kind, d, b in zip(snap.pair_kind, snap.pair_d, snap.pair_binding):
-                seen.add(kind)
-                if b:
-                    binding.add(kind)
-                min_d[kind] = min(min_d.get(kind, float("inf")), float(d))
-
-        result = _plan(problem, method=method, callback=collect)
-        _RUNS[key] = {"result": result, "stats": result.stats, "seen": seen, "binding": binding, "min_d": min_d,
-                      "d_i": problem.params.d_i_m}
+        run = json.loads(proc.stdout.strip().splitlines()[-1])
+        run["seen"], run["binding"] = set(run["seen"]), set(run["binding"])  # pair kinds within d_i / binding
+        _RUNS[key] = run
     return _RUNS[key]
 
 
@@ -193,7 +206,7 @@ def test_full_method_reaches_verified(scene):
     run = _story_run(scene, "full")
     s = run["stats"]
     assert s["mode"] == "reached" and s["success"], _describe(run)
-    assert run["result"].verification is not None and run["result"].verification.ok, _describe(run)
+    assert run["verified"], _describe(run)
     assert s["deadlocks"] == s["subgoals"], _describe(run)
     assert {"robot-obstacle"} <= run["binding"], _describe(run)
     if scene != "u_trap.toml":
