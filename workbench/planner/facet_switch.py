@@ -137,17 +137,11 @@ def _facet_vectors_numpy(world: World, pairs: PairSet, rows: np.ndarray) -> Face
         out_pair.append(b[kk])
         out_facet.append(ff)
         out_v.append(np.einsum("kij,kj->ki", R[kk], V_local[kk, ff]))
-    for k in rows[~is_box]:
-        info = world.obstacle_info[int(pairs.obstacle[k])]
-        if info.polytope is None:
-            continue
-        R, t = info.rotation, info.translation
-        x2_local = R.T @ (pairs.p2[k] - t)
-        feature = info.polytope.feature_at(x2_local)
-        for facet in feature.adjacent:
-            out_pair.append(np.array([k]))
-            out_facet.append(np.array([facet]))
-            out_v.append((R @ (info.polytope.closest_point_on_facet(facet, x2_local) - x2_local))[None, :])
+    p_, f_, v_ = _polytope_rows(world, pairs, rows[~is_box])  # the same hull facets as the compiled path
+    if p_:
+        out_pair.append(np.array(p_, dtype=int))
+        out_facet.append(np.array(f_, dtype=int))
+        out_v.append(np.array(v_))
     if not out_pair:
         e = np.zeros((0, 3))
         return FacetVectors(np.zeros(0, int), np.zeros(0, int), e, e, e, np.zeros(0), np.zeros(0, bool))
