@@ -4,9 +4,10 @@ Damped least squares with joint-limit clamping and a few restarts. Failure is re
 
 The local graph calls this 26 times per level-1 evaluation from a warm start (the dead-lock configuration,
 a few iterations each), so the per-call and per-iteration overhead is kept small: one kinematics call and one
-Jacobian read per iteration, the null-space projector through the 3 x 3 (or 6 x 6) system the step already
-builds instead of an SVD pseudo-inverse, and the random generator of the restarts created only when a
-restart needs it.
+Jacobian read per iteration, the step itself in one compiled kernel (``_ik_kernel.dls_step``: damped least
+squares, the null-space pull, joint-limit clamping), and the random generator of the restarts created only when
+a restart needs it. An attempt whose error stops falling (``STALL_RATIO`` over ``STALL_ITERATIONS``
+iterations: a target out of reach, or a posture pull that balances the task at a limit) ends early.
 """
 
 from __future__ import annotations
@@ -17,10 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from workbench._ik_kernel import dls_step, position_step
 from workbench.robot import Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-_EYE = {k: np.eye(k) for k in (3, 6)}
+STALL_RATIO = 0.98  # an iteration that keeps more than this fraction of the error makes no progress
+STALL_ITERATIONS = 3  # this many in a row end the attempt
 
 
 @dataclass(frozen=True)
@@ -32,23 +35,25 @@ class IKResult:
     iterations: int
 
 
-def _null_space_step(Jt: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(I - J^+ J) v, with J^+ = J^T (J J^T)^-1 for a full-rank J (the SVD pseudo-inverse otherwise)."""
-    try:
-        return v - Jt.T @ np.linalg.solve(Jt @ Jt.T, Jt @ v)
-    except np.linalg.LinAlgError:
-        return v - np.linalg.pinv(Jt) @ (Jt @ v)
+def seed_kinematics_at(robot: Robot, q: np.ndarray, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
+    """(end-effector position m, 6 x nv world-aligned frame Jacobian) at ``q``, for ``solve_ik``'s
+    ``seed_kinematics``."""
+    pin.computeJointJacobians(robot.model, data, q)
+    M = pin.updateFramePlacement(robot.model, data, robot.ee_frame_id)
+    return np.array(M.translation), pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, _LWA).copy()
 
 
 def solve_ik(robot: Robot, position: np.ndarray, quat_xyzw: np.ndarray | None = None, *,
              q_init: np.ndarray | None = None, data: pin.Data | None = None,
              position_tol_m: float = 1e-4, orientation_tol_rad: float = 1e-3, max_iterations: int = 200,
              damping: float = 1e-3, restarts: int = 8, seed: int = 0, posture_weight: float = 0.0,
-             step_limit_rad: float = 0.5, q_posture: np.ndarray | None = None) -> IKResult:
+             step_limit_rad: float = 0.5, q_posture: np.ndarray | None = None,
+             seed_kinematics: tuple[np.ndarray, np.ndarray] | None = None) -> IKResult:
     """Solve for the end-effector frame at ``position`` (m, world) and, if given, orientation (x, y, z, w).
 
     ``posture_weight`` > 0 pulls the null space towards ``q_posture`` (default ``q_init``: keeps the arm close
-    to where it was).
+    to where it was). ``seed_kinematics`` = (end-effector position m, 6 x nv world-aligned Jacobian) at
+    ``q_init`` (``seed_kinematics_at``) spares the first iteration's kinematics when many targets share a seed.
     """
     model = robot.model
     data = data or model.createData()
@@ -63,7 +68,6 @@ def solve_ik(robot: Robot, position: np.ndarray, quat_xyzw: np.ndarray | None = 
     rng = None
     best: IKResult | None = None
     fid = robot.ee_frame_id
-    eye = _EYE[3 if target_R is None else 6] * damping
     for attempt in range(restarts + 1):
         if attempt == 0:
             q = q0.copy()
@@ -74,35 +78,44 @@ def solve_ik(robot: Robot, position: np.ndarray, quat_xyzw: np.ndarray | None = 
                 rng = np.random.default_rng(seed)
             q = rng.uniform(lower, upper)
         q_ref = q.copy() if q_posture_arr is None else q_posture_arr
-        for it in range(max_iterations):
-            pin.computeJointJacobians(model, data, q)  # forward kinematics and every joint's Jacobian
-            M = pin.updateFramePlacement(model, data, fid)
-            ep = target_p - M.translation
-            J = pin.getFrameJacobian(model, data, fid, _LWA)
-            if target_R is not None:
+        prev, stalled, it = math.inf, 0, -1
+        if target_R is None:  # position only: error, test and step in one compiled call per iteration
+            for it in range(max_iterations):
+                if it == 0 and attempt == 0 and seed_kinematics is not None:
+                    p, J = seed_kinematics
+                else:
+                    pin.computeJointJacobians(model, data, q)  # forward kinematics and every joint's Jacobian
+                    p = pin.updateFramePlacement(model, data, fid).translation
+                    J = pin.getFrameJacobian(model, data, fid, _LWA)
+                q_next, pe = position_step(J, p, target_p, q, q_ref, lower, upper, damping, float(posture_weight),
+                                           step_limit_rad)
+                if pe < position_tol_m:
+                    return IKResult(q, True, pe, 0.0, it)
+                stalled = stalled + 1 if pe > STALL_RATIO * prev else 0
+                if stalled >= STALL_ITERATIONS:
+                    break
+                prev, q = pe, q_next
+        else:
+            for it in range(max_iterations):
+                pin.computeJointJacobians(model, data, q)
+                M = pin.updateFramePlacement(model, data, fid)
+                ep = target_p - M.translation
                 eo = pin.log3(target_R @ M.rotation.T)
-                err = np.concatenate([ep, eo])
-                Jt = J
-                oe = math.sqrt(float(eo @ eo))
-            else:
-                err = ep
-                Jt = J[:3]
-                oe = 0.0
-            pe = math.sqrt(float(ep @ ep))
-            if pe < position_tol_m and oe < orientation_tol_rad:
-                return IKResult(q, True, pe, oe, it)
-            dq = Jt.T @ np.linalg.solve(Jt @ Jt.T + eye, err)
-            if posture_weight > 0:
-                dq += posture_weight * _null_space_step(Jt, q_ref - q)
-            scale = float(np.abs(dq).max()) / step_limit_rad
-            if scale > 1:
-                dq /= scale
-            q = np.minimum(np.maximum(q + dq, lower), upper)
+                pe, oe = math.sqrt(float(ep @ ep)), math.sqrt(float(eo @ eo))
+                if pe < position_tol_m and oe < orientation_tol_rad:
+                    return IKResult(q, True, pe, oe, it)
+                stalled = stalled + 1 if pe + oe > STALL_RATIO * prev else 0
+                if stalled >= STALL_ITERATIONS:
+                    break
+                prev = pe + oe
+                J = pin.getFrameJacobian(model, data, fid, _LWA)
+                q = dls_step(J, np.concatenate([ep, eo]), q, q_ref, lower, upper, damping, float(posture_weight),
+                             step_limit_rad)
         pin.framesForwardKinematics(model, data, q)
         M = data.oMf[fid]
         pe = float(np.linalg.norm(target_p - M.translation))
         oe = float(np.linalg.norm(pin.log3(target_R @ M.rotation.T))) if target_R is not None else 0.0
-        res = IKResult(q, pe < position_tol_m and oe < orientation_tol_rad, pe, oe, max_iterations)
+        res = IKResult(q, pe < position_tol_m and oe < orientation_tol_rad, pe, oe, it + 1)
         if best is None or pe + 0.1 * oe < best.position_error_m + 0.1 * best.orientation_error_rad:
             best = res
         if res.success:
