@@ -6,6 +6,7 @@ for robot/robot pairs), then coal's exact signed distance on the surviving pairs
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,6 +16,13 @@ from workbench.geometry.polytope import Feature
 from workbench.world import PAYLOAD_OBSTACLE, ROBOT_OBSTACLE, World
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+_broad_kernel = None
+if not os.environ.get("WORKBENCH_NO_NUMBA"):  # set it to run (or measure) the numpy form
+    try:
+        from workbench import _broad_kernel
+    except ImportError:  # pragma: no cover
+        _broad_kernel = None
 
 
 @dataclass(frozen=True)
@@ -76,6 +84,17 @@ def broad_phase(world: World, d_i: float) -> np.ndarray:
     bp = world.broad
     oMi = world.data.oMi
     H = np.array([oMi[j].homogeneous for j in bp.joints.tolist()])  # (J, 4, 4)
+    if _broad_kernel is not None:
+        return _broad_kernel.broad_phase_pairs(
+            H, bp.moving_joint_slot, bp.local_h, world.obs_rotation, world.obs_translation, world.obs_half,
+            bp.obs_pairs, bp.obs_slot, bp.obs_o, bp.obs_r, bp.centres, bp.moving, bp.rr_pairs, bp.rr_g1, bp.rr_g2,
+            bp.rr_r, world.n_pairs, float(d_i))
+    return broad_phase_numpy(world, H, d_i)
+
+
+def broad_phase_numpy(world: World, H: np.ndarray, d_i: float) -> np.ndarray:
+    """The numpy form of ``broad_phase`` (the reference of the compiled one), from the joints' placements ``H``."""
+    bp = world.broad
     c = np.einsum("gij,gj->gi", H[bp.moving_joint_slot, :3], bp.local_h)  # (Gm, 3) world sphere centres
     lower = np.empty(world.n_pairs)
     if len(bp.obs_pairs):
@@ -115,6 +134,17 @@ def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = Tr
     idx = np.array(keep)
     d = np.array(d_list)
     p1, n = np.array(p1_list), np.array(n_list)
+    g1, g2 = world.pair_geoms[idx, 0], world.pair_geoms[idx, 1]
+    obstacle = world.pair_obstacle[idx]
+    kind = world.pair_kind[idx]
+    names = tuple(world.pair_names[k] for k in keep)
+    if _broad_kernel is not None:
+        joint2 = np.where(obstacle < 0, world.geom_parent[g2], -1)
+        n_u, p2, J1, J2, grad, ok = _broad_kernel.pair_rows(data.J, p1, n, d, world.geom_parent[g1], joint2,
+                                                            world.support_mask)
+        if ok:
+            feats = _features(world, obstacle, p2) if features else (None,) * len(keep)
+            return PairSet(idx, kind, obstacle, d, p1, p2, n_u, J1, J2, grad, feats, names)
     norm = np.sqrt(np.einsum("ni,ni->n", n, n))
     bad = np.flatnonzero(~(norm >= 0.5))  # rare: a zero or non-finite normal (coincident witness points)
     if bad.size:
@@ -125,24 +155,36 @@ def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = Tr
     p2 = p1 + d[:, None] * n  # coal: p2 - p1 == d n, also in penetration (signed distance): one read less
     if bad.size:
         p2[bad] = p2_bad
-    g1, g2 = world.pair_geoms[idx, 0], world.pair_geoms[idx, 1]
     J1 = point_jacobians(world, world.geom_parent[g1], p1)
     J2 = np.zeros_like(J1)
-    obstacle = world.pair_obstacle[idx]
     rr = np.flatnonzero(obstacle < 0)
     if rr.size:
         J2[rr] = point_jacobians(world, world.geom_parent[g2[rr]], p2[rr])
         grad = np.einsum("ni,niv->nv", n, J2 - J1)
     else:
         grad = -np.einsum("ni,niv->nv", n, J1)
-    kind = world.pair_kind[idx]
-    if features:
-        feats = tuple(obstacle_feature(world, int(o), p2[i]) if o >= 0 else None
-                      for i, o in enumerate(obstacle.tolist()))
-    else:
-        feats = (None,) * len(keep)
-    names = tuple(world.pair_names[k] for k in keep)
+    feats = _features(world, obstacle, p2) if features else (None,) * len(keep)
     return PairSet(idx, kind, obstacle, d, p1, p2, n, J1, J2, grad, feats, names)
+
+
+def near_pairs(world: World, q: np.ndarray, d_i: float) -> tuple[np.ndarray, np.ndarray]:
+    """(pair indices, signed distances m) of every pair closer than ``d_i`` at ``q``: the distances of
+    ``active_pairs`` without witness points, normals or Jacobians (the local graph's cell test needs only these)."""
+    gm, gd = world.geometry_model, world.geometry_data
+    pin.forwardKinematics(world.model, world.data, q)
+    pin.updateGeometryPlacements(world.model, world.data, gm, gd)
+    compute = pin.computeDistance
+    keep, d_list = [], []
+    for k in broad_phase(world, d_i).tolist():
+        d = compute(gm, gd, k).min_distance
+        if d < d_i:
+            keep.append(k)
+            d_list.append(d)
+    return np.array(keep, dtype=int), np.array(d_list, dtype=float)
+
+
+def _features(world: World, obstacle: np.ndarray, p2: np.ndarray) -> tuple[Feature | None, ...]:
+    return tuple(obstacle_feature(world, int(o), p2[i]) if o >= 0 else None for i, o in enumerate(obstacle.tolist()))
 
 
 def obstacle_feature(world: World, obstacle: int, p_world: np.ndarray) -> Feature | None:

@@ -52,6 +52,7 @@ class World:
 
     # ------------------------------------------------------------------------------------------ building
     def _build(self) -> None:
+        self._constraint_ids = None  # local_graph.constraint_ids: per-pair constraint numbers, recomputed on demand
         robot = self.robot
         cm = pin.GeometryModel()
         for g in robot.collision_model.geometryObjects:

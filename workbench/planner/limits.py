@@ -2,9 +2,17 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
+
+_kernel = None
+if not os.environ.get("WORKBENCH_NO_NUMBA"):  # set it to run (or measure) the numpy form
+    try:
+        from workbench import _broad_kernel as _kernel
+    except ImportError:  # pragma: no cover
+        _kernel = None
 
 
 @dataclass
@@ -23,6 +31,8 @@ class JointLimitDamper:
 
     def rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nv = q.shape[0]
+        if float(np.min(q - self.lower)) >= self.d_i_rad and float(np.min(self.upper - q)) >= self.d_i_rad:
+            return _NO_ROWS.get(nv) or _NO_ROWS.setdefault(nv, (np.zeros((0, nv)), np.zeros(0)))
         d_s = np.broadcast_to(np.asarray(self.d_s_rad, dtype=float), (nv,))
         dist = np.concatenate([q - self.lower, self.upper - q])  # to the lower limits, then to the upper ones
         near = np.flatnonzero(dist < self.d_i_rad)
@@ -33,6 +43,9 @@ class JointLimitDamper:
         G[np.arange(near.size), j] = np.where(near < nv, -1.0, 1.0)  # -dq_j (toward lower), +dq_j (toward upper)
         h = self.xi_rad * (dist[near] - d_s[j]) / (self.d_i_rad - d_s[j])
         return G, h
+
+
+_NO_ROWS: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # shared empty rows (never written)
 
 
 def step_bounds(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, step_rad: float) -> tuple[np.ndarray, np.ndarray]:
@@ -93,7 +106,16 @@ class SweepLimit:
         r = np.where(self.carries, dist, 0.0).max(axis=1)
         return np.where(self.prismatic, 1.0, r)
 
+    def sweep_m(self, dq: np.ndarray) -> float:
+        """sum_j |dq_j| r_j, m: the bound on any point's motion for the step ``dq`` (after forward kinematics)."""
+        if _kernel is None:
+            return float(np.abs(dq) @ self.reach_m())
+        oMi = self.world.data.oMi
+        H = np.array([oMi[j].homogeneous for j in self.joints.tolist()])
+        return _kernel.sweep_m(H, self.parent_slot, self.centre_h, self.v_slot, self.radius, self.carries,
+                               self.prismatic, np.abs(dq))
+
     def scale(self, dq: np.ndarray, limit_m: float) -> float:
         """The factor in (0, 1] that keeps the largest point motion of ``dq`` below ``limit_m``."""
-        sweep = float(np.abs(dq) @ self.reach_m())
+        sweep = self.sweep_m(dq)
         return 1.0 if sweep <= limit_m else limit_m / sweep

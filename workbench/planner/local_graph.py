@@ -39,9 +39,9 @@ from typing import Callable
 
 import numpy as np
 
-from workbench.ik import solve_ik
+from workbench.ik import seed_kinematics_at, solve_ik
 from workbench.planner.params import PlannerParams
-from workbench.proximity import active_pairs
+from workbench.proximity import near_pairs
 from workbench.world import World
 
 MAX_IK_JUMP_RAD = 1.2
@@ -102,7 +102,24 @@ def count_constraints(world: World, pair_rows: np.ndarray) -> int:
     near the hand nine times and saturate g = exp(-zeta/k) everywhere."""
     if len(pair_rows) == 0:
         return 0
-    return len(constraint_keys(world, pair_rows))
+    return len(set(constraint_ids(world)[pair_rows].tolist()))
+
+
+def constraint_ids(world: World) -> np.ndarray:
+    """One integer per world pair naming its constraint (robot body, other object) of ``constraint_keys``;
+    computed once per world."""
+    ids = getattr(world, "_constraint_ids", None)
+    if ids is None or len(ids) != world.n_pairs:
+        keys = sorted(constraint_keys(world, np.arange(world.n_pairs)))
+        index = {k: i for i, k in enumerate(keys)}
+        g1 = world.pair_geoms[:, 0]
+        body = np.where(g1 == (world.payload_geom if world.payload_geom is not None else -2), -1,
+                        world.geom_parent[g1])
+        other = world.pair_geoms[:, 1]
+        other_body = np.where(world.pair_obstacle >= 0, other, -100 - world.geom_parent[other])
+        ids = np.array([index[(int(b), int(o))] for b, o in zip(body, other_body)], dtype=int)
+        world._constraint_ids = ids
+    return ids
 
 
 def constraint_keys(world: World, pair_rows: np.ndarray) -> frozenset:
@@ -145,48 +162,63 @@ class LocalGraph:
         self.norm0 = max(float(np.linalg.norm(self.q_goal - self.q_init)), 1e-9)
         self.d_s_pair = d_s_pair
         self._data = world.model.createData()
+        self._fractions: dict[int, list[float]] = {}
+        self._seed_key: tuple[int, int, int] | None = None
+        self._seed: tuple[np.ndarray, np.ndarray] | None = None
+        self._postures: tuple[np.ndarray, ...] = ()
 
     def h_ratio(self, q: np.ndarray) -> float:
-        return float(np.linalg.norm(self.q_goal - q)) / self.norm0  # eq. 11 before the cap
+        e = self.q_goal - q
+        return math.sqrt(float(e @ e)) / self.norm0  # eq. 11 before the cap
 
     def evaluate(self, q: np.ndarray, params: PlannerParams, zeta: float | None = None
                  ) -> tuple[int, float, bool, float, float, float]:
         """(k, min distance m, in collision by the stepper's rule, g, h, F) at configuration q."""
-        pairs = active_pairs(self.world, q, params.d_i_m, features=False)
-        k = count_constraints(self.world, pairs.pair)
-        if len(pairs):
-            d_s = self.d_s_pair[pairs.pair] if self.d_s_pair is not None else params.d_s_m
-            colliding = bool(np.any(pairs.d < d_s))
+        pair, d = near_pairs(self.world, q, params.d_i_m)
+        k = count_constraints(self.world, pair)
+        if len(pair):
+            d_s = self.d_s_pair[pair] if self.d_s_pair is not None else params.d_s_m
+            colliding = bool(np.any(d < d_s))
+            dmin = float(d.min())
         else:
-            colliding = False
+            colliding, dmin = False, math.inf
         g, h, F = cost(k, self.h_ratio(q), params.zeta if zeta is None else zeta)
-        return k, pairs.min_distance, colliding, g, h, F
+        return k, dmin, colliding, g, h, F
 
     def _segment_free(self, q_a: np.ndarray, q_b: np.ndarray, checks: int) -> bool:
         """The straight C-space segment between a cell and its parent is collision-free (checked at ``checks``
-        interior points; addition to the paper, which tests the cell only): a neighbour must be reachable."""
-        for s in np.linspace(0.0, 1.0, checks + 2)[1:-1]:
-            if self.world.in_collision(q_a + s * (q_b - q_a)):
+        interior points; addition to the paper, which tests the cell only): a neighbour must be reachable. The
+        points are tried from the cell's end, where a blocked segment usually collides first."""
+        fractions = self._fractions.get(checks)
+        if fractions is None:
+            fractions = self._fractions[checks] = np.linspace(0.0, 1.0, checks + 2)[-2:0:-1].tolist()
+        dq = q_b - q_a
+        for s in fractions:
+            if self.world.in_collision(q_a + s * dq):
                 return False
         return True
 
-    def _cell(self, offset, position, parent: Cell, params: PlannerParams, tabu: list[np.ndarray],
+    def _cell(self, offset, position, parent: Cell, params: PlannerParams, tabu: np.ndarray,
               zeta: float) -> Cell:
         robot = self.world.robot
         seed_q = parent.q
-        is_tabu = params.graph_tabu_radius_m > 0 and any(np.linalg.norm(position - t) < params.graph_tabu_radius_m
-                                                         for t in tabu)
+        r_tabu = params.graph_tabu_radius_m
+        is_tabu = r_tabu > 0 and len(tabu) > 0 and bool(
+            np.min(np.einsum("ti,ti->t", tabu - position, tabu - position)) < r_tabu * r_tabu)
         # Position-only IK whose redundancy is pulled toward the goal configuration (the cell's q then also
         # lowers h); if that posture collides on the way or at the cell, the least-motion posture (pulled toward
         # the parent's) is tried. A target the IK cannot reach in IK_ITERATIONS is unreachable.
-        pull = np.clip(self.q_goal - seed_q, -params.graph_goal_pull_rad, params.graph_goal_pull_rad)
+        if self._seed_key != parent.offset:  # the parent's kinematics, shared by all its neighbours' first steps
+            pull = np.clip(self.q_goal - seed_q, -params.graph_goal_pull_rad, params.graph_goal_pull_rad)
+            self._seed_key, self._seed = parent.offset, seed_kinematics_at(robot, seed_q, self._data)
+            self._postures = (seed_q + pull, seed_q)
         fallback: Cell | None = None
-        for q_posture in (seed_q + pull, seed_q):
+        for q_posture in self._postures:
             res = solve_ik(robot, position, None, q_init=seed_q, data=self._data, restarts=0,
                            max_iterations=IK_ITERATIONS, position_tol_m=1e-3, posture_weight=0.3,
-                           q_posture=q_posture)
+                           q_posture=q_posture, seed_kinematics=self._seed)
             if not res.success:
-                break  # out of reach: the other posture would not reach it either
+                continue  # the goal pull can balance the task at a joint limit: the least-motion posture may reach
             if (np.max(np.abs(res.q - seed_q)) > MAX_IK_JUMP_RAD
                     or not self._segment_free(seed_q, res.q, params.graph_segment_checks)):
                 continue
@@ -205,7 +237,8 @@ class LocalGraph:
         where an earlier, nearer sub-goal led back to it asks for a bigger graph)."""
         t0 = time.perf_counter()
         deadline = deadline if deadline is not None else t0 + params.graph_time_budget_s
-        tabu = list(tabu or [])
+        tabu = np.array(tabu, dtype=float).reshape(-1, 3) if tabu is not None and len(tabu) else np.zeros((0, 3))
+        self._seed_key = None  # offsets name cells of this search only
         M = self.world.ee_pose(q)
         p0 = np.array(M.translation)
         zeta = effective_zeta(params, min(1.0, self.h_ratio(q)))

@@ -1,0 +1,127 @@
+"""The compiled kernels of the proximity layer, the sweep limit and the IK give what their numpy forms give, and
+the IK's clamping and early stop do what they say."""
+
+import os
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import workbench.planner.limits as limits
+import workbench.proximity as prox
+from workbench import _ik_kernel
+from workbench.ik import seed_kinematics_at, solve_ik
+from workbench.scene.model import Obstacle, Pose, Shape
+from workbench.world import World
+
+
+@pytest.fixture(scope="module")
+def world(panda):
+    rng = np.random.default_rng(11)
+    obstacles = tuple(
+        Obstacle(f"b{i}", Shape("box", size=tuple(rng.uniform(0.05, 0.3, 3))),
+                 Pose(tuple(rng.uniform([0.2, -0.5, 0.0], [0.7, 0.5, 0.8])),
+                      tuple(pin.Quaternion(pin.exp3(rng.normal(size=3))).coeffs())))
+        for i in range(6))
+    return World(panda, obstacles)
+
+
+def _free_configurations(world, n, seed=0):
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        q = rng.uniform(world.robot.q_lower, world.robot.q_upper)
+        if world.clearance(q)[0] > 0.002:  # coal's penetration depth is not repeatable to 1e-9: stay outside
+            out.append(q)
+    return out
+
+
+def test_the_compiled_kernels_are_in_use():
+    assert os.environ.get("WORKBENCH_NO_NUMBA") or (prox._broad_kernel is not None and limits._kernel is not None
+                                                    and _ik_kernel.COMPILED)
+
+
+def test_broad_phase_kernel_matches_the_numpy_form(world):
+    for q in _free_configurations(world, 60):
+        world.update_placements(q)
+        H = np.array([world.data.oMi[j].homogeneous for j in world.broad.joints.tolist()])
+        for d_i in (0.0, 0.05, 0.2):
+            assert np.array_equal(prox.broad_phase(world, d_i), prox.broad_phase_numpy(world, H, d_i))
+
+
+def test_active_pairs_kernel_matches_the_numpy_form(world, monkeypatch):
+    checked = 0
+    for q in _free_configurations(world, 60, seed=1):
+        fast = prox.active_pairs(world, q, 0.15, features=True)
+        with monkeypatch.context() as m:
+            m.setattr(prox, "_broad_kernel", None)
+            ref = prox.active_pairs(world, q, 0.15, features=True)
+        assert np.array_equal(fast.pair, ref.pair) and fast.names == ref.names and fast.features == ref.features
+        for field in ("d", "p1", "p2", "n", "J1", "J2", "grad"):
+            np.testing.assert_allclose(getattr(fast, field), getattr(ref, field), atol=1e-12, err_msg=field)
+        checked += len(fast)
+    assert checked > 50  # robot/obstacle and robot/robot pairs alike
+
+
+def test_near_pairs_are_the_active_pairs_distances(world):
+    for q in _free_configurations(world, 30, seed=2):
+        ps = prox.active_pairs(world, q, 0.1, features=False)
+        pair, d = prox.near_pairs(world, q, 0.1)
+        assert np.array_equal(pair, ps.pair)
+        np.testing.assert_allclose(d, ps.d, atol=1e-12)
+
+
+def test_sweep_kernel_matches_the_reach_bound(world):
+    sweep = limits.SweepLimit(world)
+    rng = np.random.default_rng(3)
+    for q in _free_configurations(world, 30, seed=3):
+        pin.forwardKinematics(world.model, world.data, q)
+        dq = rng.normal(scale=0.05, size=world.model.nv)
+        dq[rng.integers(0, world.model.nv)] = 0.0
+        assert sweep.sweep_m(dq) == pytest.approx(float(np.abs(dq) @ sweep.reach_m()), rel=1e-12)
+
+
+def test_ik_reaches_reachable_targets_with_or_without_the_seed_kinematics(panda):
+    data = panda.model.createData()
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        q0 = 0.5 * (panda.q_lower + panda.q_upper) + rng.uniform(-0.5, 0.5, panda.model.nv)
+        q_t = q0 + rng.uniform(-0.15, 0.15, panda.model.nv)
+        q_t = np.clip(q_t, panda.q_lower, panda.q_upper)
+        pin.framesForwardKinematics(panda.model, data, q_t)
+        target = data.oMf[panda.ee_frame_id].translation.copy()
+        a = solve_ik(panda, target, None, q_init=q0, data=data, restarts=0, max_iterations=30, position_tol_m=1e-4,
+                     posture_weight=0.3)
+        b = solve_ik(panda, target, None, q_init=q0, data=data, restarts=0, max_iterations=30, position_tol_m=1e-4,
+                     posture_weight=0.3, seed_kinematics=seed_kinematics_at(panda, q0, data))
+        assert a.success and b.success and a.position_error_m < 1e-4
+        np.testing.assert_allclose(a.q, b.q, atol=1e-12)
+        assert np.all(a.q >= panda.q_lower) and np.all(a.q <= panda.q_upper)
+
+
+def test_ik_clamps_a_joint_at_its_limit_instead_of_settling_off_target(panda):
+    """A joint at its limit that the step (or the posture pull) pushes outward is frozen and the others take the
+    task: the error goes to the tolerance instead of settling millimetres off (what the clip alone did)."""
+    data = panda.model.createData()
+    q0 = 0.5 * (panda.q_lower + panda.q_upper)
+    q0[5] = panda.q_upper[5]  # joint 6 on its upper limit
+    pin.framesForwardKinematics(panda.model, data, q0)
+    p0 = data.oMf[panda.ee_frame_id].translation.copy()
+    pull = q0.copy()
+    pull[5] += 0.5  # a posture beyond the limit: the pull pushes the joint outward at every iteration
+    reached = 0
+    for offset in ([0.06, 0, 0], [0, 0.06, 0], [0, 0, 0.06], [-0.06, 0, 0], [0, -0.06, 0], [0, 0, -0.06]):
+        res = solve_ik(panda, p0 + np.array(offset), None, q_init=q0, data=data, restarts=0, max_iterations=25,
+                       position_tol_m=1e-3, posture_weight=0.3, q_posture=pull)
+        assert np.all(res.q <= panda.q_upper + 1e-12)
+        reached += res.success
+    assert reached == 6
+
+
+def test_ik_stops_early_on_a_target_out_of_reach(panda):
+    data = panda.model.createData()
+    q0 = 0.5 * (panda.q_lower + panda.q_upper)
+    res = solve_ik(panda, np.array([3.0, 0.0, 0.5]), None, q_init=q0, data=data, restarts=0, max_iterations=200,
+                   position_tol_m=1e-3)
+    assert not res.success and res.position_error_m > 1.0
+    assert res.iterations < 60  # the error stopped falling: no need to spend the 200 iterations

@@ -1,0 +1,125 @@
+"""The broad phase of ``proximity.broad_phase`` as one compiled loop (numba, cached on disk).
+
+The numpy form costs about 30 µs per call on the paper scenes (a dozen array operations on (spheres x
+obstacles) arrays, each a few µs of overhead); this loop computes only the bounds of the world's pairs, about 2
+µs. Same arithmetic: a bounding sphere per moving geometry against each obstacle's oriented box, sphere
+against sphere for robot/robot pairs. ``proximity.broad_phase`` keeps the numpy form as the fallback and the
+reference (``WORKBENCH_NO_NUMBA``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit("int64[:](float64[:, :, :], int64[:], float64[:, :], float64[:, :, :], float64[:, :], float64[:, :], "
+      "int64[:], int64[:], int64[:], float64[:], float64[:, :], int64[:], int64[:], int64[:], int64[:], "
+      "float64[:], int64, float64)", cache=True)
+def broad_phase_pairs(H, joint_slot, local_h, obs_R, obs_t, obs_half, obs_pairs, obs_slot, obs_o, obs_r,
+                      centres, moving, rr_pairs, rr_g1, rr_g2, rr_r, n_pairs, d_i):
+    """Pair indices (ascending) whose bounding volumes are closer than ``d_i`` (m)."""
+    gm = moving.shape[0]
+    c = np.empty((gm, 3))
+    for g in range(gm):  # world sphere centres: H[slot] @ [local; 1]
+        Hs = H[joint_slot[g]]
+        for a in range(3):
+            c[g, a] = Hs[a, 0] * local_h[g, 0] + Hs[a, 1] * local_h[g, 1] + Hs[a, 2] * local_h[g, 2] + Hs[a, 3]
+    lower = np.full(n_pairs, np.inf)
+    for p in range(obs_pairs.shape[0]):
+        g, o = obs_slot[p], obs_o[p]
+        s2 = 0.0
+        for a in range(3):  # the centre in the box frame, R^T (c - t), outside the half extents
+            x = 0.0
+            for i in range(3):
+                x += obs_R[o, i, a] * (c[g, i] - obs_t[o, i])
+            e = abs(x) - obs_half[o, a]
+            if e > 0.0:
+                s2 += e * e
+        lower[obs_pairs[p]] = np.sqrt(s2) - obs_r[p]
+    if rr_pairs.shape[0]:
+        for g in range(gm):
+            for a in range(3):
+                centres[moving[g], a] = c[g, a]
+        for p in range(rr_pairs.shape[0]):
+            s2 = 0.0
+            for a in range(3):
+                x = centres[rr_g1[p], a] - centres[rr_g2[p], a]
+                s2 += x * x
+            lower[rr_pairs[p]] = np.sqrt(s2) - rr_r[p]
+    return np.flatnonzero(lower < d_i)
+
+
+@njit("float64(float64[:, :, :], int64[:], float64[:, :], int64[:], float64[:], boolean[:, :], boolean[:], "
+      "float64[:])", cache=True)
+def sweep_m(H, parent_slot, centre_h, v_slot, radius, carries, prismatic, abs_dq):
+    """sum_j |dq_j| r_j of ``limits.SweepLimit``: r_j the largest distance from joint j's origin to a bounding
+    sphere it carries (plus the radius), 1 for a prismatic joint."""
+    g_n = parent_slot.shape[0]
+    c = np.empty((g_n, 3))
+    for g in range(g_n):
+        Hs = H[parent_slot[g]]
+        for a in range(3):
+            c[g, a] = Hs[a, 0] * centre_h[g, 0] + Hs[a, 1] * centre_h[g, 1] + Hs[a, 2] * centre_h[g, 2] + Hs[a, 3]
+    total = 0.0
+    for j in range(abs_dq.shape[0]):
+        if abs_dq[j] == 0.0:
+            continue
+        if prismatic[j]:
+            total += abs_dq[j]
+            continue
+        Ho = H[v_slot[j]]
+        r = 0.0
+        for g in range(g_n):
+            if carries[j, g]:
+                s2 = 0.0
+                for a in range(3):
+                    x = c[g, a] - Ho[a, 3]
+                    s2 += x * x
+                r = max(r, np.sqrt(s2) + radius[g])
+        total += abs_dq[j] * r
+    return total
+
+
+@njit("Tuple((float64[:, :], float64[:, :], float64[:, :, :], float64[:, :, :], float64[:, :], boolean))("
+      "float64[:, :], float64[:, :], float64[:, :], float64[:], int64[:], int64[:], float64[:, :])", cache=True)
+def pair_rows(J, p1, n_raw, d, joint1, joint2, support_mask):
+    """(unit normals, p2, J1, J2, grad, ok) of ``proximity.active_pairs`` for its kept pairs: the normals
+    normalised, p2 = p1 + d n, the point Jacobians J_p = mask_j (J_v - [p]x J_w) of p1 on joint1's body and of p2
+    on joint2's (zero when joint2 < 0: an obstacle), and dd/dq = n^T (J2 - J1). ``ok`` is False when a normal
+    is zero or not finite (the caller then takes the numpy path, which repairs it)."""
+    N = p1.shape[0]
+    nv = J.shape[1]
+    n = np.empty((N, 3))
+    p2 = np.empty((N, 3))
+    J1 = np.zeros((N, 3, nv))
+    J2 = np.zeros((N, 3, nv))
+    grad = np.zeros((N, nv))
+    for i in range(N):
+        s = np.sqrt(n_raw[i, 0] ** 2 + n_raw[i, 1] ** 2 + n_raw[i, 2] ** 2)
+        if not s >= 0.5:
+            return n, p2, J1, J2, grad, False
+        for a in range(3):
+            n[i, a] = n_raw[i, a] / s
+            p2[i, a] = p1[i, a] + d[i] * n[i, a]
+    for i in range(N):
+        for side in range(2):
+            j = joint1[i] if side == 0 else joint2[i]
+            if j < 0:
+                continue
+            p = p1[i] if side == 0 else p2[i]
+            out = J1 if side == 0 else J2
+            sign = -1.0 if side == 0 else 1.0
+            for c in range(nv):
+                m = support_mask[j, c]
+                if m == 0.0:
+                    continue
+                wx, wy, wz = J[3, c], J[4, c], J[5, c]
+                vx = (J[0, c] - (p[1] * wz - p[2] * wy)) * m
+                vy = (J[1, c] - (p[2] * wx - p[0] * wz)) * m
+                vz = (J[2, c] - (p[0] * wy - p[1] * wx)) * m
+                out[i, 0, c] = vx
+                out[i, 1, c] = vy
+                out[i, 2, c] = vz
+                grad[i, c] += sign * (n[i, 0] * vx + n[i, 1] * vy + n[i, 2] * vz)
+    return n, p2, J1, J2, grad, True
