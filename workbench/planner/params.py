@@ -92,7 +92,7 @@ class PlannerParams:
     # APF (Khatib) baseline
     apf_eta: float = 0.002  # repulsive gain, m^3 per iteration
     # Solver
-    qp_solver: str = "piqp"
+    qp_solver: str = "daqp"  # "daqp" (dual active set: exact, stateless, 2x cheaper here) or "piqp" (interior point)
 
     def __post_init__(self) -> None:
         self.validate()

@@ -17,8 +17,9 @@ than the solve of a 7-variable QP):
 
 from __future__ import annotations
 
+import math
 import threading
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -31,8 +32,7 @@ _MAX_CACHED = 64  # piqp workspaces kept per thread (one per distinct (variables
 _local = threading.local()
 
 
-@dataclass(frozen=True)
-class StepSolution:
+class StepSolution(NamedTuple):  # a tuple: built twice per iteration, a frozen dataclass costs 2 µs more
     dq: np.ndarray
     relaxed: bool
     solver: str
@@ -68,15 +68,27 @@ def _solve_piqp(P, qv, G, h, lb, ub, key) -> np.ndarray | None:
 
 
 def _solve_daqp(P, qv, G, h, lb, ub) -> np.ndarray | None:
-    import daqp
-
+    global _daqp_solve
+    if _daqp_solve is None:
+        from daqp import solve as _daqp_solve
     m = G.shape[0]
-    bupper = np.concatenate([ub, h])
-    blower = np.concatenate([lb, np.full(m, -_INF)])
-    x, _, exitflag, _ = daqp.solve(P, qv, G, bupper, blower)
+    bupper = np.concatenate((ub, h))
+    blower = np.concatenate((lb, _minus_inf(m)))
+    x, _, exitflag, _ = _daqp_solve(P, qv, G, bupper, blower)
     if exitflag <= 0:
         return None
     return np.asarray(x)
+
+
+_daqp_solve = None  # daqp.solve, imported at the first solve
+_MINUS_INF: dict[int, np.ndarray] = {}
+
+
+def _minus_inf(m: int) -> np.ndarray:
+    a = _MINUS_INF.get(m)
+    if a is None:
+        a = _MINUS_INF[m] = np.full(m, -_INF)
+    return a
 
 
 def _solve(P, qv, G, h, lb, ub, solver: str, key) -> np.ndarray | None:
@@ -86,7 +98,7 @@ def _solve(P, qv, G, h, lb, ub, solver: str, key) -> np.ndarray | None:
         x = _solve_daqp(P, qv, G, h, lb, ub)
     else:
         raise NoSolutionFound(f"unknown QP solver {solver!r} (one of {', '.join(SOLVERS)})")
-    if x is None or not np.all(np.isfinite(x)):
+    if x is None or not math.isfinite(float(x.sum())):
         return None
     return x
 
@@ -104,20 +116,23 @@ def _eye(n: int) -> np.ndarray:
 def solve_step(dq_des: np.ndarray, G: np.ndarray, h: np.ndarray, lb: np.ndarray, ub: np.ndarray,
                *, solver: str = "piqp", feasibility_tol: float = 1e-6) -> StepSolution:
     nv = dq_des.shape[0]
-    if not (np.isfinite(G).all() and np.isfinite(h).all()):
-        # A solver may silently drop a NaN row; a constraint must never vanish that way.
-        raise NoSolutionFound("non-finite constraint row (numerical fault upstream)")
-    if not np.isfinite(dq_des).all():
-        dq_des = np.nan_to_num(dq_des, nan=0.0, posinf=0.0, neginf=0.0)
-    dq_des = np.clip(dq_des, lb, ub)
     m = G.shape[0]
+    # A solver may silently drop a NaN row; a constraint must never vanish that way (one sum tests every entry:
+    # a NaN or an infinity anywhere makes it non-finite).
+    if m and not math.isfinite(float(G.sum()) + float(h.sum())):
+        raise NoSolutionFound("non-finite constraint row (numerical fault upstream)")
+    if not math.isfinite(float(dq_des.sum())):
+        dq_des = np.nan_to_num(dq_des, nan=0.0, posinf=0.0, neginf=0.0)
+    dq_des = np.minimum(np.maximum(dq_des, lb), ub)
     if m == 0:
         return StepSolution(dq_des, False, "none", 0.0)
-    G = np.ascontiguousarray(G, dtype=float)
-    h = np.ascontiguousarray(h, dtype=float)
+    if not G.flags.c_contiguous or G.dtype != np.float64:
+        G = np.ascontiguousarray(G, dtype=float)
+    if not h.flags.c_contiguous or h.dtype != np.float64:
+        h = np.ascontiguousarray(h, dtype=float)
     x = _solve(_eye(nv), -dq_des, G, h, lb, ub, solver, ("step", nv, m))
-    if x is not None and (G @ x - h <= feasibility_tol).all():
-        return StepSolution(np.clip(x, lb, ub), False, solver, 0.0)
+    if x is not None and float((G @ x - h).max()) <= feasibility_tol:
+        return StepSolution(np.minimum(np.maximum(x, lb), ub), False, solver, 0.0)
     # Relaxation: variables [dq, s].
     P2 = np.zeros((nv + m, nv + m))
     P2[:nv, :nv] = np.eye(nv)
