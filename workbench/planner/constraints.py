@@ -27,4 +27,6 @@ def stack(sources: list[ConstraintSource], q: np.ndarray, nv: int) -> tuple[np.n
             labels += [s.name] * G.shape[0]
     if not Gs:
         return np.zeros((0, nv)), np.zeros(0), []
+    if len(Gs) == 1:
+        return Gs[0], hs[0], labels
     return np.vstack(Gs), np.concatenate(hs), labels

@@ -12,7 +12,11 @@ MODES = (MOVING, DEADLOCK, GRAPH_SEARCH, SUBGOAL, REACHED, FAILED)
 
 
 def frozen_array(a, dtype=float) -> np.ndarray:
-    out = np.array(a, dtype=dtype, copy=True)
+    """A read-only copy of ``a`` as ``dtype`` (the snapshot owns it: later writes to ``a`` do not show)."""
+    if type(a) is np.ndarray and a.dtype == dtype:
+        out = a.copy()  # the common case, without np.array's conversion machinery
+    else:
+        out = np.array(a, dtype=dtype, copy=True)
     out.flags.writeable = False
     return out
 

@@ -14,6 +14,7 @@ Two more tests, each switched off by a window of 0:
 
 from __future__ import annotations
 
+import math
 from collections import deque
 
 import numpy as np
@@ -35,11 +36,13 @@ class ZigZagDetector:
         self.progress_min_rad = progress_min_rad
         self.same_constraints_window = same_constraints_window
         self._qs: deque[np.ndarray] = deque(maxlen=window + 1)
+        self._steps: deque[float] = deque(maxlen=window)  # |q_k - q_k-1| of the remembered configurations, rad
         self._dist: deque[float] = deque(maxlen=max(progress_window, 1) + 1)
         self.reset()
 
     def reset(self) -> None:
         self._qs.clear()
+        self._steps.clear()
         self._dist.clear()
         self._best_before = float("inf")
         self._best = float("inf")
@@ -57,6 +60,9 @@ class ZigZagDetector:
         return self.verdict
 
     def _update(self, q: np.ndarray, dist: float, active: frozenset | None) -> str | None:
+        if self._qs:
+            d = q - self._qs[-1]
+            self._steps.append(math.sqrt(float(d @ d)))
         self._qs.append(q)
         if dist < self._best - 1e-9:
             self._best, self._since_best = dist, 0
@@ -80,10 +86,9 @@ class ZigZagDetector:
                 return "no progress"
         if len(self._qs) <= self.window:
             return None
-        qs = np.array(self._qs)
-        steps = np.linalg.norm(np.diff(qs, axis=0), axis=1)
-        path = float(steps.sum())
-        net = float(np.linalg.norm(qs[-1] - qs[0]))
+        path = math.fsum(self._steps)  # the window's steps, summed exactly
+        e = self._qs[-1] - self._qs[0]
+        net = math.sqrt(float(e @ e))
         self._figures = (path, net, path / self.window)
         stall_ratio = FROZEN_RATIO if final_approach else self.stall_step_ratio  # small steps expected there
         if path < stall_ratio * self.step_rad * self.window:
