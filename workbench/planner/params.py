@@ -64,7 +64,7 @@ class PlannerParams:
     # Local graph (section 3.2-3.4)
     graph_cell_m: float = 0.06  # spacing of the 3x3x3 graph around the end-effector, m
     graph_max_level: int = 0  # cap on the graph's growth, level L spans +-L cells (0: grow until the time budget)
-    graph_max_cells: int = 600  # per dead-lock: cells evaluated before the search reports failure (0: time only)
+    graph_max_cells: int = 4000  # per dead-lock: cells evaluated before the search reports failure (0: time only)
     graph_time_budget_s: float = 2.0  # per dead-lock, s (3.4: "when a given amount of time has passed out"): outer limit
     graph_tabu_radius_m: float = 0.03  # addition: cells this close to an earlier dead-lock or sub-goal are skipped (0: off)
     graph_segment_checks: int = 4  # addition: points checked between a cell and its parent (0: the cell only)
