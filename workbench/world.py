@@ -212,8 +212,8 @@ class World:
         return bool(pin.computeCollisions(self.model, self.data, self._collision_manager, q, True))
 
     def ee_pose(self, q: np.ndarray) -> pin.SE3:
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return pin.SE3(self.data.oMf[self.robot.ee_frame_id])
+        pin.forwardKinematics(self.model, self.data, q)  # the end-effector frame alone, not every frame
+        return pin.SE3(pin.updateFramePlacement(self.model, self.data, self.robot.ee_frame_id))
 
     def joint_origins(self) -> np.ndarray:
         """World positions (m) of every joint after the last kinematics call, row 0 the world."""

@@ -11,6 +11,15 @@ MOVING, DEADLOCK, GRAPH_SEARCH, SUBGOAL, REACHED, FAILED = (
 MODES = (MOVING, DEADLOCK, GRAPH_SEARCH, SUBGOAL, REACHED, FAILED)
 
 
+def sealed_array(a: np.ndarray, dtype=float) -> np.ndarray:
+    """``a`` itself made read-only, without a copy, when it is an array of ``dtype`` built for this iteration
+    that nothing writes afterwards (the stepper's pair and facet-vector arrays); otherwise ``frozen_array``."""
+    if type(a) is np.ndarray and a.dtype == dtype:
+        a.flags.writeable = False
+        return a
+    return frozen_array(a, dtype)
+
+
 def frozen_array(a, dtype=float) -> np.ndarray:
     """A read-only copy of ``a`` as ``dtype`` (the snapshot owns it: later writes to ``a`` do not show)."""
     if type(a) is np.ndarray and a.dtype == dtype:

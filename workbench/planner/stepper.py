@@ -19,6 +19,7 @@ lookahead). ``step()`` is the paper's loop:
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 
 import numpy as np
@@ -177,7 +178,8 @@ class Stepper:
 
         # 4. Dead-lock detection (section 3.1), then the unblocking.
         active = constraint_keys(self.world, pairs.pair) if p.same_constraints_window else None
-        verdict = self.detector.update(self.q, float(np.linalg.norm(self.q - self.target)), active)
+        e = self.q - self.target
+        verdict = self.detector.update(self.q, math.sqrt(float(e @ e)), active)
         self._detector_view = self.detector.view()  # the figures that fired, before a sub-goal resets them
         if (verdict is None and self.subgoal is not None and p.subgoal_max_iterations
                 and self.iteration - self._subgoal_since > p.subgoal_max_iterations):
@@ -269,6 +271,7 @@ class Stepper:
         d_s = self.d_s_pair[pairs.pair] if n else np.zeros(0)
         alphas = alpha(pairs.d, d_s, p.d_i_m) if n else np.zeros(0)
         fa = S.frozen_array
+        sa = S.sealed_array  # arrays made by this iteration's proximity, facet switch and displacement
         vectors = out.vectors if out.vectors is not None else _NO_VECTORS
         binding = out.binding if out.binding.shape == (n,) else np.zeros(n, bool)
         switched = out.switched if out.switched.shape == (n,) else np.zeros(n, bool)
@@ -276,13 +279,13 @@ class Stepper:
         return S.Snapshot(
             iteration=self.iteration, mode=mode, q=fa(self.q), target=fa(self.target),
             ee_position=fa(self.world.ee_pose(self.q).translation),
-            pair_names=pairs.names, pair_kind=tuple(PAIR_KINDS[int(k)] for k in pairs.kind), pair_d=fa(pairs.d),
-            pair_alpha=fa(alphas), pair_p1=fa(pairs.p1), pair_p2=fa(pairs.p2), pair_n=fa(pairs.n),
-            vec_pair=fa(vectors.pair, int), vec_origin=fa(vectors.origin), vec_v=fa(vectors.v),
-            vec_score=fa(vectors.score), vec_chosen=fa(vectors.chosen, bool),
+            pair_names=pairs.names, pair_kind=tuple(PAIR_KINDS[k] for k in pairs.kind.tolist()), pair_d=sa(pairs.d),
+            pair_alpha=sa(alphas), pair_p1=sa(pairs.p1), pair_p2=sa(pairs.p2), pair_n=sa(pairs.n),
+            vec_pair=sa(vectors.pair, np.int64), vec_origin=sa(vectors.origin), vec_v=sa(vectors.v),
+            vec_score=sa(vectors.score), vec_chosen=sa(vectors.chosen, bool),
             graph=graph_view, events=tuple(events), min_distance_m=pairs.min_distance,
             step_rad=float(np.linalg.norm(out.dq)), timings_ms=dict(timings), reason=reason,
-            pair_binding=fa(binding, bool), pair_switched=fa(switched, bool), vec_weight=fa(weight),
+            pair_binding=sa(binding, bool), pair_switched=sa(switched, bool), vec_weight=sa(weight),
             detector=self._detector_view if self._detector_view is not None else self.detector.view(),
             graph_iteration=graph_view.iteration if graph_view is not None else 0,
             method=self.method)
