@@ -125,6 +125,20 @@ def test_params_replaced_between_steps_apply_at_next_step(u_trap):
     assert st.params.d_i_m == 0.2
 
 
+def test_a_plan_does_not_depend_on_what_ran_before_it_in_the_process(u_trap):
+    """The same problem planned twice in one process, another problem planned in between, gives the same path to
+    the last bit (no solver workspace or cache carries state from one plan into the next)."""
+    def path(problem):
+        st = Stepper(problem.world, problem.q_start, problem.q_goal, params=problem.params, method="full")
+        st.run()
+        return np.array(st.path)
+
+    first = path(u_trap)
+    path(load_problem(SCENES / "paper_insertion.toml"))
+    again = path(u_trap)
+    assert first.shape == again.shape and np.array_equal(first, again)
+
+
 @pytest.mark.parametrize("scene", ["u_trap.toml", "paper_insertion.toml", "paper_bar.toml"])
 def test_constraints_deadlocks_and_full_reaches(scene):
     from workbench.planner.run import plan

@@ -405,14 +405,15 @@ def floor_markdown(floor: dict[str, Any]) -> str:
     if ratios:
         lines += ["", f"Iteration / floor over {len(ratios)} problems: median {np.median(ratios):.2f}×, max "
                       f"{max(ratios):.2f}× (target <= {ITERATION_TARGET_RATIO:g}×: "
-                      f"{'met' if max(ratios) <= ITERATION_TARGET_RATIO else 'not met'} on "
-                      f"{sum(r <= ITERATION_TARGET_RATIO for r in ratios)} of {len(ratios)})."]
+                      f"{'met on every problem' if max(ratios) <= ITERATION_TARGET_RATIO else 'not met'}; within it "
+                      f"on {sum(r <= ITERATION_TARGET_RATIO for r in ratios)} of {len(ratios)})."]
     if g1:
         g1c = [s["graph_level1"]["cpu_ms_median"] for s in floor.get("scenes", [])
                if isinstance(s.get("graph_level1"), dict) and "cpu_ms_median" in s["graph_level1"]]
         lines += [f"Level-1 graph evaluation over {len(g1)} dead-locks: median of medians {np.median(g1):.2f} ms, "
                   f"max {max(g1):.2f} ms; CPU time {np.median(g1c):.2f} ms, max {max(g1c):.2f} ms "
-                  f"(target <= {LEVEL1_TARGET_MS:g} ms)."]
+                  f"(target <= {LEVEL1_TARGET_MS:g} ms: within it on {sum(v <= LEVEL1_TARGET_MS for v in g1)} of "
+                  f"{len(g1)})."]
     m = floor.get("proximity")
     if m:
         verdict = "meets" if m["meets_target"] else "misses"
