@@ -41,7 +41,7 @@ class PlannerParams:
     d_s_m: float = 0.015  # security distance: no pair may come closer
     zeta: float = 1.0  # eq. 10: g = exp(-zeta / k)
     step_rad: float = 0.05  # largest joint displacement in one iteration (eq. 3, 6), rad
-    max_iterations: int = 3000
+    max_iterations: int = 10000  # per plan; a backstop: time_budget_s is the plan's budget (3000 cut off box plans that reach at 3100-3700)
     time_budget_s: float = 20.0  # wall-clock budget of a whole plan
     goal_tolerance_rad: float = 1e-3  # reached when max |q - q_f| is below this
     # Joint-position limits as dampers (same law as eq. 4, in joint space).
