@@ -125,3 +125,18 @@ def test_ik_stops_early_on_a_target_out_of_reach(panda):
                    position_tol_m=1e-3)
     assert not res.success and res.position_error_m > 1.0
     assert res.iterations < 60  # the error stopped falling: no need to spend the 200 iterations
+
+
+def test_ik_kernel_matches_its_python_source():
+    """The compiled IK step and the same source run by the interpreter (the WORKBENCH_NO_NUMBA path) agree."""
+    if not _ik_kernel.COMPILED:
+        pytest.skip("numba disabled on purpose (WORKBENCH_NO_NUMBA): nothing to compare")
+    rng = np.random.default_rng(9)
+    lower, upper = -np.ones(7), np.ones(7)
+    for m in (3, 6):
+        for _ in range(50):
+            J = rng.normal(size=(m, 7))
+            q = rng.uniform(-1, 1, 7)
+            q[rng.integers(0, 7)] = upper[0]  # one joint on a limit
+            args = (J, rng.normal(scale=0.05, size=m), q, rng.uniform(-1, 1, 7), lower, upper, 1e-3, 0.3, 0.5)
+            np.testing.assert_allclose(_ik_kernel.dls_step(*args), _ik_kernel.dls_step.py_func(*args), atol=1e-12)
