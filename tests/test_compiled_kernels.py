@@ -44,9 +44,10 @@ def test_the_compiled_kernels_are_in_use():
 def test_broad_phase_kernel_matches_the_numpy_form(world):
     for q in _free_configurations(world, 60):
         world.update_placements(q)
-        H = np.array([world.data.oMi[j].homogeneous for j in world.broad.joints.tolist()])
+        H = world.joint_placements(world.broad.joints)
         for d_i in (0.0, 0.05, 0.2):
-            assert np.array_equal(prox.broad_phase(world, d_i), prox.broad_phase_numpy(world, H, d_i))
+            assert np.array_equal(prox.broad_phase(world, d_i), np.flatnonzero(prox.lower_bounds_numpy(world, H) < d_i))
+        np.testing.assert_allclose(prox.pair_lower_bounds(world), prox.lower_bounds_numpy(world, H), atol=1e-12)
 
 
 def test_active_pairs_kernel_matches_the_numpy_form(world, monkeypatch):

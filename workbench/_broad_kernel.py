@@ -1,10 +1,9 @@
-"""The broad phase of ``proximity.broad_phase`` as one compiled loop (numba, cached on disk).
+"""The broad phase of ``proximity.pair_lower_bounds`` as one compiled loop (numba, cached on disk).
 
 The numpy form costs about 30 µs per call on the paper scenes (a dozen array operations on (spheres x
 obstacles) arrays, each a few µs of overhead); this loop computes only the bounds of the world's pairs, about 2
 µs. Same arithmetic: a bounding sphere per moving geometry against each obstacle's oriented box, sphere
-against sphere for robot/robot pairs. ``proximity.broad_phase`` keeps the numpy form as the fallback and the
-reference (``WORKBENCH_NO_NUMBA``).
+against sphere for robot/robot pairs. ``proximity.lower_bounds_numpy`` is the fallback and the reference (``WORKBENCH_NO_NUMBA``).
 """
 
 from __future__ import annotations
@@ -13,18 +12,25 @@ import numpy as np
 from numba import njit
 
 
-@njit("int64[:](float64[:, :, :], int64[:], float64[:, :], float64[:, :, :], float64[:, :], float64[:, :], "
-      "int64[:], int64[:], int64[:], float64[:], float64[:, :], int64[:], int64[:], int64[:], int64[:], "
-      "float64[:], int64, float64)", cache=True)
-def broad_phase_pairs(H, joint_slot, local_h, obs_R, obs_t, obs_half, obs_pairs, obs_slot, obs_o, obs_r,
-                      centres, moving, rr_pairs, rr_g1, rr_g2, rr_r, n_pairs, d_i):
-    """Pair indices (ascending) whose bounding volumes are closer than ``d_i`` (m)."""
-    gm = moving.shape[0]
-    c = np.empty((gm, 3))
-    for g in range(gm):  # world sphere centres: H[slot] @ [local; 1]
-        Hs = H[joint_slot[g]]
+@njit("float64[:, :](float64[:, :, :], int64[:], float64[:, :])", cache=True)
+def _centres(H, slot, local_h):
+    """World bounding-sphere centres: H[slot[g]] @ [local; 1] for every geometry g, m."""
+    c = np.empty((slot.shape[0], 3))
+    for g in range(slot.shape[0]):
+        Hs = H[slot[g]]
         for a in range(3):
             c[g, a] = Hs[a, 0] * local_h[g, 0] + Hs[a, 1] * local_h[g, 1] + Hs[a, 2] * local_h[g, 2] + Hs[a, 3]
+    return c
+
+
+@njit("float64[:](float64[:, :, :], int64[:], float64[:, :], float64[:, :, :], float64[:, :], float64[:, :], "
+      "int64[:], int64[:], int64[:], float64[:], float64[:, :], int64[:], int64[:], int64[:], int64[:], "
+      "float64[:], int64)", cache=True)
+def lower_bounds(H, joint_slot, local_h, obs_R, obs_t, obs_half, obs_pairs, obs_slot, obs_o, obs_r,
+                 centres, moving, rr_pairs, rr_g1, rr_g2, rr_r, n_pairs):
+    """Per pair, the lower bound (m) of its distance from the bounding volumes."""
+    gm = moving.shape[0]
+    c = _centres(H, joint_slot, local_h)
     lower = np.full(n_pairs, np.inf)
     for p in range(obs_pairs.shape[0]):
         g, o = obs_slot[p], obs_o[p]
@@ -47,7 +53,7 @@ def broad_phase_pairs(H, joint_slot, local_h, obs_R, obs_t, obs_half, obs_pairs,
                 x = centres[rr_g1[p], a] - centres[rr_g2[p], a]
                 s2 += x * x
             lower[rr_pairs[p]] = np.sqrt(s2) - rr_r[p]
-    return np.flatnonzero(lower < d_i)
+    return lower
 
 
 @njit("float64(float64[:, :, :], int64[:], float64[:, :], int64[:], float64[:], boolean[:, :], boolean[:], "
@@ -56,11 +62,7 @@ def sweep_m(H, parent_slot, centre_h, v_slot, radius, carries, prismatic, abs_dq
     """sum_j |dq_j| r_j of ``limits.SweepLimit``: r_j the largest distance from joint j's origin to a bounding
     sphere it carries (plus the radius), 1 for a prismatic joint."""
     g_n = parent_slot.shape[0]
-    c = np.empty((g_n, 3))
-    for g in range(g_n):
-        Hs = H[parent_slot[g]]
-        for a in range(3):
-            c[g, a] = Hs[a, 0] * centre_h[g, 0] + Hs[a, 1] * centre_h[g, 1] + Hs[a, 2] * centre_h[g, 2] + Hs[a, 3]
+    c = _centres(H, parent_slot, centre_h)
     total = 0.0
     for j in range(abs_dq.shape[0]):
         if abs_dq[j] == 0.0:

@@ -76,27 +76,33 @@ _SKEW_BASIS = np.array([[0, 0, 0], [0, 0, -1], [0, 1, 0],
 
 
 def broad_phase(world: World, d_i: float) -> np.ndarray:
-    """Indices of pairs whose bounding volumes are closer than d_i (after ``update_placements``).
+    """Indices of pairs whose bounding volumes are closer than d_i (after ``update_placements``)."""
+    return np.flatnonzero(pair_lower_bounds(world) < d_i)
+
+
+def pair_lower_bounds(world: World) -> np.ndarray:
+    """Per pair, a lower bound (m) of its signed distance (after ``update_placements``).
 
     A bounding sphere per moving geometry against each obstacle's oriented box, sphere against sphere for
-    robot/robot pairs; one SE3 read per joint carrying geometry, everything else in a few array operations.
+    robot/robot pairs; one SE3 read per joint carrying geometry, then one compiled loop (``_broad_kernel``) or,
+    without numba, ``lower_bounds_numpy``.
     """
     bp = world.broad
-    oMi = world.data.oMi
-    H = np.array([oMi[j].homogeneous for j in bp.joints.tolist()])  # (J, 4, 4)
+    H = world.joint_placements(bp.joints)
     if _broad_kernel is not None:
-        return _broad_kernel.broad_phase_pairs(
+        return _broad_kernel.lower_bounds(
             H, bp.moving_joint_slot, bp.local_h, world.obs_rotation, world.obs_translation, world.obs_half,
             bp.obs_pairs, bp.obs_slot, bp.obs_o, bp.obs_r, bp.centres, bp.moving, bp.rr_pairs, bp.rr_g1, bp.rr_g2,
-            bp.rr_r, world.n_pairs, float(d_i))
-    return broad_phase_numpy(world, H, d_i)
+            bp.rr_r, world.n_pairs)
+    return lower_bounds_numpy(world, H)
 
 
-def broad_phase_numpy(world: World, H: np.ndarray, d_i: float) -> np.ndarray:
-    """The numpy form of ``broad_phase`` (the reference of the compiled one), from the joints' placements ``H``."""
+def lower_bounds_numpy(world: World, H: np.ndarray) -> np.ndarray:
+    """The numpy form of ``pair_lower_bounds`` (the reference of the compiled one), from the joints' placements
+    ``H``."""
     bp = world.broad
     c = np.einsum("gij,gj->gi", H[bp.moving_joint_slot, :3], bp.local_h)  # (Gm, 3) world sphere centres
-    lower = np.empty(world.n_pairs)
+    lower = np.full(world.n_pairs, np.inf)
     if len(bp.obs_pairs):
         local = (c @ bp.R_side - bp.RTt).reshape(len(c), -1, 3)  # (Gm, O, 3): each centre in each box frame
         outside = np.maximum(np.abs(local) - bp.half_all, 0.0)
@@ -107,15 +113,13 @@ def broad_phase_numpy(world: World, H: np.ndarray, d_i: float) -> np.ndarray:
         centres[bp.moving] = c
         diff = centres[bp.rr_g1] - centres[bp.rr_g2]
         lower[bp.rr_pairs] = np.sqrt(np.einsum("ni,ni->n", diff, diff)) - bp.rr_r
-    return np.flatnonzero(lower < d_i)
+    return lower
 
 
-def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = True) -> PairSet:
-    """Every pair with signed distance below ``d_i`` (m) at configuration ``q``."""
-    model, data = world.model, world.data
+def near_witnesses(world: World, d_i: float) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray]:
+    """(pair indices, signed distances m, robot-side witness points, raw normals) of every pair closer than
+    ``d_i`` (after the placements are updated): the broad phase, then one coal call per candidate pair."""
     gm, gd = world.geometry_model, world.geometry_data
-    pin.computeJointJacobians(model, data, q)  # runs forward kinematics too
-    pin.updateGeometryPlacements(model, data, gm, gd)
     compute = pin.computeDistance
     keep, d_list, p1_list, n_list = [], [], [], []
     for k in broad_phase(world, d_i).tolist():
@@ -126,14 +130,44 @@ def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = Tr
             d_list.append(d)
             p1_list.append(res.getNearestPoint1())
             n_list.append(res.normal)
+    if not keep:
+        return keep, np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
+    return keep, np.array(d_list), np.array(p1_list), np.array(n_list)
+
+
+def unit_normals(world: World, keep: list[int], d: np.ndarray, p1: np.ndarray,
+                 n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(unit normals, other-side witness points) from ``near_witnesses``' raw normals: p2 = p1 + d n (coal:
+    p2 - p1 == d n, also in penetration), a zero or non-finite normal (coincident witness points) repaired
+    from the stored p2 (``_safe_normals``)."""
+    norm = np.sqrt(np.einsum("ni,ni->n", n, n))
+    bad = np.flatnonzero(~(norm >= 0.5))  # rare
+    p2_bad = None
+    if bad.size:
+        gd = world.geometry_data
+        p2_bad = np.array([gd.distanceResults[keep[i]].getNearestPoint2() for i in bad.tolist()])
+        n = n.copy()
+        n[bad] = _safe_normals(n[bad], p1[bad], p2_bad, d[bad])
+        norm[bad] = 1.0
+    n = n / norm[:, None]
+    p2 = p1 + d[:, None] * n
+    if p2_bad is not None:
+        p2[bad] = p2_bad
+    return n, p2
+
+
+def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = True) -> PairSet:
+    """Every pair with signed distance below ``d_i`` (m) at configuration ``q``."""
+    model, data = world.model, world.data
+    pin.computeJointJacobians(model, data, q)  # runs forward kinematics too
+    pin.updateGeometryPlacements(model, data, world.geometry_model, world.geometry_data)
+    keep, d, p1, n = near_witnesses(world, d_i)
     nv = model.nv
     if not keep:
         e3 = np.zeros((0, 3))
         return PairSet(np.zeros(0, int), np.zeros(0, int), np.zeros(0, int), np.zeros(0), e3, e3, e3,
                        np.zeros((0, 3, nv)), np.zeros((0, 3, nv)), np.zeros((0, nv)), (), ())
     idx = np.array(keep)
-    d = np.array(d_list)
-    p1, n = np.array(p1_list), np.array(n_list)
     g1, g2 = world.pair_geoms[idx, 0], world.pair_geoms[idx, 1]
     obstacle = world.pair_obstacle[idx]
     kind = world.pair_kind[idx]
@@ -145,16 +179,7 @@ def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = Tr
         if ok:
             feats = _features(world, obstacle, p2) if features else (None,) * len(keep)
             return PairSet(idx, kind, obstacle, d, p1, p2, n_u, J1, J2, grad, feats, names)
-    norm = np.sqrt(np.einsum("ni,ni->n", n, n))
-    bad = np.flatnonzero(~(norm >= 0.5))  # rare: a zero or non-finite normal (coincident witness points)
-    if bad.size:
-        p2_bad = np.array([gd.distanceResults[keep[i]].getNearestPoint2() for i in bad.tolist()])
-        n[bad] = _safe_normals(n[bad], p1[bad], p2_bad, d[bad])
-        norm[bad] = 1.0
-    n = n / norm[:, None]
-    p2 = p1 + d[:, None] * n  # coal: p2 - p1 == d n, also in penetration (signed distance): one read less
-    if bad.size:
-        p2[bad] = p2_bad
+    n, p2 = unit_normals(world, keep, d, p1, n)
     J1 = point_jacobians(world, world.geom_parent[g1], p1)
     J2 = np.zeros_like(J1)
     rr = np.flatnonzero(obstacle < 0)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from workbench.planner.escape.proximity import lower_bounds
+from workbench.proximity import pair_lower_bounds
 
 MIN_ADVANCE = 1e-4  # fraction of the segment: a pair this close to the margin counts as blocking
 
@@ -49,7 +49,7 @@ class SegmentChecker:
             self.budget -= 1
         w = self.world
         w.update_placements(q)
-        lower = lower_bounds(w)
+        lower = pair_lower_bounds(w)
         cand = np.flatnonzero(lower < self.lookahead_m).tolist()
         gm, gd = w.geometry_model, w.geometry_data
         compute = pin.computeDistance

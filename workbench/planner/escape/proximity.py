@@ -7,8 +7,8 @@ data), same rows: the gradient n^T J_p of a world point p fixed on a body is com
 n^T J_v - (n x p)^T J_w from ``data.J`` (the world-frame joint motion subspaces, ``computeJointJacobians``),
 masked by the joints that support the body. ``tests/test_escape.py`` checks it against ``active_pairs``.
 
-The broad phase is ``proximity.broad_phase`` itself (one numpy bound per pair, about 30 us: the largest part
-of a query). A memory of it (skip pairs whose bound minus the motion bound ``reach . |q - q_ref|`` of
+The pairs, distances, witness points and unit normals are ``proximity.near_witnesses`` and ``unit_normals``
+themselves (the broad phase, then one coal call per candidate), shared with ``active_pairs``. A memory of it (skip pairs whose bound minus the motion bound ``reach . |q - q_ref|`` of
 ``checker`` stays beyond d_i) was measured and dropped: a 0.05 rad step can move a link's bounding sphere
 5-20 cm by that bound, more than d_i, so the bound had to be refreshed at 94 % of the queries (box/41).
 """
@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from workbench.proximity import broad_phase
+from workbench.proximity import near_witnesses, unit_normals
 
 
 class Pairs:
@@ -29,27 +29,6 @@ class Pairs:
 
     def __len__(self) -> int:
         return int(self.d.shape[0])
-
-
-def lower_bounds(world) -> np.ndarray:
-    """Per pair, the lower bound (m) of its distance that ``proximity.broad_phase`` compares with d_i (after
-    the kinematics and placements are updated): bounding sphere against obstacle box, sphere against sphere."""
-    bp = world.broad
-    oMi = world.data.oMi
-    H = np.array([oMi[j].homogeneous for j in bp.joints.tolist()])  # (J, 4, 4)
-    c = np.einsum("gij,gj->gi", H[bp.moving_joint_slot, :3], bp.local_h)  # (Gm, 3) world sphere centres
-    lower = np.empty(world.n_pairs)
-    if len(bp.obs_pairs):
-        local = (c @ bp.R_side - bp.RTt).reshape(len(c), -1, 3)
-        outside = np.maximum(np.abs(local) - bp.half_all, 0.0)
-        d2 = np.einsum("goi,goi->go", outside, outside)
-        lower[bp.obs_pairs] = np.sqrt(d2[bp.obs_slot, bp.obs_o]) - bp.obs_r
-    if len(bp.rr_pairs):
-        centres = bp.centres.copy()
-        centres[bp.moving] = c
-        diff = centres[bp.rr_g1] - centres[bp.rr_g2]
-        lower[bp.rr_pairs] = np.sqrt(np.einsum("ni,ni->n", diff, diff)) - bp.rr_r
-    return lower
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -88,38 +67,14 @@ class PairQuery:
     def __call__(self, q: np.ndarray) -> Pairs:
         self.queries += 1
         w = self.world
-        model, data, gm, gd = w.model, w.data, w.geometry_model, w.geometry_data
+        model, data = w.model, w.data
         pin.computeJointJacobians(model, data, q)  # runs forward kinematics too
-        pin.updateGeometryPlacements(model, data, gm, gd)
-        d_i = self.d_i
-        compute = pin.computeDistance
-        keep, d_list, p1_list, n_list = [], [], [], []
-        for k in broad_phase(w, d_i).tolist():
-            res = compute(gm, gd, k)
-            d = res.min_distance
-            if d < d_i:
-                keep.append(k)
-                d_list.append(d)
-                p1_list.append(res.getNearestPoint1())
-                n_list.append(res.normal)
+        pin.updateGeometryPlacements(model, data, w.geometry_model, w.geometry_data)
+        keep, d, p1, n = near_witnesses(w, self.d_i)
         if not keep:
             return self._empty
         idx = np.array(keep)
-        d = np.array(d_list)
-        p1, n = np.array(p1_list), np.array(n_list)
-        norm = np.sqrt(np.einsum("ni,ni->n", n, n))
-        bad = np.flatnonzero(~(norm >= 0.5))
-        p2_bad = None
-        if bad.size:  # coincident witness points: the rule of proximity._safe_normals
-            from workbench.proximity import _safe_normals
-
-            p2_bad = np.array([gd.distanceResults[keep[i]].getNearestPoint2() for i in bad.tolist()])
-            n[bad] = _safe_normals(n[bad], p1[bad], p2_bad, d[bad])
-            norm[bad] = 1.0
-        n = n / norm[:, None]
-        p2 = p1 + d[:, None] * n
-        if p2_bad is not None:
-            p2[bad] = p2_bad
+        n, p2 = unit_normals(w, keep, d, p1, n)
         J = data.J  # (6, nv) world frame
         Jv, Jw = J[:3], J[3:]
         nJv = n @ Jv  # (N, nv)
