@@ -215,6 +215,11 @@ class World:
         pin.forwardKinematics(self.model, self.data, q)  # the end-effector frame alone, not every frame
         return pin.SE3(pin.updateFramePlacement(self.model, self.data, self.robot.ee_frame_id))
 
+    def joint_placements(self, joints: np.ndarray) -> np.ndarray:
+        """(J, 4, 4) world placements of ``joints`` after the last kinematics call: one SE3 read per joint."""
+        oMi = self.data.oMi
+        return np.array([oMi[j].homogeneous for j in joints.tolist()])
+
     def joint_origins(self) -> np.ndarray:
         """World positions (m) of every joint after the last kinematics call, row 0 the world."""
         return np.array([self.data.oMi[j].translation for j in range(self.model.njoints)])

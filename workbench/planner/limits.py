@@ -98,8 +98,7 @@ class SweepLimit:
 
     def reach_m(self) -> np.ndarray:
         """(nv,) r_j at the configuration of the last forward kinematics."""
-        oMi = self.world.data.oMi
-        H = np.array([oMi[j].homogeneous for j in self.joints.tolist()])  # one read per joint
+        H = self.world.joint_placements(self.joints)
         centres = np.einsum("gij,gj->gi", H[self.parent_slot, :3], self.centre_h)  # (G, 3)
         origins = H[self.v_slot, :3, 3]  # (nv, 3)
         dist = np.linalg.norm(centres[None, :, :] - origins[:, None, :], axis=2) + self.radius[None, :]  # (nv, G)
@@ -110,8 +109,7 @@ class SweepLimit:
         """sum_j |dq_j| r_j, m: the bound on any point's motion for the step ``dq`` (after forward kinematics)."""
         if _kernel is None:
             return float(np.abs(dq) @ self.reach_m())
-        oMi = self.world.data.oMi
-        H = np.array([oMi[j].homogeneous for j in self.joints.tolist()])
+        H = self.world.joint_placements(self.joints)
         return _kernel.sweep_m(H, self.parent_slot, self.centre_h, self.v_slot, self.radius, self.carries,
                                self.prismatic, np.abs(dq))
 

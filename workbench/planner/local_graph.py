@@ -107,17 +107,11 @@ def count_constraints(world: World, pair_rows: np.ndarray) -> int:
 
 def constraint_ids(world: World) -> np.ndarray:
     """One integer per world pair naming its constraint (robot body, other object) of ``constraint_keys``;
-    computed once per world."""
-    ids = getattr(world, "_constraint_ids", None)
-    if ids is None or len(ids) != world.n_pairs:
-        keys = sorted(constraint_keys(world, np.arange(world.n_pairs)))
-        index = {k: i for i, k in enumerate(keys)}
-        g1 = world.pair_geoms[:, 0]
-        body = np.where(g1 == (world.payload_geom if world.payload_geom is not None else -2), -1,
-                        world.geom_parent[g1])
-        other = world.pair_geoms[:, 1]
-        other_body = np.where(world.pair_obstacle >= 0, other, -100 - world.geom_parent[other])
-        ids = np.array([index[(int(b), int(o))] for b, o in zip(body, other_body)], dtype=int)
+    computed once per world (``World._build`` clears it)."""
+    ids = world._constraint_ids
+    if ids is None:
+        body, other = _key_columns(world, np.arange(world.n_pairs))
+        ids = np.unique(np.stack([body, other], axis=1), axis=0, return_inverse=True)[1].reshape(-1)
         world._constraint_ids = ids
     return ids
 
@@ -126,11 +120,18 @@ def constraint_keys(world: World, pair_rows: np.ndarray) -> frozenset:
     """The set of active constraints as (robot body, other object) keys (see ``count_constraints``)."""
     if len(pair_rows) == 0:
         return frozenset()
+    body, other = _key_columns(world, pair_rows)
+    return frozenset(zip(body.tolist(), other.tolist()))
+
+
+def _key_columns(world: World, pair_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(robot body, other object) of each pair: the payload counts as body -1, a robot body on the other side as
+    -100 - its joint (apart from the obstacle indices)."""
     g1 = world.pair_geoms[pair_rows, 0]
     body = np.where(g1 == (world.payload_geom if world.payload_geom is not None else -2), -1, world.geom_parent[g1])
     other = world.pair_geoms[pair_rows, 1]
     other_body = np.where(world.pair_obstacle[pair_rows] >= 0, other, -100 - world.geom_parent[other])
-    return frozenset(zip(body.tolist(), other_body.tolist()))
+    return body, other_body
 
 
 def cost(k: int, h_raw: float, zeta: float) -> tuple[float, float, float]:

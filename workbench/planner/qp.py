@@ -17,6 +17,7 @@ than the solve of a 7-variable QP):
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 from typing import NamedTuple
@@ -81,14 +82,11 @@ def _solve_daqp(P, qv, G, h, lb, ub) -> np.ndarray | None:
 
 
 _daqp_solve = None  # daqp.solve, imported at the first solve
-_MINUS_INF: dict[int, np.ndarray] = {}
 
 
+@functools.lru_cache(maxsize=None)
 def _minus_inf(m: int) -> np.ndarray:
-    a = _MINUS_INF.get(m)
-    if a is None:
-        a = _MINUS_INF[m] = np.full(m, -_INF)
-    return a
+    return np.full(m, -_INF)  # DAQP's lower bounds of m inequality rows (never written)
 
 
 def _solve(P, qv, G, h, lb, ub, solver: str, key) -> np.ndarray | None:
@@ -103,14 +101,9 @@ def _solve(P, qv, G, h, lb, ub, solver: str, key) -> np.ndarray | None:
     return x
 
 
-_EYE: dict[int, np.ndarray] = {}
-
-
+@functools.lru_cache(maxsize=None)
 def _eye(n: int) -> np.ndarray:
-    e = _EYE.get(n)
-    if e is None:
-        e = _EYE[n] = np.eye(n)  # never written (DAQP wants a writable buffer)
-    return e
+    return np.eye(n)  # never written (DAQP wants a writable buffer)
 
 
 def solve_step(dq_des: np.ndarray, G: np.ndarray, h: np.ndarray, lb: np.ndarray, ub: np.ndarray,
