@@ -100,13 +100,21 @@ def test_the_a_star_path_is_a_chain_of_checked_cells(trap):
     assert all(c.usable for c in res.path)
 
 
-def test_full_drives_every_cell_of_the_path_then_the_goal(trap):
+@pytest.fixture(scope="module")
+def wide_influence_run(trap):
+    """Every snapshot of full on u_trap with d_i = 0.2 m: the wide influence distance makes it dead-lock, so
+    full searches graphs (snapshots are immutable: the tests below share one run)."""
     problem, _ = trap
-    # A wide influence distance makes u_trap dead-lock, so full searches graphs.
     st = make_stepper(problem.world, problem.q_start, problem.q_goal, params=problem.params.replace(d_i_m=0.2),
                       method="full")
     snaps = []
     st.run(callback=snaps.append)
+    return snaps
+
+
+def test_full_drives_every_cell_of_the_path_then_the_goal(trap, wide_influence_run):
+    problem, _ = trap
+    snaps = wide_influence_run
     at = next((i for i, s in enumerate(snaps) if s.graph is not None and s.graph.reason == "found"), None)
     assert at is not None, "expected a successful graph search with d_i = 0.2 m"
     g = snaps[at].graph
@@ -190,13 +198,8 @@ def test_the_command_line_takes_the_paper_preset():
     assert p.facet_reading == "active" and p.d_i_m == 0.2 and p.max_deadlocks == 0
 
 
-def test_the_dead_lock_snapshot_carries_the_detector_figures_that_fired(trap):
-    problem, _ = trap
-    st = make_stepper(problem.world, problem.q_start, problem.q_goal, params=problem.params.replace(d_i_m=0.2),
-                      method="full")
-    snaps = []
-    st.run(callback=snaps.append)
-    fired = [s for s in snaps if any(e.kind == "deadlock" for e in s.events)]
+def test_the_dead_lock_snapshot_carries_the_detector_figures_that_fired(wide_influence_run):
+    fired = [s for s in wide_influence_run if any(e.kind == "deadlock" for e in s.events)]
     assert fired
     for s in fired:
         assert s.detector is not None and s.detector.verdict is not None
