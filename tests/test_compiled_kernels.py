@@ -10,7 +10,7 @@ import pytest
 import workbench.planner.limits as limits
 import workbench.proximity as prox
 from workbench import _ik_kernel
-from workbench.ik import seed_kinematics_at, solve_ik
+from workbench.ik import solve_ik
 from workbench.scene.model import Obstacle, Pose, Shape
 from workbench.world import World
 
@@ -43,10 +43,12 @@ def test_the_compiled_kernels_are_in_use():
 
 def test_broad_phase_kernel_matches_the_numpy_form(world):
     for q in _free_configurations(world, 60):
-        world.update_placements(q)
-        H = world.joint_placements(world.broad.joints)
+        H = world.update_placements(q)
+        np.testing.assert_allclose(H, world.joint_placements(), atol=1e-12)  # the chain's and pinocchio's
         for d_i in (0.0, 0.05, 0.2):
-            assert np.array_equal(prox.broad_phase(world, d_i), np.flatnonzero(prox.lower_bounds_numpy(world, H) < d_i))
+            assert np.array_equal(prox.broad_phase(world, d_i, H),
+                                  np.flatnonzero(prox.lower_bounds_numpy(world, H) < d_i))
+        np.testing.assert_allclose(prox.pair_lower_bounds(world, H), prox.lower_bounds_numpy(world, H), atol=1e-12)
         np.testing.assert_allclose(prox.pair_lower_bounds(world), prox.lower_bounds_numpy(world, H), atol=1e-12)
 
 
@@ -76,27 +78,36 @@ def test_sweep_kernel_matches_the_reach_bound(world):
     sweep = limits.SweepLimit(world)
     rng = np.random.default_rng(3)
     for q in _free_configurations(world, 30, seed=3):
-        pin.forwardKinematics(world.model, world.data, q)
+        H = world.update_placements(q)
         dq = rng.normal(scale=0.05, size=world.model.nv)
         dq[rng.integers(0, world.model.nv)] = 0.0
+        assert sweep.sweep_m(dq, H) == pytest.approx(float(np.abs(dq) @ sweep.reach_m(H)), rel=1e-12)
         assert sweep.sweep_m(dq) == pytest.approx(float(np.abs(dq) @ sweep.reach_m()), rel=1e-12)
 
 
-def test_ik_reaches_reachable_targets_with_or_without_the_seed_kinematics(panda):
+def test_ik_compiled_attempt_matches_the_pinocchio_loop(panda, monkeypatch):
+    """The one-call attempt (``kinematics.FrameIK``) and the per-iteration pinocchio loop of ``solve_ik`` give
+    the same solutions and iteration counts, reachable targets and unreachable ones alike."""
+    import workbench.ik as ik
+
+    assert ik.frame_ik(panda) is not None
     data = panda.model.createData()
     rng = np.random.default_rng(5)
-    for _ in range(20):
+    for i in range(30):
         q0 = 0.5 * (panda.q_lower + panda.q_upper) + rng.uniform(-0.5, 0.5, panda.model.nv)
-        q_t = q0 + rng.uniform(-0.15, 0.15, panda.model.nv)
-        q_t = np.clip(q_t, panda.q_lower, panda.q_upper)
+        q_t = np.clip(q0 + rng.uniform(-0.15, 0.15, panda.model.nv), panda.q_lower, panda.q_upper)
         pin.framesForwardKinematics(panda.model, data, q_t)
-        target = data.oMf[panda.ee_frame_id].translation.copy()
-        a = solve_ik(panda, target, None, q_init=q0, data=data, restarts=0, max_iterations=30, position_tol_m=1e-4,
-                     posture_weight=0.3)
-        b = solve_ik(panda, target, None, q_init=q0, data=data, restarts=0, max_iterations=30, position_tol_m=1e-4,
-                     posture_weight=0.3, seed_kinematics=seed_kinematics_at(panda, q0, data))
-        assert a.success and b.success and a.position_error_m < 1e-4
-        np.testing.assert_allclose(a.q, b.q, atol=1e-12)
+        target = data.oMf[panda.ee_frame_id].translation.copy() + (0.0 if i % 3 else 0.6)  # every third: far
+        kw = dict(q_init=q0, restarts=0, max_iterations=30, position_tol_m=1e-4, posture_weight=0.3)
+        a = solve_ik(panda, target, None, **kw)
+        with monkeypatch.context() as m:
+            m.setattr(ik, "frame_ik", lambda robot: None)
+            b = solve_ik(panda, target, None, data=data, **kw)
+        assert a.success == b.success and a.iterations == b.iterations
+        np.testing.assert_allclose(a.q, b.q, atol=1e-9)
+        assert a.position_error_m == pytest.approx(b.position_error_m, abs=1e-12)
+        if i % 3:
+            assert a.success and a.position_error_m < 1e-4
         assert np.all(a.q >= panda.q_lower) and np.all(a.q <= panda.q_upper)
 
 
@@ -141,3 +152,4 @@ def test_ik_kernel_matches_its_python_source():
             q[rng.integers(0, 7)] = upper[0]  # one joint on a limit
             args = (J, rng.normal(scale=0.05, size=m), q, rng.uniform(-1, 1, 7), lower, upper, 1e-3, 0.3, 0.5)
             np.testing.assert_allclose(_ik_kernel.dls_step(*args), _ik_kernel.dls_step.py_func(*args), atol=1e-12)
+

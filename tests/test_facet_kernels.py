@@ -52,3 +52,37 @@ def test_kernels_match_the_numpy_forms(panda, monkeypatch):
                 assert np.allclose(a, b, atol=1e-9)
         checked += len(fast)
     assert checked > 100
+
+
+def test_the_one_call_facet_displacement_matches_the_piecewise_one(panda, monkeypatch):
+    """``facet_displacement`` on box obstacles (one compiled call: V_i, eq. 8, alpha, the eq. 7 blend) against
+    its piecewise path (``facet_vectors``, ``facet_switch_steps``, ``blend``) in numpy."""
+    rng = np.random.default_rng(6)
+    obstacles = tuple(
+        Obstacle(f"b{i}", Shape("box", size=tuple(rng.uniform(0.05, 0.3, 3))),
+                 Pose(tuple(rng.uniform([0.2, -0.5, 0.0], [0.7, 0.5, 0.8])),
+                      tuple(pin.Quaternion(pin.exp3(rng.normal(size=3))).coeffs())))
+        for i in range(6))
+    world = World(panda, obstacles)
+    checked = switched = 0
+    for _ in range(150):
+        q = rng.uniform(panda.q_lower, panda.q_upper)
+        ps = active_pairs(world, q, 0.15, features=False)
+        rows = np.flatnonzero(ps.obstacle >= 0)
+        if rows.size == 0:
+            continue
+        d_s = np.full(len(ps), 0.01)
+        dq_goal = rng.normal(scale=0.03, size=7)
+        kw = dict(facet_step_m=0.03, damping=1e-4, step_rad=0.05, null_space_weight=float(rng.integers(0, 2)))
+        fast = fs.facet_displacement(world, ps, rows, d_s, 0.15, dq_goal, **kw)
+        with monkeypatch.context() as m:
+            m.setattr(fs, "_kernels", None)
+            ref = fs.facet_displacement(world, ps, rows, d_s, 0.15, dq_goal, **kw)
+        assert np.array_equal(fast[0].pair, ref[0].pair) and np.array_equal(fast[0].chosen, ref[0].chosen)
+        np.testing.assert_allclose(fast[0].v, ref[0].v, atol=1e-12)
+        np.testing.assert_allclose(fast[1], ref[1], atol=1e-9)  # the blended step, rad
+        assert np.array_equal(fast[2], ref[2])
+        np.testing.assert_allclose(fast[3], ref[3], atol=1e-12)
+        checked += 1
+        switched += int(fast[2].sum())
+    assert checked > 50 and switched > 50

@@ -13,11 +13,11 @@ from numba import njit
 
 
 @njit("float64[:, :](float64[:, :, :], int64[:], float64[:, :])", cache=True)
-def _centres(H, slot, local_h):
-    """World bounding-sphere centres: H[slot[g]] @ [local; 1] for every geometry g, m."""
-    c = np.empty((slot.shape[0], 3))
-    for g in range(slot.shape[0]):
-        Hs = H[slot[g]]
+def _centres(H, joint, local_h):
+    """World bounding-sphere centres: H[joint[g]] @ [local; 1] for every geometry g, m."""
+    c = np.empty((joint.shape[0], 3))
+    for g in range(joint.shape[0]):
+        Hs = H[joint[g]]
         for a in range(3):
             c[g, a] = Hs[a, 0] * local_h[g, 0] + Hs[a, 1] * local_h[g, 1] + Hs[a, 2] * local_h[g, 2] + Hs[a, 3]
     return c
@@ -26,11 +26,11 @@ def _centres(H, slot, local_h):
 @njit("float64[:](float64[:, :, :], int64[:], float64[:, :], float64[:, :, :], float64[:, :], float64[:, :], "
       "int64[:], int64[:], int64[:], float64[:], float64[:, :], int64[:], int64[:], int64[:], int64[:], "
       "float64[:], int64)", cache=True)
-def lower_bounds(H, joint_slot, local_h, obs_R, obs_t, obs_half, obs_pairs, obs_slot, obs_o, obs_r,
+def lower_bounds(H, moving_joint, local_h, obs_R, obs_t, obs_half, obs_pairs, obs_slot, obs_o, obs_r,
                  centres, moving, rr_pairs, rr_g1, rr_g2, rr_r, n_pairs):
     """Per pair, the lower bound (m) of its distance from the bounding volumes."""
     gm = moving.shape[0]
-    c = _centres(H, joint_slot, local_h)
+    c = _centres(H, moving_joint, local_h)
     lower = np.full(n_pairs, np.inf)
     for p in range(obs_pairs.shape[0]):
         g, o = obs_slot[p], obs_o[p]
@@ -58,11 +58,11 @@ def lower_bounds(H, joint_slot, local_h, obs_R, obs_t, obs_half, obs_pairs, obs_
 
 @njit("float64(float64[:, :, :], int64[:], float64[:, :], int64[:], float64[:], boolean[:, :], boolean[:], "
       "float64[:])", cache=True)
-def sweep_m(H, parent_slot, centre_h, v_slot, radius, carries, prismatic, abs_dq):
+def sweep_m(H, parent_joint, centre_h, v_joint, radius, carries, prismatic, abs_dq):
     """sum_j |dq_j| r_j of ``limits.SweepLimit``: r_j the largest distance from joint j's origin to a bounding
     sphere it carries (plus the radius), 1 for a prismatic joint."""
-    g_n = parent_slot.shape[0]
-    c = _centres(H, parent_slot, centre_h)
+    g_n = parent_joint.shape[0]
+    c = _centres(H, parent_joint, centre_h)
     total = 0.0
     for j in range(abs_dq.shape[0]):
         if abs_dq[j] == 0.0:
@@ -70,7 +70,7 @@ def sweep_m(H, parent_slot, centre_h, v_slot, radius, carries, prismatic, abs_dq
         if prismatic[j]:
             total += abs_dq[j]
             continue
-        Ho = H[v_slot[j]]
+        Ho = H[v_joint[j]]
         r = 0.0
         for g in range(g_n):
             if carries[j, g]:

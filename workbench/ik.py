@@ -3,11 +3,13 @@
 Damped least squares with joint-limit clamping and a few restarts. Failure is reported, never hidden.
 
 The local graph calls this 26 times per level-1 evaluation from a warm start (the dead-lock configuration,
-a few iterations each), so the per-call and per-iteration overhead is kept small: one kinematics call and one
-Jacobian read per iteration, the step itself in one compiled kernel (``_ik_kernel.dls_step``: damped least
-squares, the null-space pull, joint-limit clamping), and the random generator of the restarts created only when
-a restart needs it. An attempt whose error stops falling (``STALL_RATIO`` over ``STALL_ITERATIONS``
-iterations: a target out of reach, or a posture pull that balances the task at a limit) ends early.
+a few iterations each), so the per-call overhead is kept small: for a position target on a chain of 1-DoF
+joints (every arm this tool loads) a whole attempt is one compiled call (``kinematics.FrameIK``: forward
+kinematics, the frame Jacobian and the step of ``_ik_kernel.dls_step``: damped least squares, the null-space
+pull, joint-limit clamping); otherwise each iteration is one pinocchio kinematics call and one Jacobian read
+around the same compiled step. The random generator of the restarts is created only when a restart needs it.
+An attempt whose error stops falling (``STALL_RATIO`` over ``STALL_ITERATIONS`` iterations: a target out of
+reach, or a posture pull that balances the task at a limit) ends early.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from workbench._ik_kernel import dls_step, position_step
+from workbench.kinematics import FrameIK
 from workbench.robot import Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -35,25 +38,28 @@ class IKResult:
     iterations: int
 
 
-def seed_kinematics_at(robot: Robot, q: np.ndarray, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
-    """(end-effector position m, 6 x nv world-aligned frame Jacobian) at ``q``, for ``solve_ik``'s
-    ``seed_kinematics``."""
-    pin.computeJointJacobians(robot.model, data, q)
-    M = pin.updateFramePlacement(robot.model, data, robot.ee_frame_id)
-    return np.array(M.translation), pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, _LWA).copy()
+_FRAME_IK: dict[tuple[int, int], tuple[pin.Model, FrameIK | None]] = {}
+
+
+def frame_ik(robot: Robot) -> FrameIK | None:
+    """The compiled position IK of the robot's end-effector frame (None when its model is not a 1-DoF chain),
+    built once per model."""
+    key = (id(robot.model), robot.ee_frame_id)
+    hit = _FRAME_IK.get(key)
+    if hit is None or hit[0] is not robot.model:  # the model is kept in the entry: its id is not reused
+        hit = _FRAME_IK[key] = (robot.model, FrameIK.from_model(robot.model, robot.ee_frame_id))
+    return hit[1]
 
 
 def solve_ik(robot: Robot, position: np.ndarray, quat_xyzw: np.ndarray | None = None, *,
              q_init: np.ndarray | None = None, data: pin.Data | None = None,
              position_tol_m: float = 1e-4, orientation_tol_rad: float = 1e-3, max_iterations: int = 200,
              damping: float = 1e-3, restarts: int = 8, seed: int = 0, posture_weight: float = 0.0,
-             step_limit_rad: float = 0.5, q_posture: np.ndarray | None = None,
-             seed_kinematics: tuple[np.ndarray, np.ndarray] | None = None) -> IKResult:
+             step_limit_rad: float = 0.5, q_posture: np.ndarray | None = None) -> IKResult:
     """Solve for the end-effector frame at ``position`` (m, world) and, if given, orientation (x, y, z, w).
 
     ``posture_weight`` > 0 pulls the null space towards ``q_posture`` (default ``q_init``: keeps the arm close
-    to where it was). ``seed_kinematics`` = (end-effector position m, 6 x nv world-aligned Jacobian) at
-    ``q_init`` (``seed_kinematics_at``) spares the first iteration's kinematics when many targets share a seed.
+    to where it was).
     """
     model = robot.model
     data = data or model.createData()
@@ -68,6 +74,7 @@ def solve_ik(robot: Robot, position: np.ndarray, quat_xyzw: np.ndarray | None = 
     rng = None
     best: IKResult | None = None
     fid = robot.ee_frame_id
+    compiled = frame_ik(robot) if target_R is None else None
     for attempt in range(restarts + 1):
         if attempt == 0:
             q = q0.copy()
@@ -79,14 +86,22 @@ def solve_ik(robot: Robot, position: np.ndarray, quat_xyzw: np.ndarray | None = 
             q = rng.uniform(lower, upper)
         q_ref = q.copy() if q_posture_arr is None else q_posture_arr
         prev, stalled, it = math.inf, 0, -1
+        if compiled is not None:  # position only on a chain: the whole attempt in one compiled call
+            q, pe, n_it, ok = compiled.solve(q, target_p, q_ref, lower, upper, damping=damping,
+                                             posture_weight=float(posture_weight), step_limit_rad=step_limit_rad,
+                                             tol_m=position_tol_m, max_iterations=max_iterations,
+                                             stall_ratio=STALL_RATIO, stall_iterations=STALL_ITERATIONS)
+            res = IKResult(q, ok, pe, 0.0, n_it)
+            if ok:
+                return res
+            if best is None or pe < best.position_error_m:
+                best = res
+            continue
         if target_R is None:  # position only: error, test and step in one compiled call per iteration
             for it in range(max_iterations):
-                if it == 0 and attempt == 0 and seed_kinematics is not None:
-                    p, J = seed_kinematics
-                else:
-                    pin.computeJointJacobians(model, data, q)  # forward kinematics and every joint's Jacobian
-                    p = pin.updateFramePlacement(model, data, fid).translation
-                    J = pin.getFrameJacobian(model, data, fid, _LWA)
+                pin.computeJointJacobians(model, data, q)  # forward kinematics and every joint's Jacobian
+                p = pin.updateFramePlacement(model, data, fid).translation
+                J = pin.getFrameJacobian(model, data, fid, _LWA)
                 q_next, pe = position_step(J, p, target_p, q, q_ref, lower, upper, damping, float(posture_weight),
                                            step_limit_rad)
                 if pe < position_tol_m:

@@ -41,6 +41,7 @@ class PairSet:
     grad: np.ndarray  # (N, nv) dd/dq = n^T (J2 - J1)
     features: tuple[Feature | None, ...]  # obstacle feature under p2 (None for robot/robot pairs, spheres)
     names: tuple[tuple[str, str], ...]
+    placements: np.ndarray | None = None  # (njoints, 4, 4) every joint's world placement at this configuration
 
     def __len__(self) -> int:
         return int(self.d.shape[0])
@@ -75,33 +76,35 @@ _SKEW_BASIS = np.array([[0, 0, 0], [0, 0, -1], [0, 1, 0],
                         [0, -1, 0], [1, 0, 0], [0, 0, 0]], dtype=float)
 
 
-def broad_phase(world: World, d_i: float) -> np.ndarray:
-    """Indices of pairs whose bounding volumes are closer than d_i (after ``update_placements``)."""
-    return np.flatnonzero(pair_lower_bounds(world) < d_i)
+def broad_phase(world: World, d_i: float, H: np.ndarray | None = None) -> np.ndarray:
+    """Indices of pairs whose bounding volumes are closer than d_i (after ``update_placements``, whose joint
+    placements ``H`` spare reading them again)."""
+    return np.flatnonzero(pair_lower_bounds(world, H) < d_i)
 
 
-def pair_lower_bounds(world: World) -> np.ndarray:
-    """Per pair, a lower bound (m) of its signed distance (after ``update_placements``).
+def pair_lower_bounds(world: World, H: np.ndarray | None = None) -> np.ndarray:
+    """Per pair, a lower bound (m) of its signed distance at the joint placements ``H`` (njoints, 4, 4) of
+    ``World.update_placements`` (None: read them from pinocchio's data, after the last kinematics call).
 
     A bounding sphere per moving geometry against each obstacle's oriented box, sphere against sphere for
-    robot/robot pairs; one SE3 read per joint carrying geometry, then one compiled loop (``_broad_kernel``) or,
-    without numba, ``lower_bounds_numpy``.
+    robot/robot pairs, in one compiled loop (``_broad_kernel``) or, without numba, ``lower_bounds_numpy``.
     """
     bp = world.broad
-    H = world.joint_placements(bp.joints)
+    if H is None:
+        H = world.joint_placements()
     if _broad_kernel is not None:
         return _broad_kernel.lower_bounds(
-            H, bp.moving_joint_slot, bp.local_h, world.obs_rotation, world.obs_translation, world.obs_half,
+            H, bp.moving_joint, bp.local_h, world.obs_rotation, world.obs_translation, world.obs_half,
             bp.obs_pairs, bp.obs_slot, bp.obs_o, bp.obs_r, bp.centres, bp.moving, bp.rr_pairs, bp.rr_g1, bp.rr_g2,
             bp.rr_r, world.n_pairs)
     return lower_bounds_numpy(world, H)
 
 
 def lower_bounds_numpy(world: World, H: np.ndarray) -> np.ndarray:
-    """The numpy form of ``pair_lower_bounds`` (the reference of the compiled one), from the joints' placements
-    ``H``."""
+    """The numpy form of ``pair_lower_bounds`` (the reference of the compiled one), from every joint's placement
+    ``H`` (njoints, 4, 4)."""
     bp = world.broad
-    c = np.einsum("gij,gj->gi", H[bp.moving_joint_slot, :3], bp.local_h)  # (Gm, 3) world sphere centres
+    c = np.einsum("gij,gj->gi", H[bp.moving_joint, :3], bp.local_h)  # (Gm, 3) world sphere centres
     lower = np.full(world.n_pairs, np.inf)
     if len(bp.obs_pairs):
         local = (c @ bp.R_side - bp.RTt).reshape(len(c), -1, 3)  # (Gm, O, 3): each centre in each box frame
@@ -116,13 +119,14 @@ def lower_bounds_numpy(world: World, H: np.ndarray) -> np.ndarray:
     return lower
 
 
-def near_witnesses(world: World, d_i: float) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray]:
+def near_witnesses(world: World, d_i: float, H: np.ndarray | None = None
+                   ) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray]:
     """(pair indices, signed distances m, robot-side witness points, raw normals) of every pair closer than
-    ``d_i`` (after the placements are updated): the broad phase, then one coal call per candidate pair."""
+    ``d_i`` (after ``update_placements``, which gave ``H``): the broad phase, then one coal call per candidate."""
     gm, gd = world.geometry_model, world.geometry_data
     compute = pin.computeDistance
     keep, d_list, p1_list, n_list = [], [], [], []
-    for k in broad_phase(world, d_i).tolist():
+    for k in broad_phase(world, d_i, H).tolist():
         res = compute(gm, gd, k)
         d = res.min_distance
         if d < d_i:
@@ -159,14 +163,13 @@ def unit_normals(world: World, keep: list[int], d: np.ndarray, p1: np.ndarray,
 def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = True) -> PairSet:
     """Every pair with signed distance below ``d_i`` (m) at configuration ``q``."""
     model, data = world.model, world.data
-    pin.computeJointJacobians(model, data, q)  # runs forward kinematics too
-    pin.updateGeometryPlacements(model, data, world.geometry_model, world.geometry_data)
-    keep, d, p1, n = near_witnesses(world, d_i)
+    H = world.update_placements(q, jacobians=True)
+    keep, d, p1, n = near_witnesses(world, d_i, H)
     nv = model.nv
     if not keep:
         e3 = np.zeros((0, 3))
         return PairSet(np.zeros(0, int), np.zeros(0, int), np.zeros(0, int), np.zeros(0), e3, e3, e3,
-                       np.zeros((0, 3, nv)), np.zeros((0, 3, nv)), np.zeros((0, nv)), (), ())
+                       np.zeros((0, 3, nv)), np.zeros((0, 3, nv)), np.zeros((0, nv)), (), (), H)
     idx = np.array(keep)
     g1, g2 = world.pair_geoms[idx, 0], world.pair_geoms[idx, 1]
     obstacle = world.pair_obstacle[idx]
@@ -178,7 +181,7 @@ def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = Tr
                                                             world.support_mask)
         if ok:
             feats = _features(world, obstacle, p2) if features else (None,) * len(keep)
-            return PairSet(idx, kind, obstacle, d, p1, p2, n_u, J1, J2, grad, feats, names)
+            return PairSet(idx, kind, obstacle, d, p1, p2, n_u, J1, J2, grad, feats, names, H)
     n, p2 = unit_normals(world, keep, d, p1, n)
     J1 = point_jacobians(world, world.geom_parent[g1], p1)
     J2 = np.zeros_like(J1)
@@ -189,18 +192,17 @@ def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = Tr
     else:
         grad = -np.einsum("ni,niv->nv", n, J1)
     feats = _features(world, obstacle, p2) if features else (None,) * len(keep)
-    return PairSet(idx, kind, obstacle, d, p1, p2, n, J1, J2, grad, feats, names)
+    return PairSet(idx, kind, obstacle, d, p1, p2, n, J1, J2, grad, feats, names, H)
 
 
 def near_pairs(world: World, q: np.ndarray, d_i: float) -> tuple[np.ndarray, np.ndarray]:
     """(pair indices, signed distances m) of every pair closer than ``d_i`` at ``q``: the distances of
     ``active_pairs`` without witness points, normals or Jacobians (the local graph's cell test needs only these)."""
     gm, gd = world.geometry_model, world.geometry_data
-    pin.forwardKinematics(world.model, world.data, q)
-    pin.updateGeometryPlacements(world.model, world.data, gm, gd)
+    H = world.update_placements(q)
     compute = pin.computeDistance
     keep, d_list = [], []
-    for k in broad_phase(world, d_i).tolist():
+    for k in broad_phase(world, d_i, H).tolist():
         d = compute(gm, gd, k).min_distance
         if d < d_i:
             keep.append(k)

@@ -13,6 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from workbench.geometry.polytope import Polytope
+from workbench.kinematics import ChainKinematics
 from workbench.geometry.shapes import collision_geometry, local_aabb_half, polytope, se3
 from workbench.robot import Robot, load_robot
 from workbench.scene.model import Obstacle, Payload, Pose, Scene
@@ -42,6 +43,7 @@ class World:
         self.robot = robot
         self.model = robot.model
         self.data = robot.model.createData()
+        self.chain = ChainKinematics.from_model(self.model)  # None: not a chain of 1-DoF joints (pinocchio reads)
         self.obstacles = tuple(obstacles)
         self.payload = payload
         self._build()
@@ -145,24 +147,15 @@ class World:
         rr_pairs = np.flatnonzero(self.pair_obstacle < 0)
         o = self.pair_obstacle[obs_pairs]
         centres = self.geom_centre_local.copy()  # world centres; rows of fixed geometries never change
-        groups = []
-        for j in np.unique(self.geom_parent):
-            rows = np.flatnonzero(self.geom_parent == j)
-            if j > 0:
-                groups.append((int(j), rows, self.geom_centre_local[rows]))
-        # The vectorised form: one placement read per joint carrying geometry, every moving sphere centre in
-        # one product, every (moving sphere, obstacle box) bound in one product with the obstacles' R side by side.
-        joints = np.array([j for j, _, _ in groups], dtype=int)
+        # The vectorised form: every moving sphere centre in one product, every (moving sphere, obstacle box)
+        # bound in one product with the obstacles' R side by side.
         moving = np.flatnonzero(self.geom_parent > 0)
         slot = np.full(len(self.geom_parent), -1)
         slot[moving] = np.arange(len(moving))
-        joint_slot = {int(j): i for i, j in enumerate(joints)}
         self.broad = _BroadPhase(
-            groups=groups, centres=centres, obs_pairs=obs_pairs, obs_g1=g1[obs_pairs], obs_R=obs_R[o], obs_t=obs_t[o],
-            obs_half=obs_half[o], obs_r=self.geom_radius[g1[obs_pairs]], rr_pairs=rr_pairs, rr_g1=g1[rr_pairs],
-            rr_g2=g2[rr_pairs], rr_r=self.geom_radius[g1[rr_pairs]] + self.geom_radius[g2[rr_pairs]],
-            joints=joints, moving=moving,
-            moving_joint_slot=np.array([joint_slot[int(self.geom_parent[g])] for g in moving], dtype=int),
+            centres=centres, obs_pairs=obs_pairs, obs_r=self.geom_radius[g1[obs_pairs]], rr_pairs=rr_pairs,
+            rr_g1=g1[rr_pairs], rr_g2=g2[rr_pairs], rr_r=self.geom_radius[g1[rr_pairs]] + self.geom_radius[g2[rr_pairs]],
+            moving=moving, moving_joint=self.geom_parent[moving].astype(np.int64),
             local_h=np.hstack([self.geom_centre_local[moving], np.ones((len(moving), 1))]),
             R_side=np.ascontiguousarray(obs_R.transpose(1, 0, 2).reshape(3, 3 * n)),
             RTt=np.einsum("oji,oj->oi", obs_R, obs_t).reshape(3 * n), half_all=obs_half,
@@ -186,9 +179,16 @@ class World:
         raise KeyError(name)
 
     # ------------------------------------------------------------------------------------------ queries
-    def update_placements(self, q: np.ndarray) -> None:
-        pin.forwardKinematics(self.model, self.data, q)
+    def update_placements(self, q: np.ndarray, *, jacobians: bool = False) -> np.ndarray:
+        """Forward kinematics at ``q``: pinocchio's joint and geometry placements (coal's distance calls read
+        them; with ``jacobians``, every joint's world Jacobian ``data.J`` too), and returned, the (njoints, 4, 4)
+        world placement of every joint (row 0: the world), computed by the compiled chain kinematics."""
+        if jacobians:
+            pin.computeJointJacobians(self.model, self.data, q)  # runs forward kinematics too
+        else:
+            pin.forwardKinematics(self.model, self.data, q)
         pin.updateGeometryPlacements(self.model, self.data, self.geometry_model, self.geometry_data)
+        return self.chain.placements(q) if self.chain is not None else self.joint_placements()
 
     def distances(self, q: np.ndarray) -> np.ndarray:
         """Signed distance (m) of every pair (the planner's pairs, then the static ones), no broad phase."""
@@ -215,10 +215,11 @@ class World:
         pin.forwardKinematics(self.model, self.data, q)  # the end-effector frame alone, not every frame
         return pin.SE3(pin.updateFramePlacement(self.model, self.data, self.robot.ee_frame_id))
 
-    def joint_placements(self, joints: np.ndarray) -> np.ndarray:
-        """(J, 4, 4) world placements of ``joints`` after the last kinematics call: one SE3 read per joint."""
+    def joint_placements(self) -> np.ndarray:
+        """(njoints, 4, 4) world placements of every joint after the last kinematics call on ``data`` (row 0: the
+        world): one SE3 read per joint (``update_placements`` returns the same array without them)."""
         oMi = self.data.oMi
-        return np.array([oMi[j].homogeneous for j in joints.tolist()])
+        return np.array([oMi[j].homogeneous for j in range(self.model.njoints)])
 
     def joint_origins(self) -> np.ndarray:
         """World positions (m) of every joint after the last kinematics call, row 0 the world."""
@@ -229,21 +230,15 @@ class World:
 class _BroadPhase:
     """Precomputed index arrays of the numpy broad phase (see ``proximity.broad_phase``)."""
 
-    groups: list  # (joint id, geometry rows, local centres (k, 3))
     centres: np.ndarray  # (G, 3) scratch: world centres of every geometry's bounding sphere
     obs_pairs: np.ndarray
-    obs_g1: np.ndarray
-    obs_R: np.ndarray
-    obs_t: np.ndarray
-    obs_half: np.ndarray
     obs_r: np.ndarray
     rr_pairs: np.ndarray
     rr_g1: np.ndarray
     rr_g2: np.ndarray
     rr_r: np.ndarray
-    joints: np.ndarray  # (J,) joints carrying moving geometry
     moving: np.ndarray  # (Gm,) moving geometry ids
-    moving_joint_slot: np.ndarray  # (Gm,) row of each moving geometry's joint in ``joints``
+    moving_joint: np.ndarray  # (Gm,) the joint carrying each moving geometry
     local_h: np.ndarray  # (Gm, 4) homogeneous sphere centres in their joint frames
     R_side: np.ndarray  # (3, 3 O): the obstacles' rotations side by side, c @ R_side = every R_o^T c
     RTt: np.ndarray  # (3 O,): every R_o^T t_o

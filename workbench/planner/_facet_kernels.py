@@ -181,3 +181,77 @@ def switch_steps(v, J, facet_step_m, damping, step_rad, dq_goal, null_space_weig
                 fin = False
         ok[r] = fin
     return out, ok
+
+
+_SIG_STEP = ("Tuple((int64[:], int64[:], float64[:, :], float64[:, :], float64[:], boolean[:], float64[:], "
+             "boolean[:], float64[:], boolean))(int64[:], int64, float64[:], float64[:], float64, float64[:, :], "
+             "float64[:, :], float64[:, :, :], int64[:], float64[:, :, :], float64[:, :], float64[:, :], float64, "
+             "float64, float64, float64, float64, float64[:], float64, boolean)")
+
+
+@njit(_SIG_STEP, cache=True)
+def facet_step(rows, n_pairs, d, d_s, d_i, p2, n, J1, obstacle, obs_R, obs_t, obs_half, tol, min_norm,
+               facet_step_m, damping, step_rad, dq_goal, null_space_weight, use_goal):
+    """The whole facet-switch displacement of ``facet_switch.facet_displacement`` for pairs ``rows`` whose
+    obstacles are all boxes, in one call: the V_i (``box_facets``, ``finish_vectors``), the eq. 8 steps of the
+    chosen ones (``switch_steps``), the eq. 7 weights alpha = clip((d - d_s) / (d_i - d_s), 0, 1) and the
+    averaged blend. Returns the vectors (pair, facet, V, V', score, chosen), the blended step, which pairs
+    (of ``n_pairs``) have a facet step, each vector's eq. 7 weight, and False when a 3 x 3 system could not be
+    solved (the caller then takes the piecewise path)."""
+    K = rows.shape[0]
+    nv = dq_goal.shape[0]
+    obs = np.empty(K, np.int64)
+    for i in range(K):
+        obs[i] = obstacle[rows[i]]
+    pair, facet, v = box_facets(rows, p2, obs, obs_R, obs_t, obs_half, tol)
+    pair, facet, v, v_robot, score, chosen = finish_vectors(pair, facet, v, n, min_norm)
+    switched = np.zeros(n_pairs, np.bool_)
+    weight_of_pair = np.zeros(n_pairs)
+    alphas = np.empty(K)
+    for i in range(K):
+        k = rows[i]
+        a = (d[k] - d_s[k]) / (d_i - d_s[k])
+        alphas[i] = min(max(a, 0.0), 1.0)
+        weight_of_pair[k] = (1.0 - alphas[i]) / K  # the share of dq_i^k in the averaged eq. 7
+    S = 0
+    for r in range(pair.shape[0]):
+        if chosen[r]:
+            S += 1
+    sel = np.empty(S, np.int64)
+    s = 0
+    for r in range(pair.shape[0]):
+        if chosen[r]:
+            sel[s] = r
+            s += 1
+    vs = np.empty((S, 3))
+    Js = np.empty((S, 3, nv))
+    for s in range(S):
+        vs[s] = v[sel[s]]
+        Js[s] = J1[pair[sel[s]]]
+    solved = True
+    steps = np.zeros((S, nv))
+    ok = np.zeros(S, np.bool_)
+    if S:
+        try:
+            steps, ok = switch_steps(vs, Js, facet_step_m, damping, step_rad, dq_goal, null_space_weight, use_goal)
+        except Exception:  # noqa: BLE001  (a singular system: no facet step)
+            solved = False
+    step_of = np.full(n_pairs, -1, np.int64)
+    for s in range(S):
+        if ok[s]:
+            step_of[pair[sel[s]]] = s
+    dq = np.zeros(nv)
+    for i in range(K):  # eq. 7, averaged: 1/K sum_k [alpha^k dq_g + (1 - alpha^k) dq_i^k]
+        k = rows[i]
+        a = alphas[i]
+        j = step_of[k]
+        for c in range(nv):
+            other = steps[j, c] if j >= 0 else dq_goal[c]
+            dq[c] += a * dq_goal[c] + (1.0 - a) * other
+        switched[k] = j >= 0
+    for c in range(nv):
+        dq[c] /= K
+    vec_weight = np.empty(pair.shape[0])
+    for r in range(pair.shape[0]):
+        vec_weight[r] = weight_of_pair[pair[r]]
+    return pair, facet, v, v_robot, score, chosen, dq, switched, vec_weight, solved

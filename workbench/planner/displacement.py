@@ -20,10 +20,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from workbench.planner.apf import apf_step
-from workbench.planner.damper import alpha
-from workbench.planner.facet_switch import FacetVectors, blend, facet_switch_steps, facet_vectors
+from workbench.planner.facet_switch import FacetVectors, facet_displacement
 from workbench.planner.params import PlannerParams
-from workbench.planner.qp import StepSolution, solve_step
+from workbench.planner.qp import StepQP, StepSolution
 from workbench.proximity import PairSet
 from workbench.world import World
 
@@ -70,7 +69,7 @@ class GoalDisplacement:
 
     def __call__(self, x: StepInput) -> StepOutput:
         t = time.perf_counter()
-        sol = solve_step(x.dq_goal, x.G, x.h, x.lb, x.ub, solver=x.params.qp_solver)
+        sol = StepQP(x.G, x.h, x.lb, x.ub, solver=x.params.qp_solver).solve(x.dq_goal)
         return StepOutput(sol.dq, sol.relaxed, sol.max_violation, binding=_binding(x, sol.dq),
                           switched=np.zeros(len(x.pairs), bool), timings_ms={"qp": (time.perf_counter() - t) * 1e3})
 
@@ -84,9 +83,10 @@ class FacetSwitchDisplacement:
         p = x.params
         n = len(x.pairs)
         tq = time.perf_counter()
+        qp = StepQP(x.G, x.h, x.lb, x.ub, solver=p.qp_solver)  # the rows shared by both solves
         sol: StepSolution | None = None
         if p.facet_reading == "binding" or n == 0:
-            sol = solve_step(x.dq_goal, x.G, x.h, x.lb, x.ub, solver=p.qp_solver)
+            sol = qp.solve(x.dq_goal)
             candidates = _binding(x, sol.dq)
         else:  # "active": every pair within d_i (section 2.2)
             candidates = np.ones(n, bool)
@@ -94,28 +94,22 @@ class FacetSwitchDisplacement:
         rows = np.flatnonzero(candidates & (x.pairs.obstacle >= 0)) if n else np.zeros(0, int)
         if rows.size == 0:
             if sol is None:
-                sol = solve_step(x.dq_goal, x.G, x.h, x.lb, x.ub, solver=p.qp_solver)
+                sol = qp.solve(x.dq_goal)
                 t_qp = (time.perf_counter() - tq) * 1e3
             return StepOutput(sol.dq, sol.relaxed, sol.max_violation, binding=_binding(x, sol.dq),
                               switched=np.zeros(n, bool), timings_ms={"qp": t_qp})
         tf = time.perf_counter()
-        alphas = alpha(x.pairs.d[rows], x.d_s[rows], p.d_i_m)
-        vectors = facet_vectors(x.world, x.pairs, rows)
-        switch = facet_switch_steps(vectors, x.pairs, rows, p.facet_step_m, p.jacobian_damping, step_rad=p.step_rad,
-                                    dq_goal=x.dq_goal, null_space_weight=p.facet_null_space_goal)
-        dq_des = blend(x.dq_goal, alphas, switch)  # eq. 7
-        switched = np.zeros(n, bool)
-        switched[rows] = [s is not None for s in switch]
-        weight_of_pair = np.zeros(n)
-        weight_of_pair[rows] = (1.0 - alphas) / len(rows)  # the share of dq_i^k in the averaged eq. 7
+        vectors, dq_des, switched, vec_weight = facet_displacement(  # eq. 7 and 8
+            x.world, x.pairs, rows, x.d_s, p.d_i_m, x.dq_goal, facet_step_m=p.facet_step_m,
+            damping=p.jacobian_damping, step_rad=p.step_rad, null_space_weight=p.facet_null_space_goal)
         t_facet = (time.perf_counter() - tf) * 1e3
         tq = time.perf_counter()
-        sol2 = solve_step(dq_des, x.G, x.h, x.lb, x.ub, solver=p.qp_solver)
+        sol2 = qp.solve(dq_des)
         t_qp += (time.perf_counter() - tq) * 1e3
         if sol is not None and sol2.relaxed and not sol.relaxed:
             sol2 = sol  # the blend made the problem infeasible: keep the goal step
         return StepOutput(sol2.dq, sol2.relaxed, sol2.max_violation, vectors=vectors, binding=_binding(x, sol2.dq),
-                          switched=switched, vec_weight=weight_of_pair[vectors.pair],
+                          switched=switched, vec_weight=vec_weight,
                           timings_ms={"qp": t_qp, "facet": t_facet})
 
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from workbench.planner.damper import alpha
 from workbench.proximity import PairSet
 from workbench.world import World
 
@@ -232,3 +233,35 @@ def blend(dq_goal: np.ndarray, alphas: np.ndarray, dq_switch: list[np.ndarray | 
     S = np.array([dq_goal if dqi is None else dqi for dqi in dq_switch])  # a None row gives dq_g either way
     a = np.asarray(alphas, dtype=float)[:, None]
     return (a * dq_goal + (1.0 - a) * S).mean(axis=0)
+
+
+def facet_displacement(world: World, pairs: PairSet, rows: np.ndarray, d_s: np.ndarray, d_i: float,
+                       dq_goal: np.ndarray, *, facet_step_m: float, damping: float, step_rad: float,
+                       null_space_weight: float = 0.0) -> tuple[FacetVectors, np.ndarray, np.ndarray, np.ndarray]:
+    """Section 2.2 for the active obstacle pairs ``rows``: (the V_i, the eq. 7 blend of the goal step with the
+    eq. 8 steps, which pairs have a facet step (one per pair of ``pairs``), each V_i's eq. 7 weight).
+
+    ``d_s`` (m) is each pair's security distance, alpha^k = clip((d - d_s) / (d_i - d_s), 0, 1) its eq. 7
+    weight. When every obstacle of ``rows`` is a box, one compiled call (``_facet_kernels.facet_step``) does
+    it all; otherwise ``facet_vectors``, ``facet_switch_steps`` and ``blend`` in turn (the same arithmetic).
+    """
+    n = len(pairs)
+    rows = np.asarray(rows, dtype=np.int64)
+    if _kernels is not None and bool(world.obs_is_box[pairs.obstacle[rows]].all()):
+        use_goal = null_space_weight > 0
+        pair, facet, v, v_robot, score, chosen, dq, switched, vec_weight, solved = _kernels.facet_step(
+            rows, n, pairs.d, d_s, float(d_i), pairs.p2, pairs.n, pairs.J1, pairs.obstacle, world.obs_rotation,
+            world.obs_translation, world.obs_half, _BOX_TOL_M, MIN_V_NORM_M, float(facet_step_m), float(damping),
+            float(step_rad), dq_goal, float(null_space_weight), use_goal)
+        if solved:
+            return FacetVectors(pair, facet, pairs.p2[pair], v, v_robot, score, chosen), dq, switched, vec_weight
+    alphas = alpha(pairs.d[rows], d_s[rows], d_i)
+    vectors = facet_vectors(world, pairs, rows)
+    switch = facet_switch_steps(vectors, pairs, rows, facet_step_m, damping, step_rad=step_rad, dq_goal=dq_goal,
+                                null_space_weight=null_space_weight)
+    dq_des = blend(dq_goal, alphas, switch)  # eq. 7
+    switched = np.zeros(n, bool)
+    switched[rows] = [s is not None for s in switch]
+    weight_of_pair = np.zeros(n)
+    weight_of_pair[rows] = (1.0 - alphas) / len(rows)  # the share of dq_i^k in the averaged eq. 7
+    return vectors, dq_des, switched, weight_of_pair[vectors.pair]

@@ -74,7 +74,7 @@ class SweepLimit:
         moving = np.flatnonzero(world.geom_parent > 0)
         self.geoms = moving
         # For every velocity index j: the joint id carrying it, and which moving geometries it carries.
-        self.joint_of_v = np.zeros(model.nv, dtype=int)
+        self.joint_of_v = np.zeros(model.nv, dtype=np.int64)
         self.prismatic = np.zeros(model.nv, dtype=bool)
         for jid in range(1, model.njoints):
             jm = model.joints[jid]
@@ -87,33 +87,32 @@ class SweepLimit:
         parent = world.geom_parent[moving]
         self.carries = np.array([[self.joint_of_v[v] in ancestors[int(p)] for p in parent]
                                  for v in range(model.nv)], dtype=bool)  # (nv, G)
-        self.parent = parent
-        self.joints = np.unique(np.concatenate([parent, self.joint_of_v]))
-        slot = {int(j): i for i, j in enumerate(self.joints)}
-        self.parent_slot = np.array([slot[int(p)] for p in parent])
-        self.v_slot = np.array([slot[int(j)] for j in self.joint_of_v])
+        self.parent = parent.astype(np.int64)
         # bounding-sphere centres in their joint frames, homogeneous, m
         self.centre_h = np.hstack([world.geom_centre_local[moving], np.ones((len(moving), 1))])
         self.radius = world.geom_radius[moving]
 
-    def reach_m(self) -> np.ndarray:
-        """(nv,) r_j at the configuration of the last forward kinematics."""
-        H = self.world.joint_placements(self.joints)
-        centres = np.einsum("gij,gj->gi", H[self.parent_slot, :3], self.centre_h)  # (G, 3)
-        origins = H[self.v_slot, :3, 3]  # (nv, 3)
+    def reach_m(self, H: np.ndarray | None = None) -> np.ndarray:
+        """(nv,) r_j at the joint placements ``H`` (``World.update_placements``; None: those of the last forward
+        kinematics, read from pinocchio)."""
+        H = self.world.joint_placements() if H is None else H
+        centres = np.einsum("gij,gj->gi", H[self.parent, :3], self.centre_h)  # (G, 3)
+        origins = H[self.joint_of_v, :3, 3]  # (nv, 3)
         dist = np.linalg.norm(centres[None, :, :] - origins[:, None, :], axis=2) + self.radius[None, :]  # (nv, G)
         r = np.where(self.carries, dist, 0.0).max(axis=1)
         return np.where(self.prismatic, 1.0, r)
 
-    def sweep_m(self, dq: np.ndarray) -> float:
-        """sum_j |dq_j| r_j, m: the bound on any point's motion for the step ``dq`` (after forward kinematics)."""
+    def sweep_m(self, dq: np.ndarray, H: np.ndarray | None = None) -> float:
+        """sum_j |dq_j| r_j, m: the bound on any point's motion for the step ``dq`` from the joint placements
+        ``H`` (as ``reach_m``)."""
         if _kernel is None:
-            return float(np.abs(dq) @ self.reach_m())
-        H = self.world.joint_placements(self.joints)
-        return _kernel.sweep_m(H, self.parent_slot, self.centre_h, self.v_slot, self.radius, self.carries,
+            return float(np.abs(dq) @ self.reach_m(H))
+        H = self.world.joint_placements() if H is None else H
+        return _kernel.sweep_m(H, self.parent, self.centre_h, self.joint_of_v, self.radius, self.carries,
                                self.prismatic, np.abs(dq))
 
-    def scale(self, dq: np.ndarray, limit_m: float) -> float:
-        """The factor in (0, 1] that keeps the largest point motion of ``dq`` below ``limit_m``."""
-        sweep = self.sweep_m(dq)
+    def scale(self, dq: np.ndarray, limit_m: float, H: np.ndarray | None = None) -> float:
+        """The factor in (0, 1] that keeps the largest point motion of ``dq`` below ``limit_m`` (``H``: as
+        ``reach_m``)."""
+        sweep = self.sweep_m(dq, H)
         return 1.0 if sweep <= limit_m else limit_m / sweep

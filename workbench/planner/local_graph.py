@@ -39,7 +39,7 @@ from typing import Callable
 
 import numpy as np
 
-from workbench.ik import seed_kinematics_at, solve_ik
+from workbench.ik import solve_ik
 from workbench.planner.params import PlannerParams
 from workbench.proximity import near_pairs
 from workbench.world import World
@@ -165,7 +165,6 @@ class LocalGraph:
         self._data = world.model.createData()
         self._fractions: dict[int, list[float]] = {}
         self._seed_key: tuple[int, int, int] | None = None
-        self._seed: tuple[np.ndarray, np.ndarray] | None = None
         self._postures: tuple[np.ndarray, ...] = ()
 
     def h_ratio(self, q: np.ndarray) -> float:
@@ -209,15 +208,15 @@ class LocalGraph:
         # Position-only IK whose redundancy is pulled toward the goal configuration (the cell's q then also
         # lowers h); if that posture collides on the way or at the cell, the least-motion posture (pulled toward
         # the parent's) is tried. A target the IK cannot reach in IK_ITERATIONS is unreachable.
-        if self._seed_key != parent.offset:  # the parent's kinematics, shared by all its neighbours' first steps
+        if self._seed_key != parent.offset:  # the parent's postures, shared by all its neighbours
             pull = np.clip(self.q_goal - seed_q, -params.graph_goal_pull_rad, params.graph_goal_pull_rad)
-            self._seed_key, self._seed = parent.offset, seed_kinematics_at(robot, seed_q, self._data)
+            self._seed_key = parent.offset
             self._postures = (seed_q + pull, seed_q)
         fallback: Cell | None = None
         for q_posture in self._postures:
             res = solve_ik(robot, position, None, q_init=seed_q, data=self._data, restarts=0,
                            max_iterations=IK_ITERATIONS, position_tol_m=1e-3, posture_weight=0.3,
-                           q_posture=q_posture, seed_kinematics=self._seed)
+                           q_posture=q_posture)
             if not res.success:
                 continue  # the goal pull can balance the task at a joint limit: the least-motion posture may reach
             if (np.max(np.abs(res.q - seed_q)) > MAX_IK_JUMP_RAD

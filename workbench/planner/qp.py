@@ -68,13 +68,10 @@ def _solve_piqp(P, qv, G, h, lb, ub, key) -> np.ndarray | None:
     return np.array(solver.result.x)
 
 
-def _solve_daqp(P, qv, G, h, lb, ub) -> np.ndarray | None:
+def _solve_daqp(P, qv, G, bupper, blower) -> np.ndarray | None:
     global _daqp_solve
     if _daqp_solve is None:
         from daqp import solve as _daqp_solve
-    m = G.shape[0]
-    bupper = np.concatenate((ub, h))
-    blower = np.concatenate((lb, _minus_inf(m)))
     x, _, exitflag, _ = _daqp_solve(P, qv, G, bupper, blower)
     if exitflag <= 0:
         return None
@@ -89,11 +86,13 @@ def _minus_inf(m: int) -> np.ndarray:
     return np.full(m, -_INF)  # DAQP's lower bounds of m inequality rows (never written)
 
 
-def _solve(P, qv, G, h, lb, ub, solver: str, key) -> np.ndarray | None:
+def _solve(P, qv, G, h, lb, ub, solver: str, key, daqp_bounds=None) -> np.ndarray | None:
     if solver == "piqp":
         x = _solve_piqp(P, qv, G, h, lb, ub, key)
     elif solver == "daqp":
-        x = _solve_daqp(P, qv, G, h, lb, ub)
+        if daqp_bounds is None:
+            daqp_bounds = (np.concatenate((ub, h)), np.concatenate((lb, _minus_inf(G.shape[0]))))
+        x = _solve_daqp(P, qv, G, *daqp_bounds)
     else:
         raise NoSolutionFound(f"unknown QP solver {solver!r} (one of {', '.join(SOLVERS)})")
     if x is None or not math.isfinite(float(x.sum())):
@@ -106,36 +105,55 @@ def _eye(n: int) -> np.ndarray:
     return np.eye(n)  # never written (DAQP wants a writable buffer)
 
 
+class StepQP:
+    """The step QP of one iteration: minimise 1/2 ||dq - dq_des||^2 (eq. 3) subject to G dq <= h and
+    lb <= dq <= ub. The rows are checked and laid out for the solver once; ``solve`` is then called for each
+    desired step of the iteration (the goal step, then the eq. 7 blend), which share the rows."""
+
+    __slots__ = ("G", "h", "lb", "ub", "solver", "m", "nv", "_key", "_daqp_bounds")
+
+    def __init__(self, G: np.ndarray, h: np.ndarray, lb: np.ndarray, ub: np.ndarray, *, solver: str = "piqp"):
+        m = G.shape[0]
+        # A solver may silently drop a NaN row; a constraint must never vanish that way (one sum tests every
+        # entry: a NaN or an infinity anywhere makes it non-finite).
+        if m and not math.isfinite(float(G.sum()) + float(h.sum())):
+            raise NoSolutionFound("non-finite constraint row (numerical fault upstream)")
+        if m and (not G.flags.c_contiguous or G.dtype != np.float64):
+            G = np.ascontiguousarray(G, dtype=float)
+        if m and (not h.flags.c_contiguous or h.dtype != np.float64):
+            h = np.ascontiguousarray(h, dtype=float)
+        self.G, self.h, self.lb, self.ub, self.solver, self.m = G, h, lb, ub, solver, m
+        self.nv = lb.shape[0]
+        self._key = ("step", self.nv, m)
+        self._daqp_bounds = ((np.concatenate((ub, h)), np.concatenate((lb, _minus_inf(m))))
+                             if solver == "daqp" and m else None)
+
+    def solve(self, dq_des: np.ndarray, *, feasibility_tol: float = 1e-6) -> StepSolution:
+        G, h, lb, ub, solver, m, nv = self.G, self.h, self.lb, self.ub, self.solver, self.m, self.nv
+        if not math.isfinite(float(dq_des.sum())):
+            dq_des = np.nan_to_num(dq_des, nan=0.0, posinf=0.0, neginf=0.0)
+        dq_des = np.minimum(np.maximum(dq_des, lb), ub)
+        if m == 0:
+            return StepSolution(dq_des, False, "none", 0.0)
+        x = _solve(_eye(nv), -dq_des, G, h, lb, ub, solver, self._key, self._daqp_bounds)
+        if x is not None and float((G @ x - h).max()) <= feasibility_tol:
+            return StepSolution(np.minimum(np.maximum(x, lb), ub), False, solver, 0.0)
+        # Relaxation: variables [dq, s].
+        P2 = np.zeros((nv + m, nv + m))
+        P2[:nv, :nv] = np.eye(nv)
+        P2[nv:, nv:] = RELAX_WEIGHT * np.eye(m)
+        q2 = np.concatenate([-dq_des, np.zeros(m)])
+        G2 = np.hstack([G, -np.eye(m)])
+        lb2 = np.concatenate([lb, np.zeros(m)])
+        ub2 = np.concatenate([ub, np.full(m, 1e6)])
+        x2 = _solve(P2, q2, G2, h, lb2, ub2, solver, ("relax", nv, m))
+        if x2 is None:
+            raise NoSolutionFound(f"QP ({solver}) found no step even after relaxation ({m} rows)")
+        dq = np.clip(x2[:nv], lb, ub)
+        return StepSolution(dq, True, solver, float(max(0.0, np.max(G @ dq - h))))
+
+
 def solve_step(dq_des: np.ndarray, G: np.ndarray, h: np.ndarray, lb: np.ndarray, ub: np.ndarray,
                *, solver: str = "piqp", feasibility_tol: float = 1e-6) -> StepSolution:
-    nv = dq_des.shape[0]
-    m = G.shape[0]
-    # A solver may silently drop a NaN row; a constraint must never vanish that way (one sum tests every entry:
-    # a NaN or an infinity anywhere makes it non-finite).
-    if m and not math.isfinite(float(G.sum()) + float(h.sum())):
-        raise NoSolutionFound("non-finite constraint row (numerical fault upstream)")
-    if not math.isfinite(float(dq_des.sum())):
-        dq_des = np.nan_to_num(dq_des, nan=0.0, posinf=0.0, neginf=0.0)
-    dq_des = np.minimum(np.maximum(dq_des, lb), ub)
-    if m == 0:
-        return StepSolution(dq_des, False, "none", 0.0)
-    if not G.flags.c_contiguous or G.dtype != np.float64:
-        G = np.ascontiguousarray(G, dtype=float)
-    if not h.flags.c_contiguous or h.dtype != np.float64:
-        h = np.ascontiguousarray(h, dtype=float)
-    x = _solve(_eye(nv), -dq_des, G, h, lb, ub, solver, ("step", nv, m))
-    if x is not None and float((G @ x - h).max()) <= feasibility_tol:
-        return StepSolution(np.minimum(np.maximum(x, lb), ub), False, solver, 0.0)
-    # Relaxation: variables [dq, s].
-    P2 = np.zeros((nv + m, nv + m))
-    P2[:nv, :nv] = np.eye(nv)
-    P2[nv:, nv:] = RELAX_WEIGHT * np.eye(m)
-    q2 = np.concatenate([-dq_des, np.zeros(m)])
-    G2 = np.hstack([G, -np.eye(m)])
-    lb2 = np.concatenate([lb, np.zeros(m)])
-    ub2 = np.concatenate([ub, np.full(m, 1e6)])
-    x2 = _solve(P2, q2, G2, h, lb2, ub2, solver, ("relax", nv, m))
-    if x2 is None:
-        raise NoSolutionFound(f"QP ({solver}) found no step even after relaxation ({m} rows)")
-    dq = np.clip(x2[:nv], lb, ub)
-    return StepSolution(dq, True, solver, float(max(0.0, np.max(G @ dq - h))))
+    """One step QP (``StepQP``) solved once."""
+    return StepQP(G, h, lb, ub, solver=solver).solve(dq_des, feasibility_tol=feasibility_tol)

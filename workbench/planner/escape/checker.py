@@ -48,8 +48,7 @@ class SegmentChecker:
         if self.budget is not None:
             self.budget -= 1
         w = self.world
-        w.update_placements(q)
-        lower = pair_lower_bounds(w)
+        lower = pair_lower_bounds(w, w.update_placements(q))
         cand = np.flatnonzero(lower < self.lookahead_m).tolist()
         gm, gd = w.geometry_model, w.geometry_data
         compute = pin.computeDistance

@@ -16,7 +16,6 @@ themselves (the broad phase, then one coal call per candidate), shared with ``ac
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
 from workbench.proximity import near_witnesses, unit_normals
 
@@ -67,10 +66,8 @@ class PairQuery:
     def __call__(self, q: np.ndarray) -> Pairs:
         self.queries += 1
         w = self.world
-        model, data = w.model, w.data
-        pin.computeJointJacobians(model, data, q)  # runs forward kinematics too
-        pin.updateGeometryPlacements(model, data, w.geometry_model, w.geometry_data)
-        keep, d, p1, n = near_witnesses(w, self.d_i)
+        data = w.data
+        keep, d, p1, n = near_witnesses(w, self.d_i, w.update_placements(q, jacobians=True))
         if not keep:
             return self._empty
         idx = np.array(keep)

@@ -1,0 +1,172 @@
+"""Forward kinematics, world Jacobians and the position-only IK solve of a chain of 1-DoF joints, compiled by
+numba when it is installed (``kinematics.py`` is the public side and says when this path is used).
+
+Why: reading the joints' placements out of pinocchio costs one binding call per joint (about 0.7 µs each, 6 µs
+per broad phase and again per sweep bound), and an IK iteration through pinocchio is three binding calls
+plus the step. Here a configuration's placements of every joint cost about 1 µs, and a whole IK attempt of
+the local graph (up to 25 damped least-squares iterations) is one call.
+
+Arithmetic (pinocchio's, reordered): oMi_j = oMi_parent(j) * jointPlacement_j * M_j(q), M_j a rotation about
+the joint's axis (revolute: cos/sin of q) or a translation along it (prismatic). The world Jacobian column of
+joint j is its motion subspace in the world frame, (v, w) = (p_j x a_j, a_j) for a revolute joint of world axis
+a_j through p_j, (a_j, 0) for a prismatic one (pinocchio's ``data.J`` after ``computeJointJacobians``).
+The same source runs uncompiled when numba is missing or ``WORKBENCH_NO_NUMBA`` is set.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from workbench import _ik_kernel
+
+REVOLUTE, PRISMATIC = 0, 1
+
+
+def _forward(q, parent, placement, kind, axis, idx_q):
+    """(njoints, 4, 4) world placements of every joint at ``q`` (row 0: the world)."""
+    nj = parent.shape[0]
+    H = np.zeros((nj, 4, 4))
+    for a in range(4):
+        H[0, a, a] = 1.0
+    L = np.zeros((3, 4))  # jointPlacement_j * M_j(q), its 3 x 4 upper part
+    for j in range(1, nj):
+        P = placement[j]
+        x, y, z = axis[j, 0], axis[j, 1], axis[j, 2]
+        v = q[idx_q[j]]
+        if kind[j] == REVOLUTE:  # Rodrigues: R = c I + s [a]x + (1 - c) a a^T
+            c, s = math.cos(v), math.sin(v)
+            t = 1.0 - c
+            m00, m01, m02 = c + t * x * x, t * x * y - s * z, t * x * z + s * y
+            m10, m11, m12 = t * x * y + s * z, c + t * y * y, t * y * z - s * x
+            m20, m21, m22 = t * x * z - s * y, t * y * z + s * x, c + t * z * z
+            for a in range(3):
+                L[a, 0] = P[a, 0] * m00 + P[a, 1] * m10 + P[a, 2] * m20
+                L[a, 1] = P[a, 0] * m01 + P[a, 1] * m11 + P[a, 2] * m21
+                L[a, 2] = P[a, 0] * m02 + P[a, 1] * m12 + P[a, 2] * m22
+                L[a, 3] = P[a, 3]
+        else:  # prismatic: translation v a
+            for a in range(3):
+                L[a, 0], L[a, 1], L[a, 2] = P[a, 0], P[a, 1], P[a, 2]
+                L[a, 3] = P[a, 3] + v * (P[a, 0] * x + P[a, 1] * y + P[a, 2] * z)
+        Hp = H[parent[j]]
+        for a in range(3):
+            for b in range(4):
+                H[j, a, b] = Hp[a, 0] * L[0, b] + Hp[a, 1] * L[1, b] + Hp[a, 2] * L[2, b]
+            H[j, a, 3] += Hp[a, 3]
+        H[j, 3, 3] = 1.0
+    return H
+
+
+def _world_jacobian(H, kind, axis, idx_v, nv):
+    """(6, nv) motion subspaces of every joint in the world frame: (v at the world origin, w)."""
+    J = np.zeros((6, nv))
+    for j in range(1, H.shape[0]):
+        c = idx_v[j]
+        R = H[j]
+        wx = R[0, 0] * axis[j, 0] + R[0, 1] * axis[j, 1] + R[0, 2] * axis[j, 2]
+        wy = R[1, 0] * axis[j, 0] + R[1, 1] * axis[j, 1] + R[1, 2] * axis[j, 2]
+        wz = R[2, 0] * axis[j, 0] + R[2, 1] * axis[j, 1] + R[2, 2] * axis[j, 2]
+        if kind[j] == REVOLUTE:
+            px, py, pz = R[0, 3], R[1, 3], R[2, 3]
+            J[0, c], J[1, c], J[2, c] = py * wz - pz * wy, pz * wx - px * wz, px * wy - py * wx
+            J[3, c], J[4, c], J[5, c] = wx, wy, wz
+        else:
+            J[0, c], J[1, c], J[2, c] = wx, wy, wz
+    return J
+
+
+def _point_jacobian(J, mask, p):
+    """(6, nv) world-aligned Jacobian at the world point ``p`` fixed on a body whose support columns are
+    ``mask``: linear part v + w x p, angular part w."""
+    nv = J.shape[1]
+    out = np.zeros((6, nv))
+    for c in range(nv):
+        if mask[c] == 0.0:
+            continue
+        wx, wy, wz = J[3, c], J[4, c], J[5, c]
+        out[0, c] = J[0, c] + wy * p[2] - wz * p[1]
+        out[1, c] = J[1, c] + wz * p[0] - wx * p[2]
+        out[2, c] = J[2, c] + wx * p[1] - wy * p[0]
+        out[3, c], out[4, c], out[5, c] = wx, wy, wz
+    return out
+
+
+def _frame_position(H, joint, frame_placement):
+    """World position (m) of a frame fixed on ``joint``'s body, at ``frame_placement`` (4 x 4) in it."""
+    p = np.empty(3)
+    Hj = H[joint]
+    for a in range(3):
+        p[a] = (Hj[a, 0] * frame_placement[0, 3] + Hj[a, 1] * frame_placement[1, 3]
+                + Hj[a, 2] * frame_placement[2, 3] + Hj[a, 3])
+    return p
+
+
+def _solve_position(q0, target, q_ref, lower, upper, damping, posture_weight, step_limit_rad, tol_m,
+                    max_iterations, stall_ratio, stall_iterations, parent, placement, kind, axis, idx_q, idx_v,
+                    frame_joint, frame_placement, frame_mask):
+    """One position-only IK attempt from ``q0`` (``ik.solve_ik``'s loop): (q, position error m, iterations,
+    converged). Each iteration: the frame position and Jacobian at q, the error, then one clamped DLS step
+    (``_ik_kernel.dls_step``); it stops when the error is below ``tol_m`` (q is returned unstepped), when
+    the error keeps more than ``stall_ratio`` of itself ``stall_iterations`` times in a row, or after
+    ``max_iterations`` steps (the error is then taken at the last q)."""
+    nv = q0.shape[0]
+    q = q0.copy()
+    prev = np.inf
+    stalled = 0
+    err = np.empty(3)
+    Jt = np.empty((3, nv))
+    it = -1
+    for it in range(max_iterations):
+        H = _forward(q, parent, placement, kind, axis, idx_q)
+        p = _frame_position(H, frame_joint, frame_placement)
+        s = 0.0
+        for a in range(3):
+            err[a] = target[a] - p[a]
+            s += err[a] * err[a]
+        pe = math.sqrt(s)
+        if pe < tol_m:
+            return q, pe, it, True
+        stalled = stalled + 1 if pe > stall_ratio * prev else 0
+        if stalled >= stall_iterations:
+            return q, pe, it + 1, False
+        Jp = _point_jacobian(_world_jacobian(H, kind, axis, idx_v, nv), frame_mask, p)
+        for a in range(3):
+            for c in range(nv):
+                Jt[a, c] = Jp[a, c]
+        q = _ik_kernel.dls_step(Jt, err, q, q_ref, lower, upper, damping, posture_weight, step_limit_rad)
+        prev = pe
+    H = _forward(q, parent, placement, kind, axis, idx_q)
+    p = _frame_position(H, frame_joint, frame_placement)
+    s = 0.0
+    for a in range(3):
+        s += (target[a] - p[a]) ** 2
+    pe = math.sqrt(s)
+    return q, pe, it + 1, pe < tol_m
+
+
+forward = _forward
+world_jacobian = _world_jacobian
+point_jacobian = _point_jacobian
+solve_position = _solve_position
+COMPILED = False
+if not os.environ.get("WORKBENCH_NO_NUMBA"):
+    try:
+        from numba import njit
+
+        forward = njit("float64[:, :, :](float64[:], int64[:], float64[:, :, :], int64[:], float64[:, :], "
+                       "int64[:])", cache=True)(_forward)
+        world_jacobian = njit("float64[:, :](float64[:, :, :], int64[:], float64[:, :], int64[:], int64)",
+                              cache=True)(_world_jacobian)
+        point_jacobian = njit("float64[:, :](float64[:, :], float64[:], float64[:])", cache=True)(_point_jacobian)
+        _forward, _world_jacobian, _point_jacobian = forward, world_jacobian, point_jacobian
+        _frame_position = njit("float64[:](float64[:, :, :], int64, float64[:, :])", cache=True)(_frame_position)
+        solve_position = njit(
+            "Tuple((float64[:], float64, int64, boolean))(float64[:], float64[:], float64[:], float64[:], "
+            "float64[:], float64, float64, float64, float64, int64, float64, int64, int64[:], float64[:, :, :], "
+            "int64[:], float64[:, :], int64[:], int64[:], int64, float64[:, :], float64[:])", cache=True)(_solve_position)
+        COMPILED = _ik_kernel.COMPILED
+    except ImportError:  # pragma: no cover
+        pass
