@@ -104,6 +104,11 @@ def _frame_position(H, joint, frame_placement):
     return p
 
 
+def _position_at(q, parent, placement, kind, axis, idx_q, frame_joint, frame_placement):
+    """World position (m) of a frame (on ``frame_joint``, at ``frame_placement`` in it) at ``q``."""
+    return _frame_position(_forward(q, parent, placement, kind, axis, idx_q), frame_joint, frame_placement)
+
+
 def _solve_position(q0, target, q_ref, lower, upper, damping, posture_weight, step_limit_rad, tol_m,
                     max_iterations, stall_ratio, stall_iterations, parent, placement, kind, axis, idx_q, idx_v,
                     frame_joint, frame_placement, frame_mask):
@@ -151,6 +156,7 @@ forward = _forward
 world_jacobian = _world_jacobian
 point_jacobian = _point_jacobian
 solve_position = _solve_position
+position_at = _position_at
 COMPILED = False
 if not os.environ.get("WORKBENCH_NO_NUMBA"):
     try:
@@ -163,6 +169,8 @@ if not os.environ.get("WORKBENCH_NO_NUMBA"):
         point_jacobian = njit("float64[:, :](float64[:, :], float64[:], float64[:])", cache=True)(_point_jacobian)
         _forward, _world_jacobian, _point_jacobian = forward, world_jacobian, point_jacobian
         _frame_position = njit("float64[:](float64[:, :, :], int64, float64[:, :])", cache=True)(_frame_position)
+        position_at = njit("float64[:](float64[:], int64[:], float64[:, :, :], int64[:], float64[:, :], int64[:], "
+                           "int64, float64[:, :])", cache=True)(_position_at)
         solve_position = njit(
             "Tuple((float64[:], float64, int64, boolean))(float64[:], float64[:], float64[:], float64[:], "
             "float64[:], float64, float64, float64, float64, int64, float64, int64, int64[:], float64[:, :, :], "

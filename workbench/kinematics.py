@@ -88,8 +88,9 @@ class FrameIK:
         return cls(chain, j, np.array(f.placement.homogeneous), chain.support_mask[j].copy())
 
     def position(self, q: np.ndarray) -> np.ndarray:
-        H = self.chain.placements(q)
-        return H[self.joint, :3, :3] @ self.placement[:3, 3] + H[self.joint, :3, 3]
+        """World position (m) of the frame at ``q``."""
+        c = self.chain
+        return K.position_at(q, c.parent, c.placement, c.kind, c.axis, c.idx_q, self.joint, self.placement)
 
     def solve(self, q0: np.ndarray, target: np.ndarray, q_ref: np.ndarray, lower: np.ndarray, upper: np.ndarray, *,
               damping: float, posture_weight: float, step_limit_rad: float, tol_m: float, max_iterations: int,

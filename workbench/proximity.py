@@ -6,6 +6,7 @@ for robot/robot pairs), then coal's exact signed distance on the surviving pairs
 
 from __future__ import annotations
 
+import functools
 import os
 from dataclasses import dataclass
 
@@ -46,9 +47,9 @@ class PairSet:
     def __len__(self) -> int:
         return int(self.d.shape[0])
 
-    @property
+    @functools.cached_property
     def min_distance(self) -> float:
-        return float(self.d.min()) if len(self) else float("inf")
+        return min(self.d.tolist()) if self.d.shape[0] else float("inf")
 
 
 def point_jacobians(world: World, joints: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -171,17 +172,17 @@ def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = Tr
         return PairSet(np.zeros(0, int), np.zeros(0, int), np.zeros(0, int), np.zeros(0), e3, e3, e3,
                        np.zeros((0, 3, nv)), np.zeros((0, 3, nv)), np.zeros((0, nv)), (), (), H)
     idx = np.array(keep)
-    g1, g2 = world.pair_geoms[idx, 0], world.pair_geoms[idx, 1]
     obstacle = world.pair_obstacle[idx]
     kind = world.pair_kind[idx]
-    names = tuple(world.pair_names[k] for k in keep)
+    pair_names = world.pair_names
+    names = tuple([pair_names[k] for k in keep])
     if _broad_kernel is not None:
-        joint2 = np.where(obstacle < 0, world.geom_parent[g2], -1)
-        n_u, p2, J1, J2, grad, ok = _broad_kernel.pair_rows(data.J, p1, n, d, world.geom_parent[g1], joint2,
-                                                            world.support_mask)
+        n_u, p2, J1, J2, grad, ok = _broad_kernel.pair_rows(data.J, p1, n, d, world.pair_joint1[idx],
+                                                            world.pair_joint2[idx], world.support_mask)
         if ok:
             feats = _features(world, obstacle, p2) if features else (None,) * len(keep)
             return PairSet(idx, kind, obstacle, d, p1, p2, n_u, J1, J2, grad, feats, names, H)
+    g1, g2 = world.pair_geoms[idx, 0], world.pair_geoms[idx, 1]
     n, p2 = unit_normals(world, keep, d, p1, n)
     J1 = point_jacobians(world, world.geom_parent[g1], p1)
     J2 = np.zeros_like(J1)

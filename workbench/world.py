@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from workbench.geometry.polytope import Polytope
-from workbench.kinematics import ChainKinematics
+from workbench.kinematics import ChainKinematics, FrameIK
 from workbench.geometry.shapes import collision_geometry, local_aabb_half, polytope, se3
 from workbench.robot import Robot, load_robot
 from workbench.scene.model import Obstacle, Payload, Pose, Scene
@@ -44,6 +44,7 @@ class World:
         self.model = robot.model
         self.data = robot.model.createData()
         self.chain = ChainKinematics.from_model(self.model)  # None: not a chain of 1-DoF joints (pinocchio reads)
+        self._ee_ik = FrameIK.from_model(self.model, robot.ee_frame_id) if self.chain is not None else None
         self.obstacles = tuple(obstacles)
         self.payload = payload
         self._build()
@@ -115,6 +116,9 @@ class World:
         obstacle_of_geom = {info.geom_id: info.index for info in self.obstacle_info}
         self.pair_obstacle = np.array([obstacle_of_geom.get(b, -1) if k in (ROBOT_OBSTACLE, PAYLOAD_OBSTACLE) else -1
                                        for a, b, k in pairs], dtype=int)
+        # The joint carrying each side of a pair (side 2: -1 for an obstacle), for the point Jacobians.
+        self.pair_joint1 = self.geom_parent[self.pair_geoms[:, 0]].astype(np.int64)
+        self.pair_joint2 = np.where(self.pair_obstacle < 0, self.geom_parent[self.pair_geoms[:, 1]], -1).astype(np.int64)
 
         # Broad phase: a bounding sphere per moving geometry (in its joint frame), a box per obstacle.
         centres, radii = [], []
@@ -214,6 +218,13 @@ class World:
     def ee_pose(self, q: np.ndarray) -> pin.SE3:
         pin.forwardKinematics(self.model, self.data, q)  # the end-effector frame alone, not every frame
         return pin.SE3(pin.updateFramePlacement(self.model, self.data, self.robot.ee_frame_id))
+
+    def ee_position(self, q: np.ndarray) -> np.ndarray:
+        """World position (m) of the end-effector frame at ``q`` (the compiled chain kinematics when the arm is
+        a chain; it does not touch pinocchio's data)."""
+        if self._ee_ik is not None:
+            return self._ee_ik.position(q)
+        return np.array(self.ee_pose(q).translation)
 
     def joint_placements(self) -> np.ndarray:
         """(njoints, 4, 4) world placements of every joint after the last kinematics call on ``data`` (row 0: the

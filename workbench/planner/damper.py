@@ -16,7 +16,7 @@ from workbench.proximity import PairSet
 
 def alpha(d: np.ndarray, d_s: float, d_i: float) -> np.ndarray:
     """The eq. 7 weight (d - d_s) / (d_i - d_s), clipped to [0, 1]: 0 at the security distance, 1 at d_i."""
-    return np.clip((d - d_s) / (d_i - d_s), 0.0, 1.0)
+    return np.minimum(np.maximum((d - d_s) / (d_i - d_s), 0.0), 1.0)  # np.clip, without its 3 µs of dispatch
 
 
 @dataclass

@@ -31,7 +31,7 @@ class JointLimitDamper:
 
     def rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nv = q.shape[0]
-        if float(np.min(q - self.lower)) >= self.d_i_rad and float(np.min(self.upper - q)) >= self.d_i_rad:
+        if float((q - self.lower).min()) >= self.d_i_rad and float((self.upper - q).min()) >= self.d_i_rad:
             return _NO_ROWS.get(nv) or _NO_ROWS.setdefault(nv, (np.zeros((0, nv)), np.zeros(0)))
         d_s = np.broadcast_to(np.asarray(self.d_s_rad, dtype=float), (nv,))
         dist = np.concatenate([q - self.lower, self.upper - q])  # to the lower limits, then to the upper ones

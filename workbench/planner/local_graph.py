@@ -239,8 +239,7 @@ class LocalGraph:
         deadline = deadline if deadline is not None else t0 + params.graph_time_budget_s
         tabu = np.array(tabu, dtype=float).reshape(-1, 3) if tabu is not None and len(tabu) else np.zeros((0, 3))
         self._seed_key = None  # offsets name cells of this search only
-        M = self.world.ee_pose(q)
-        p0 = np.array(M.translation)
+        p0 = self.world.ee_position(q)
         zeta = effective_zeta(params, min(1.0, self.h_ratio(q)))
         k0, d0, _, g0, h0, F0 = self.evaluate(q, params, zeta)
         centre = Cell((0, 0, 0), p0, np.array(q), CENTRE, k0, g0, h0, F0, d0)

@@ -159,7 +159,7 @@ class Stepper:
             self.relaxed_steps += 1
             events.append(S.Event(self.iteration, "qp_relaxed",
                                   f"QP infeasible, relaxed (largest row violation {out.max_violation:.2e})"))
-        if not np.all(np.isfinite(out.dq)):
+        if not math.isfinite(float(out.dq.sum())):  # one sum: a NaN or an infinity anywhere makes it non-finite
             out.dq = np.zeros_like(out.dq)  # the step is not taken: the snapshot shows none
             return self._finish(S.FAILED, "numerical fault: non-finite step", events, t0, pairs, out)
         if self.displacement.constrained:  # no point may jump a pair the dampers do not see yet
@@ -170,9 +170,9 @@ class Stepper:
         self.path.append(self.q.copy())
         self.min_clearance_m = min(self.min_clearance_m, pairs.min_distance)
         mode = S.SUBGOAL if self.subgoal is not None else S.MOVING
-        if np.max(np.abs(self.q - self.q_goal)) < p.goal_tolerance_rad:
+        if float(np.abs(self.q - self.q_goal).max()) < p.goal_tolerance_rad:
             return self._finish(S.REACHED, "goal reached", events, t0, pairs, out)
-        if self.subgoal is not None and np.max(np.abs(self.q - self.subgoal)) < p.subgoal_tolerance_rad:
+        if self.subgoal is not None and float(np.abs(self.q - self.subgoal).max()) < p.subgoal_tolerance_rad:
             self._next_subgoal(events)
             mode = S.SUBGOAL if self.subgoal is not None else S.MOVING
 
@@ -238,7 +238,7 @@ class Stepper:
 
     # ------------------------------------------------------------------------------------------ internals
     def _ee(self) -> tuple[float, float, float]:
-        return tuple(float(x) for x in self.world.ee_pose(self.q).translation)  # type: ignore[return-value]
+        return tuple(self.world.ee_position(self.q).tolist())  # type: ignore[return-value]
 
     def _record(self, mode, pairs, out: StepOutput, graph_view, events, timings, t0, reason="") -> S.Snapshot:
         elapsed = (time.perf_counter() - t0) * 1e3
@@ -278,13 +278,13 @@ class Stepper:
         weight = out.vec_weight if out.vec_weight.shape == (len(vectors),) else np.zeros(len(vectors))
         return S.Snapshot(
             iteration=self.iteration, mode=mode, q=fa(self.q), target=fa(self.target),
-            ee_position=fa(self.world.ee_pose(self.q).translation),
+            ee_position=sa(self.world.ee_position(self.q)),
             pair_names=pairs.names, pair_kind=tuple(PAIR_KINDS[k] for k in pairs.kind.tolist()), pair_d=sa(pairs.d),
             pair_alpha=sa(alphas), pair_p1=sa(pairs.p1), pair_p2=sa(pairs.p2), pair_n=sa(pairs.n),
             vec_pair=sa(vectors.pair, np.int64), vec_origin=sa(vectors.origin), vec_v=sa(vectors.v),
             vec_score=sa(vectors.score), vec_chosen=sa(vectors.chosen, bool),
             graph=graph_view, events=tuple(events), min_distance_m=pairs.min_distance,
-            step_rad=float(np.linalg.norm(out.dq)), timings_ms=dict(timings), reason=reason,
+            step_rad=math.sqrt(float(out.dq @ out.dq)), timings_ms=dict(timings), reason=reason,
             pair_binding=sa(binding, bool), pair_switched=sa(switched, bool), vec_weight=sa(weight),
             detector=self._detector_view if self._detector_view is not None else self.detector.view(),
             graph_iteration=graph_view.iteration if graph_view is not None else 0,

@@ -13,7 +13,7 @@ def goal_step(q: np.ndarray, q_target: np.ndarray, step_rad: float) -> np.ndarra
     (rad), and never past the target.
     """
     tau = q - q_target  # eq. 2
-    largest = float(np.max(np.abs(tau))) if tau.size else 0.0
+    largest = float(np.abs(tau).max()) if tau.size else 0.0
     if largest < 1e-12:
         return np.zeros_like(q)
     return -tau / largest * min(step_rad, largest)  # eq. 3 / 6
