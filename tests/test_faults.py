@@ -347,12 +347,13 @@ def test_infeasible_and_non_finite_qp_inputs():
 @pytest.mark.slow
 def test_non_finite_step_ends_the_plan(monkeypatch, u_trap):
     import workbench.planner.displacement as displacement_mod  # the displacement parts call the QP
-    from workbench.planner.qp import StepSolution
+    from workbench.planner.qp import StepQP, StepSolution
 
-    def solve_step(dq_des, G, h, lb, ub, *, solver="piqp"):
-        return StepSolution(np.full(dq_des.shape, np.nan), False, "fake", 0.0)
+    class NaNQP(StepQP):
+        def solve(self, dq_des, **_):
+            return StepSolution(np.full(dq_des.shape, np.nan), False, "fake", 0.0)
 
-    monkeypatch.setattr(displacement_mod, "solve_step", solve_step)
+    monkeypatch.setattr(displacement_mod, "StepQP", NaNQP)
     problem = u_trap[0]
     stepper = Stepper(problem.world, problem.q_start, problem.q_goal, params=problem.params, method="full")
     snap, n = _run_checked(stepper)

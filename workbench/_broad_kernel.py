@@ -56,6 +56,24 @@ def lower_bounds(H, moving_joint, local_h, obs_R, obs_t, obs_half, obs_pairs, ob
     return lower
 
 
+@njit("int64[:](float64[:, :, :], int64[:], float64[:, :], float64[:, :, :], float64[:, :], float64[:, :], "
+      "int64[:], int64[:], int64[:], float64[:], float64[:, :], int64[:], int64[:], int64[:], int64[:], "
+      "float64[:], int64, float64)", cache=True)
+def candidates(H, moving_joint, local_h, obs_R, obs_t, obs_half, obs_pairs, obs_slot, obs_o, obs_r,
+               centres, moving, rr_pairs, rr_g1, rr_g2, rr_r, n_pairs, d_i):
+    """The pairs whose ``lower_bounds`` are below ``d_i``, in increasing order (``np.flatnonzero(lower < d_i)``
+    in the same call)."""
+    lower = lower_bounds(H, moving_joint, local_h, obs_R, obs_t, obs_half, obs_pairs, obs_slot, obs_o, obs_r,
+                         centres, moving, rr_pairs, rr_g1, rr_g2, rr_r, n_pairs)
+    out = np.empty(n_pairs, np.int64)
+    m = 0
+    for k in range(n_pairs):
+        if lower[k] < d_i:
+            out[m] = k
+            m += 1
+    return out[:m]
+
+
 @njit("float64(float64[:, :, :], int64[:], float64[:, :], int64[:], float64[:], boolean[:, :], boolean[:], "
       "float64[:])", cache=True)
 def sweep_m(H, parent_joint, centre_h, v_joint, radius, carries, prismatic, abs_dq):

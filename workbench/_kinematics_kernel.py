@@ -27,11 +27,18 @@ REVOLUTE, PRISMATIC = 0, 1
 
 def _forward(q, parent, placement, kind, axis, idx_q):
     """(njoints, 4, 4) world placements of every joint at ``q`` (row 0: the world)."""
+    H = np.zeros((parent.shape[0], 4, 4))
+    _forward_into(H, np.zeros((3, 4)), q, parent, placement, kind, axis, idx_q)
+    return H
+
+
+def _forward_into(H, L, q, parent, placement, kind, axis, idx_q):
+    """``_forward`` written into ``H`` (njoints, 4, 4; its last rows and row 0 are only ever set to the
+    identity's), with ``L`` (3, 4) as scratch: the IK's iterations reuse both."""
     nj = parent.shape[0]
-    H = np.zeros((nj, 4, 4))
     for a in range(4):
-        H[0, a, a] = 1.0
-    L = np.zeros((3, 4))  # jointPlacement_j * M_j(q), its 3 x 4 upper part
+        for b in range(4):
+            H[0, a, b] = 1.0 if a == b else 0.0
     for j in range(1, nj):
         P = placement[j]
         x, y, z = axis[j, 0], axis[j, 1], axis[j, 2]
@@ -56,13 +63,18 @@ def _forward(q, parent, placement, kind, axis, idx_q):
             for b in range(4):
                 H[j, a, b] = Hp[a, 0] * L[0, b] + Hp[a, 1] * L[1, b] + Hp[a, 2] * L[2, b]
             H[j, a, 3] += Hp[a, 3]
-        H[j, 3, 3] = 1.0
-    return H
+        H[j, 3, 0], H[j, 3, 1], H[j, 3, 2], H[j, 3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
 def _world_jacobian(H, kind, axis, idx_v, nv):
     """(6, nv) motion subspaces of every joint in the world frame: (v at the world origin, w)."""
     J = np.zeros((6, nv))
+    _world_jacobian_into(J, H, kind, axis, idx_v)
+    return J
+
+
+def _world_jacobian_into(J, H, kind, axis, idx_v):
+    """``_world_jacobian`` written into ``J`` (6, nv), every column of which a joint sets."""
     for j in range(1, H.shape[0]):
         c = idx_v[j]
         R = H[j]
@@ -75,7 +87,7 @@ def _world_jacobian(H, kind, axis, idx_v, nv):
             J[3, c], J[4, c], J[5, c] = wx, wy, wz
         else:
             J[0, c], J[1, c], J[2, c] = wx, wy, wz
-    return J
+            J[3, c], J[4, c], J[5, c] = 0.0, 0.0, 0.0
 
 
 def _point_jacobian(J, mask, p):
@@ -115,17 +127,20 @@ def _solve_position(q0, target, q_ref, lower, upper, damping, posture_weight, st
     """One position-only IK attempt from ``q0`` (``ik.solve_ik``'s loop): (q, position error m, iterations,
     converged). Each iteration: the frame position and Jacobian at q, the error, then one clamped DLS step
     (``_ik_kernel.dls_step``); it stops when the error is below ``tol_m`` (q is returned unstepped), when
-    the error keeps more than ``stall_ratio`` of itself ``stall_iterations`` times in a row, or after
-    ``max_iterations`` steps (the error is then taken at the last q)."""
+    the error stays above ``stall_ratio`` times the attempt's best error ``stall_iterations`` times in a row,
+    or after ``max_iterations`` steps (the error is then taken at the last q)."""
     nv = q0.shape[0]
     q = q0.copy()
-    prev = np.inf
+    best = np.inf
     stalled = 0
     err = np.empty(3)
     Jt = np.empty((3, nv))
+    H = np.zeros((parent.shape[0], 4, 4))
+    L = np.zeros((3, 4))
+    J = np.zeros((6, nv))
     it = -1
     for it in range(max_iterations):
-        H = _forward(q, parent, placement, kind, axis, idx_q)
+        _forward_into(H, L, q, parent, placement, kind, axis, idx_q)
         p = _frame_position(H, frame_joint, frame_placement)
         s = 0.0
         for a in range(3):
@@ -134,16 +149,21 @@ def _solve_position(q0, target, q_ref, lower, upper, damping, posture_weight, st
         pe = math.sqrt(s)
         if pe < tol_m:
             return q, pe, it, True
-        stalled = stalled + 1 if pe > stall_ratio * prev else 0
+        stalled = stalled + 1 if pe > stall_ratio * best else 0
         if stalled >= stall_iterations:
             return q, pe, it + 1, False
-        Jp = _point_jacobian(_world_jacobian(H, kind, axis, idx_v, nv), frame_mask, p)
-        for a in range(3):
-            for c in range(nv):
-                Jt[a, c] = Jp[a, c]
+        _world_jacobian_into(J, H, kind, axis, idx_v)
+        for c in range(nv):  # the frame's linear Jacobian, v + w x p (``_point_jacobian``'s first rows)
+            if frame_mask[c] == 0.0:
+                Jt[0, c], Jt[1, c], Jt[2, c] = 0.0, 0.0, 0.0
+                continue
+            wx, wy, wz = J[3, c], J[4, c], J[5, c]
+            Jt[0, c] = J[0, c] + wy * p[2] - wz * p[1]
+            Jt[1, c] = J[1, c] + wz * p[0] - wx * p[2]
+            Jt[2, c] = J[2, c] + wx * p[1] - wy * p[0]
         q = _ik_kernel.dls_step(Jt, err, q, q_ref, lower, upper, damping, posture_weight, step_limit_rad)
-        prev = pe
-    H = _forward(q, parent, placement, kind, axis, idx_q)
+        best = min(best, pe)
+    _forward_into(H, L, q, parent, placement, kind, axis, idx_q)
     p = _frame_position(H, frame_joint, frame_placement)
     s = 0.0
     for a in range(3):
@@ -162,6 +182,10 @@ if not os.environ.get("WORKBENCH_NO_NUMBA"):
     try:
         from numba import njit
 
+        _forward_into = njit("void(float64[:, :, :], float64[:, :], float64[:], int64[:], float64[:, :, :], "
+                             "int64[:], float64[:, :], int64[:])", cache=True)(_forward_into)
+        _world_jacobian_into = njit("void(float64[:, :], float64[:, :, :], int64[:], float64[:, :], int64[:])",
+                                    cache=True)(_world_jacobian_into)
         forward = njit("float64[:, :, :](float64[:], int64[:], float64[:, :, :], int64[:], float64[:, :], "
                        "int64[:])", cache=True)(_forward)
         world_jacobian = njit("float64[:, :](float64[:, :, :], int64[:], float64[:, :], int64[:], int64)",

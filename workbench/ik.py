@@ -8,8 +8,9 @@ joints (every arm this tool loads) a whole attempt is one compiled call (``kinem
 kinematics, the frame Jacobian and the step of ``_ik_kernel.dls_step``: damped least squares, the null-space
 pull, joint-limit clamping); otherwise each iteration is one pinocchio kinematics call and one Jacobian read
 around the same compiled step. The random generator of the restarts is created only when a restart needs it.
-An attempt whose error stops falling (``STALL_RATIO`` over ``STALL_ITERATIONS`` iterations: a target out of
-reach, or a posture pull that balances the task at a limit) ends early.
+An attempt whose error stops falling below its best (``STALL_RATIO`` over ``STALL_ITERATIONS`` iterations: a
+target out of reach, a posture pull that balances the task at a limit, or the two-iteration limit cycle a
+clamped joint can fall into, which a comparison with the previous error alone never catches) ends early.
 """
 
 from __future__ import annotations
@@ -25,8 +26,8 @@ from workbench.kinematics import FrameIK
 from workbench.robot import Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-STALL_RATIO = 0.98  # an iteration that keeps more than this fraction of the error makes no progress
-STALL_ITERATIONS = 3  # this many in a row end the attempt
+STALL_RATIO = 0.98  # an iteration whose error is above this fraction of the attempt's best makes no progress
+STALL_ITERATIONS = 3  # this many in a row end the attempt (a limit cycle as well as a plateau)
 
 
 @dataclass(frozen=True)
@@ -109,7 +110,7 @@ def solve_ik(robot: Robot, position: np.ndarray, quat_xyzw: np.ndarray | None = 
                 stalled = stalled + 1 if pe > STALL_RATIO * prev else 0
                 if stalled >= STALL_ITERATIONS:
                     break
-                prev, q = pe, q_next
+                prev, q = min(prev, pe), q_next
         else:
             for it in range(max_iterations):
                 pin.computeJointJacobians(model, data, q)
@@ -122,7 +123,7 @@ def solve_ik(robot: Robot, position: np.ndarray, quat_xyzw: np.ndarray | None = 
                 stalled = stalled + 1 if pe + oe > STALL_RATIO * prev else 0
                 if stalled >= STALL_ITERATIONS:
                     break
-                prev = pe + oe
+                prev = min(prev, pe + oe)
                 J = pin.getFrameJacobian(model, data, fid, _LWA)
                 q = dls_step(J, np.concatenate([ep, eo]), q, q_ref, lower, upper, damping, float(posture_weight),
                              step_limit_rad)

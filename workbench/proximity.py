@@ -79,7 +79,13 @@ _SKEW_BASIS = np.array([[0, 0, 0], [0, 0, -1], [0, 1, 0],
 
 def broad_phase(world: World, d_i: float, H: np.ndarray | None = None) -> np.ndarray:
     """Indices of pairs whose bounding volumes are closer than d_i (after ``update_placements``, whose joint
-    placements ``H`` spare reading them again)."""
+    placements ``H`` spare reading them again), in increasing order."""
+    if _broad_kernel is not None and H is not None:
+        bp = world.broad
+        return _broad_kernel.candidates(
+            H, bp.moving_joint, bp.local_h, world.obs_rotation, world.obs_translation, world.obs_half,
+            bp.obs_pairs, bp.obs_slot, bp.obs_o, bp.obs_r, bp.centres, bp.moving, bp.rr_pairs, bp.rr_g1, bp.rr_g2,
+            bp.rr_r, world.n_pairs, float(d_i))
     return np.flatnonzero(pair_lower_bounds(world, H) < d_i)
 
 

@@ -219,7 +219,7 @@ class LocalGraph:
                            q_posture=q_posture)
             if not res.success:
                 continue  # the goal pull can balance the task at a joint limit: the least-motion posture may reach
-            if (np.max(np.abs(res.q - seed_q)) > MAX_IK_JUMP_RAD
+            if (float(np.abs(res.q - seed_q).max()) > MAX_IK_JUMP_RAD
                     or not self._segment_free(seed_q, res.q, params.graph_segment_checks)):
                 continue
             k, dmin, colliding, g, h, F = self.evaluate(res.q, params, zeta)
