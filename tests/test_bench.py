@@ -235,7 +235,7 @@ def test_floor_and_proximity_microbenchmark(tmp_path: Path) -> None:
     assert set(bd["part_us_mean"]) == {"proximity", "facet", "qp", "other"}
     fl = scene["floor"]
     assert fl["compute_distances_all_pairs_us_median"] > 0 and fl["qp_direct_us_median"] > 0
-    assert fl["qp_qpsolvers_piqp_us_median"] > 0 and fl["qp_solver"] == PlannerParams().qp_solver == "daqp"
+    assert fl["qp_qpsolvers_piqp_us_median"] > 0 and fl["qp_solver"] == PlannerParams().qp_solver == "active_set"
     assert fl["floor_us"] == pytest.approx(fl["compute_distances_all_pairs_us_median"] + fl["qp_direct_us_median"])
     assert scene["iteration_over_floor"] == pytest.approx(bd["iteration_us_median"] / fl["floor_us"])
     g1 = scene["graph_level1"]  # the constraints method dead-locks in the U: level 1 is timed there

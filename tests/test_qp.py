@@ -1,4 +1,4 @@
-"""The step QP called directly (piqp DenseSolver reused, daqp): same answers as qpsolvers, status checked."""
+"""The step QP called directly (piqp DenseSolver reused, daqp, the compiled projection): same answers as qpsolvers, status checked."""
 
 import numpy as np
 import pytest
@@ -43,3 +43,48 @@ def test_no_rows_and_non_finite_inputs():
     lb, ub = np.full(3, -0.1), np.full(3, 0.1)
     sol = solve_step(np.array([0.5, -0.05, np.nan]), np.zeros((0, 3)), np.zeros(0), lb, ub)
     assert sol.solver == "none" and np.allclose(sol.dq, [0.1, -0.05, 0.0])
+
+
+def test_projection_kernel_matches_daqp_and_reports_infeasibility():
+    """``_projection_kernel.project`` (the default ``active_set`` solver) against DAQP on 3,000 random step
+    QPs: feasible, degenerate (repeated rows, a bound at zero) and infeasible ones. Where DAQP solves, the
+    projection solves too and agrees to 1e-7 rad; where DAQP reports infeasible, it never claims a solution."""
+    import daqp
+
+    from workbench.planner._projection_kernel import project
+
+    rng = np.random.default_rng(1)
+    solved = infeasible = 0
+    for trial in range(3000):
+        m = int(rng.integers(0, 12))
+        G = rng.normal(size=(m, 7))
+        if m > 2 and trial % 7 == 0:
+            G[1] = G[0]  # a repeated row: linearly dependent normals
+        h = G @ rng.uniform(-0.05, 0.05, 7) + rng.uniform(-0.02, 0.03, m)  # sometimes infeasible
+        lb, ub = np.full(7, -0.05), np.full(7, 0.05)
+        if trial % 5 == 0:
+            lb[rng.integers(0, 7)] = 0.0
+        d = np.clip(rng.normal(scale=0.08, size=7), lb, ub)
+        x, status = project(G, h, lb, ub, d, 200)
+        ref, _, flag, _ = daqp.solve(np.eye(7), -d, G, np.concatenate((ub, h)), np.concatenate((lb, np.full(m, -1e30))))
+        if flag > 0:
+            assert status == 1, trial
+            np.testing.assert_allclose(x, ref, atol=1e-7)
+            assert np.all(x >= lb) and np.all(x <= ub) and (m == 0 or float((G @ x - h).max()) <= 1e-10)
+            solved += 1
+        else:
+            assert status != 1, trial
+            infeasible += 1
+    assert solved > 2000 and infeasible > 50
+
+
+def test_active_set_hands_an_infeasible_problem_to_daqp_and_its_relaxation():
+    from workbench.planner.qp import StepQP
+
+    lb, ub = np.full(7, -0.05), np.full(7, 0.05)
+    G = np.zeros((2, 7))
+    G[0, 0], G[1, 0] = 1.0, -1.0  # dq_0 <= -1 and -dq_0 <= -1: no step meets both
+    sol = StepQP(G, np.array([-1.0, -1.0]), lb, ub, solver="active_set").solve(np.full(7, 0.01))
+    assert sol.relaxed and sol.solver == "daqp" and sol.max_violation > 0.9
+    ok = StepQP(G, np.array([0.1, 0.1]), lb, ub, solver="active_set").solve(np.full(7, 0.01))
+    assert not ok.relaxed and ok.solver == "active_set" and np.allclose(ok.dq, 0.01)

@@ -15,7 +15,8 @@ The floor, measured on the same machine in the same run at configurations along 
   QP         one solve of the step QP alone with the same rows the planner builds at that configuration (7
              variables, the velocity-damper rows of the active pairs plus joint-limit rows, the step bounds),
              by the planner's solver called directly with its workspace reused (piqp: a set-up
-             ``DenseSolver``, ``update`` + ``solve``; daqp: ``daqp.solve``), median over the configurations
+             ``DenseSolver``, ``update`` + ``solve``; daqp: ``daqp.solve``; active_set: the compiled
+             ``_projection_kernel.project``), median over the configurations
              with at least one row. For continuity with earlier tables the same QP through
              ``qpsolvers.solve_qp(..., solver="piqp")`` is reported beside it (``qp_qpsolvers_piqp_us_median``).
 
@@ -84,6 +85,11 @@ class _DirectQP:
 
     def prepare(self, P, qv, G, h, lb, ub):
         """A callable that solves this QP once (set-up outside the timing, as the planner's reuse does)."""
+        if self.solver == "active_set":
+            from workbench.planner._projection_kernel import project
+
+            d = np.ascontiguousarray(-qv)
+            return lambda: project(G, h, lb, ub, d, 200)
         if self.solver == "daqp":
             import daqp
 

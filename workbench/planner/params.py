@@ -11,7 +11,7 @@ from workbench.errors import ParameterError
 from workbench.planner.methods import method_names
 
 METHODS = method_names()  # the registry of workbench/planner/methods.py
-QP_SOLVERS = ("piqp", "daqp")
+QP_SOLVERS = ("active_set", "daqp", "piqp")
 FACET_READINGS = ("binding", "active")
 CHOICES = {"facet_reading": FACET_READINGS, "graph_collision_rule": ("pair", "global"),
            "subgoal_path": ("cells", "last")}
@@ -92,7 +92,7 @@ class PlannerParams:
     # APF (Khatib) baseline
     apf_eta: float = 0.002  # repulsive gain, m^3 per iteration
     # Solver
-    qp_solver: str = "daqp"  # "daqp" (dual active set: exact, stateless, 2x cheaper here) or "piqp" (interior point)
+    qp_solver: str = "active_set"  # compiled dual active set (qp.py), "daqp" (the library's) or "piqp" (interior point)
 
     def __post_init__(self) -> None:
         self.validate()

@@ -13,6 +13,11 @@ than the solve of a 7-variable QP):
   daqp  ``daqp.solve`` (dual active set; a one-shot call is already cheaper than piqp's update), the step
         bounds passed as DAQP's simple bounds. It agrees with piqp to piqp's tolerance (about 1e-4 rad at
         most on the paper scenes' QPs), so plans may differ in the last digits.
+  active_set  (the default) ``_projection_kernel.project``: the same dual active-set idea compiled by numba
+        for this QP's identity Hessian, about 1 µs a solve against DAQP's 4 µs plus 8 µs of its binding's
+        per-call work. A problem it finds infeasible, or does not finish in ``_PROJECTION_ITERATIONS``, goes
+        to DAQP (the relaxation below too). It agrees with DAQP to 1e-9 rad on 19,000 random problems (once
+        by 9e-7 rad, where DAQP's step violated a row by as much and this one by 4e-17).
 """
 
 from __future__ import annotations
@@ -27,7 +32,8 @@ import numpy as np
 from workbench.errors import NoSolutionFound
 
 RELAX_WEIGHT = 1e4
-SOLVERS = ("piqp", "daqp")
+SOLVERS = ("active_set", "daqp", "piqp")
+_PROJECTION_ITERATIONS = 200  # active-set changes; a 7-variable step QP needs a handful
 _INF = 1e30  # DAQP's infinity
 _MAX_CACHED = 64  # piqp workspaces kept per thread (one per distinct (variables, rows) shape)
 _local = threading.local()
@@ -79,6 +85,7 @@ def _solve_daqp(P, qv, G, bupper, blower) -> np.ndarray | None:
 
 
 _daqp_solve = None  # daqp.solve, imported at the first solve
+_project = None  # _projection_kernel.project, imported with the first StepQP of that solver
 
 
 @functools.lru_cache(maxsize=None)
@@ -105,6 +112,11 @@ def _eye(n: int) -> np.ndarray:
     return np.eye(n)  # never written (DAQP wants a writable buffer)
 
 
+def _load_projection() -> None:
+    global _project
+    from workbench.planner._projection_kernel import project as _project
+
+
 class StepQP:
     """The step QP of one iteration: minimise 1/2 ||dq - dq_des||^2 (eq. 3) subject to G dq <= h and
     lb <= dq <= ub. The rows are checked and laid out for the solver once; ``solve`` is then called for each
@@ -127,6 +139,8 @@ class StepQP:
         self._key = ("step", self.nv, m)
         self._daqp_bounds = ((np.concatenate((ub, h)), np.concatenate((lb, _minus_inf(m))))
                              if solver == "daqp" and m else None)
+        if solver == "active_set" and _project is None:
+            _load_projection()
 
     def solve(self, dq_des: np.ndarray, *, feasibility_tol: float = 1e-6) -> StepSolution:
         G, h, lb, ub, solver, m, nv = self.G, self.h, self.lb, self.ub, self.solver, self.m, self.nv
@@ -135,6 +149,12 @@ class StepQP:
         dq_des = np.minimum(np.maximum(dq_des, lb), ub)
         if m == 0:
             return StepSolution(dq_des, False, "none", 0.0)
+        if solver == "active_set":
+            x, status = _project(G, h, lb, ub, dq_des, _PROJECTION_ITERATIONS)
+            if status == 1:  # feasible to 1e-12 and inside the bounds by construction
+                return StepSolution(x, False, solver, 0.0)
+            solver = "daqp"  # infeasible or unfinished: DAQP decides, and relaxes if it must
+            self._daqp_bounds = (np.concatenate((ub, h)), np.concatenate((lb, _minus_inf(m))))
         x = _solve(_eye(nv), -dq_des, G, h, lb, ub, solver, self._key, self._daqp_bounds)
         if x is not None and float((G @ x - h).max()) <= feasibility_tol:
             return StepSolution(np.minimum(np.maximum(x, lb), ub), False, solver, 0.0)
@@ -146,7 +166,7 @@ class StepQP:
         G2 = np.hstack([G, -np.eye(m)])
         lb2 = np.concatenate([lb, np.zeros(m)])
         ub2 = np.concatenate([ub, np.full(m, 1e6)])
-        x2 = _solve(P2, q2, G2, h, lb2, ub2, solver, ("relax", nv, m))
+        x2 = _solve(P2, q2, G2, h, lb2, ub2, solver, ("relax", nv, m))  # (never active_set: P2 is not I)
         if x2 is None:
             raise NoSolutionFound(f"QP ({solver}) found no step even after relaxation ({m} rows)")
         dq = np.clip(x2[:nv], lb, ub)

@@ -1,0 +1,167 @@
+"""The step QP of eq. 3 as a projection, solved by a dual active-set method (Goldfarb and Idnani, 1983),
+compiled by numba (``qp.py``'s ``"active_set"`` solver).
+
+The step QP has an identity Hessian: minimise 1/2 ||x - d||^2 subject to G x <= h and lb <= x <= ub, the
+Euclidean projection of the desired step d on a polytope of 7 dimensions and a handful of rows. DAQP solves it
+in about 4 µs, but every call through its Python binding costs 8 µs more (argument checks, the bound
+vectors, the result tuple). This kernel starts from the unconstrained minimiser x = d and, while a row is
+violated, adds the most violated one to the active set, dropping rows whose multipliers would turn negative
+(the partial steps of the dual method), so that every iterate is dual feasible and the last one primal
+feasible too. With H = I the primal direction of row a is its projection on the null space of the active
+normals N, z = a - N (N^T N)^-1 N^T a, and the dual direction r = (N^T N)^-1 N^T a. The bounds are rows
++-e_j like the others.
+
+Returns (x, status): status 1 solved, 0 infeasible (a violated row that the active rows make impossible: the
+caller then relaxes the problem), -1 not solved within the iteration cap (the caller falls back to DAQP).
+``tests/test_qp.py`` checks it against DAQP on random and recorded problems.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_TOL = 1e-12  # m or rad: a row is violated beyond this; a direction shorter than this is zero
+
+
+@njit(cache=True)
+def _row(G, h, lb, ub, i, a):
+    """Row i of [G; I; -I] (x <= ub, -x <= -lb) into ``a``; returns its right-hand side."""
+    m, nv = G.shape
+    for c in range(nv):
+        a[c] = 0.0
+    if i < m:
+        for c in range(nv):
+            a[c] = G[i, c]
+        return h[i]
+    j = i - m
+    if j < nv:
+        a[j] = 1.0
+        return ub[j]
+    a[j - nv] = -1.0
+    return -lb[j - nv]
+
+
+@njit("Tuple((float64[:], int64))(float64[:, :], float64[:], float64[:], float64[:], float64[:], int64)",
+      cache=True)
+def project(G, h, lb, ub, d, max_iterations):
+    m, nv = G.shape
+    n_rows = m + 2 * nv
+    x = d.copy()
+    active = np.empty(nv, np.int64)  # the active rows (at most nv: their normals stay independent)
+    u = np.zeros(nv)  # their multipliers
+    N = np.zeros((nv, nv))  # their normals, one per row
+    n_act = 0
+    a = np.empty(nv)
+    z = np.empty(nv)
+    r = np.empty(nv)
+    M = np.empty((nv, nv))
+    L = np.empty((nv, nv))
+    w = np.empty(nv)
+    is_active = np.zeros(n_rows, np.bool_)
+    for _ in range(max_iterations):
+        # The most violated row.
+        p, worst = -1, _TOL
+        for i in range(n_rows):
+            if is_active[i]:
+                continue
+            if i < m:
+                s = -h[i]
+                for c in range(nv):
+                    s += G[i, c] * x[c]
+            elif i < m + nv:
+                s = x[i - m] - ub[i - m]
+            else:
+                s = lb[i - m - nv] - x[i - m - nv]
+            if s > worst:
+                p, worst = i, s
+        if p < 0:
+            for c in range(nv):  # violations are below _TOL: clip them away on the bounds
+                x[c] = min(max(x[c], lb[c]), ub[c])
+            return x, 1
+        b_p = _row(G, h, lb, ub, p, a)
+        u_p = 0.0
+        while True:
+            # r = (N^T N)^-1 N^T a, z = a - N r (Cholesky of the active normals' Gram matrix).
+            for i in range(n_act):
+                s = 0.0
+                for c in range(nv):
+                    s += N[i, c] * a[c]
+                w[i] = s
+                for k in range(i + 1):
+                    t = 0.0
+                    for c in range(nv):
+                        t += N[i, c] * N[k, c]
+                    M[i, k] = t
+            for i in range(n_act):
+                for k in range(i + 1):
+                    s = M[i, k]
+                    for l in range(k):
+                        s -= L[i, l] * L[k, l]
+                    if i == k:
+                        L[i, i] = math.sqrt(max(s, 1e-300))
+                    else:
+                        L[i, k] = s / L[k, k]
+            for i in range(n_act):  # forward, then back substitution
+                s = w[i]
+                for l in range(i):
+                    s -= L[i, l] * r[l]
+                r[i] = s / L[i, i]
+            for i in range(n_act - 1, -1, -1):
+                s = r[i]
+                for l in range(i + 1, n_act):
+                    s -= L[l, i] * r[l]
+                r[i] = s / L[i, i]
+            zz = 0.0
+            for c in range(nv):
+                s = a[c]
+                for i in range(n_act):
+                    s -= N[i, c] * r[i]
+                z[c] = s
+                zz += s * s
+            # The dual step limit: the first active multiplier to reach zero.
+            t2, k_drop = np.inf, -1
+            for i in range(n_act):
+                if r[i] > _TOL:
+                    t = u[i] / r[i]
+                    if t < t2:
+                        t2, k_drop = t, i
+            if zz > _TOL * _TOL:
+                viol = -b_p
+                za = 0.0
+                for c in range(nv):
+                    viol += a[c] * x[c]
+                    za += z[c] * a[c]
+                t1 = viol / za  # the full step: the row becomes tight
+            else:
+                t1 = np.inf
+                if k_drop < 0:
+                    return x, 0  # the row cannot be met with the active ones held: infeasible
+            t = min(t1, t2)
+            if t1 < np.inf:
+                for c in range(nv):
+                    x[c] -= t * z[c]
+            for i in range(n_act):
+                u[i] -= t * r[i]
+            u_p += t
+            if t1 <= t2:  # full step: the row joins the active set
+                if n_act == nv:
+                    return x, -1  # (cannot happen with independent normals; let DAQP decide)
+                for c in range(nv):
+                    N[n_act, c] = a[c]
+                active[n_act] = p
+                u[n_act] = u_p
+                is_active[p] = True
+                n_act += 1
+                break
+            # Partial step: drop the blocking row and try again with the same p.
+            is_active[active[k_drop]] = False
+            for i in range(k_drop, n_act - 1):
+                active[i] = active[i + 1]
+                u[i] = u[i + 1]
+                for c in range(nv):
+                    N[i, c] = N[i + 1, c]
+            n_act -= 1
+    return x, -1
