@@ -153,3 +153,17 @@ def test_ik_kernel_matches_its_python_source():
             args = (J, rng.normal(scale=0.05, size=m), q, rng.uniform(-1, 1, 7), lower, upper, 1e-3, 0.3, 0.5)
             np.testing.assert_allclose(_ik_kernel.dls_step(*args), _ik_kernel.dls_step.py_func(*args), atol=1e-12)
 
+
+
+def test_joint_limit_rows_kernel_matches_the_numpy_form(monkeypatch):
+    lo, hi = np.full(7, -2.0), np.full(7, 2.0)
+    rng = np.random.default_rng(9)
+    for d_s in (0.01, rng.uniform(0.0, 0.02, 7)):
+        damper = limits.JointLimitDamper(lo, hi, 0.02, 0.1, d_s)
+        for _ in range(200):
+            q = rng.uniform(-2.05, 2.05, 7)  # near the limits, and past them
+            G, h = damper.rows(q)
+            with monkeypatch.context() as m:
+                m.setattr(limits, "_limit_kernel", None)
+                G_ref, h_ref = damper.rows(q)
+            assert np.array_equal(G, G_ref) and np.array_equal(h, h_ref)

@@ -7,12 +7,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-_kernel = None
+_kernel = _limit_kernel = None
 if not os.environ.get("WORKBENCH_NO_NUMBA"):  # set it to run (or measure) the numpy form
     try:
         from workbench import _broad_kernel as _kernel
+        from workbench.planner import _limit_kernel
     except ImportError:  # pragma: no cover
-        _kernel = None
+        _kernel = _limit_kernel = None
 
 
 @dataclass
@@ -29,11 +30,16 @@ class JointLimitDamper:
     d_s_rad: float | np.ndarray
     name: str = "joint_limit"
 
+    def __post_init__(self) -> None:
+        self._d_s = np.broadcast_to(np.asarray(self.d_s_rad, dtype=float), np.shape(self.lower)).copy()  # rad
+
     def rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nv = q.shape[0]
         if float((q - self.lower).min()) >= self.d_i_rad and float((self.upper - q).min()) >= self.d_i_rad:
             return _NO_ROWS.get(nv) or _NO_ROWS.setdefault(nv, (np.zeros((0, nv)), np.zeros(0)))
-        d_s = np.broadcast_to(np.asarray(self.d_s_rad, dtype=float), (nv,))
+        d_s = self._d_s
+        if _limit_kernel is not None:
+            return _limit_kernel.limit_rows(q, self.lower, self.upper, float(self.xi_rad), float(self.d_i_rad), d_s)
         dist = np.concatenate([q - self.lower, self.upper - q])  # to the lower limits, then to the upper ones
         near = np.flatnonzero(dist < self.d_i_rad)
         if near.size == 0:

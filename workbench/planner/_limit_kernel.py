@@ -1,0 +1,34 @@
+"""The joint-limit damper rows of ``limits.JointLimitDamper.rows`` in one compiled loop (numba, cached on disk).
+
+The numpy form builds them with a dozen array operations (about 12 µs when a joint is near a limit, which on
+the bookshelf problems is most iterations); this loop writes the same rows in about 1 µs. Same arithmetic,
+same row order (the rows toward the lower limits first, then toward the upper ones, by joint).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit("Tuple((float64[:, :], float64[:]))(float64[:], float64[:], float64[:], float64, float64, float64[:])",
+      cache=True)
+def limit_rows(q, lower, upper, xi_rad, d_i_rad, d_s_rad):
+    nv = q.shape[0]
+    n = 0
+    for j in range(nv):
+        if q[j] - lower[j] < d_i_rad:
+            n += 1
+        if upper[j] - q[j] < d_i_rad:
+            n += 1
+    G = np.zeros((n, nv))
+    h = np.empty(n)
+    r = 0
+    for side in range(2):
+        for j in range(nv):
+            dist = q[j] - lower[j] if side == 0 else upper[j] - q[j]
+            if dist < d_i_rad:
+                G[r, j] = -1.0 if side == 0 else 1.0  # -dq_j (toward lower), +dq_j (toward upper)
+                h[r] = xi_rad * (dist - d_s_rad[j]) / (d_i_rad - d_s_rad[j])
+                r += 1
+    return G, h
