@@ -241,7 +241,7 @@ def test_shortcut_budget_counts_queries_not_seconds(u_trap):
 
 def test_run_step_qp_shortcuts_agree_with_solve_step():
     """A run skips the QP when the clipped goal step satisfies every row (then it is the minimiser) and calls
-    DAQP directly otherwise: both give solve_step's step (piqp) to the solvers' tolerance."""
+    the step QP (the default solver) otherwise: both give solve_step's step (piqp) to the solvers' tolerance."""
     from workbench.planner.escape.connector import Connector
     from workbench.planner.limits import step_bounds
     from workbench.planner.qp import solve_step
@@ -249,7 +249,7 @@ def test_run_step_qp_shortcuts_agree_with_solve_step():
 
     problem = load_problem(f"{MBM / 'box.json#box/41'}")
     w, p = problem.world, problem.params
-    c = Connector(w, problem.q_start, problem.q_goal, p, qp_solver="daqp")
+    c = Connector(w, problem.q_start, problem.q_goal, p)
     run = c.run(problem.q_start, problem.q_goal, 150)
     binding = 0
     while not run.done:

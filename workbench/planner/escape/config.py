@@ -34,7 +34,7 @@ class EscapeParams:
     check_margin_m: float = 0.003  # a shortcut segment keeps at least this clearance everywhere (certified)
     certify_queries: int = 0  # > 0: a segment whose certification needs more distance queries counts as blocked
     shortcut_queries: int = 200  # distance queries the whole shortcut stage may spend (0: unbounded)
-    qp_solver: str = "daqp"  # the runs' QP solver ("": PlannerParams.qp_solver); DAQP called directly is 3x cheaper
+    qp_solver: str = ""  # the runs' QP solver ("": PlannerParams.qp_solver, the compiled projection)
     facet: bool = False  # use the paper's eq. 7-8 two-displacement step inside runs
     seed: int = 1
 

@@ -20,10 +20,10 @@ import numpy as np
 
 from workbench.errors import NoSolutionFound
 from workbench.planner.constraints import stack
-from workbench.planner.damper import VelocityDamper, alpha
+from workbench.planner.damper import VelocityDamper
 from workbench.planner.escape.proximity import PairQuery
 from workbench.planner.limits import JointLimitDamper, step_bounds
-from workbench.planner.qp import solve_step
+from workbench.planner.qp import StepQP
 from workbench.planner.task import goal_step
 from workbench.proximity import active_pairs
 
@@ -91,20 +91,8 @@ class Connector:
         self.qp_solved = 0
 
     def solve(self, dq0, dq_goal, G, h, lb, ub):
-        """The step QP. With ``qp_solver="daqp"`` DAQP is called directly (about 8 us against 27 us through
-        ``solve_step``'s checks, on 64 binding QPs of box/41, table_pick/41, bookshelf_small/41); anything but a
-        clean feasible solve goes through ``solve_step`` (its relaxation and error handling)."""
-        if self.qp_solver == "daqp" and G.shape[0]:
-            import daqp
-
-            m = G.shape[0]
-            G = np.ascontiguousarray(G, dtype=float)
-            x, _, exitflag, _ = daqp.solve(self._eye, -dq0, G, np.concatenate([ub, h]),
-                                           np.concatenate([lb, np.full(m, -1e30)]))
-            x = np.asarray(x)
-            if exitflag > 0 and np.all(np.isfinite(x)) and bool(np.all(G @ x - h <= 1e-6)):
-                return _Free(np.clip(x, lb, ub))
-        return solve_step(dq_goal, G, h, lb, ub, solver=self.qp_solver)
+        """The step QP (``qp.StepQP``, the stepper's: its relaxation and error handling included)."""
+        return StepQP(G, h, lb, ub, solver=self.qp_solver).solve(dq_goal)
 
     def limit_rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``JointLimitDamper.rows`` (scalar d_s), vectorised: rows only for joints within d_i of a limit."""
@@ -237,7 +225,7 @@ class Run:
             self._undo()
 
     def _facet(self, sol, pairs, d_s, dq_goal, G, h, lb, ub):
-        from workbench.planner.facet_switch import blend, facet_switch_steps, facet_vectors
+        from workbench.planner.facet_switch import facet_displacement
 
         p = self.connector.params
         tf = time.perf_counter()
@@ -245,11 +233,9 @@ class Run:
         rows = np.flatnonzero((pairs.obstacle >= 0) & (slack > -BINDING_TOL_M))
         if not rows.size:
             return sol
-        alphas = alpha(pairs.d[rows], d_s[rows], p.d_i_m)
-        vectors = facet_vectors(self.connector.world, pairs, rows)
-        switch = facet_switch_steps(vectors, pairs, rows, p.facet_step_m, p.jacobian_damping, step_rad=p.step_rad,
-                                    dq_goal=dq_goal, null_space_weight=p.facet_null_space_goal)
-        dq_des = blend(dq_goal, alphas, switch)
+        _, dq_des, _, _ = facet_displacement(  # eq. 7 and 8, as the stepper's facet displacement
+            self.connector.world, pairs, rows, d_s, p.d_i_m, dq_goal, facet_step_m=p.facet_step_m,
+            damping=p.jacobian_damping, step_rad=p.step_rad, null_space_weight=p.facet_null_space_goal)
         self.timings_ms["facet"] += (time.perf_counter() - tf) * 1e3
-        sol2 = solve_step(dq_des, G, h, lb, ub, solver=p.qp_solver)
+        sol2 = StepQP(G, h, lb, ub, solver=self.connector.qp_solver).solve(dq_des)
         return sol if sol2.relaxed else sol2
