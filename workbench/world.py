@@ -13,8 +13,8 @@ import numpy as np
 import pinocchio as pin
 
 from workbench.geometry.polytope import Polytope
-from workbench.kinematics import ChainKinematics, FrameIK
 from workbench.geometry.shapes import collision_geometry, local_aabb_half, polytope, se3
+from workbench.kinematics import ChainKinematics, FrameIK
 from workbench.robot import Robot, load_robot
 from workbench.scene.model import Obstacle, Payload, Pose, Scene
 
