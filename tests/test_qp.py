@@ -1,5 +1,7 @@
 """The step QP called directly (piqp DenseSolver reused, daqp, the compiled projection): same answers as qpsolvers, status checked."""
 
+import os
+
 import numpy as np
 import pytest
 import qpsolvers
@@ -87,4 +89,5 @@ def test_active_set_hands_an_infeasible_problem_to_daqp_and_its_relaxation():
     sol = StepQP(G, np.array([-1.0, -1.0]), lb, ub, solver="active_set").solve(np.full(7, 0.01))
     assert sol.relaxed and sol.solver == "daqp" and sol.max_violation > 0.9
     ok = StepQP(G, np.array([0.1, 0.1]), lb, ub, solver="active_set").solve(np.full(7, 0.01))
-    assert not ok.relaxed and ok.solver == "active_set" and np.allclose(ok.dq, 0.01)
+    compiled = not os.environ.get("WORKBENCH_NO_NUMBA")  # without the compiled projection DAQP solves it all
+    assert not ok.relaxed and ok.solver == ("active_set" if compiled else "daqp") and np.allclose(ok.dq, 0.01)

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import threading
 from typing import NamedTuple
 
@@ -113,8 +114,15 @@ def _eye(n: int) -> np.ndarray:
 
 
 def _load_projection() -> None:
+    """The compiled projection, or False when numba is missing or ``WORKBENCH_NO_NUMBA`` is set (then the
+    ``active_set`` solver hands every problem to DAQP)."""
     global _project
-    from workbench.planner._projection_kernel import project as _project
+    _project = False
+    if not os.environ.get("WORKBENCH_NO_NUMBA"):
+        try:
+            from workbench.planner._projection_kernel import project as _project
+        except ImportError:  # pragma: no cover
+            _project = False
 
 
 class StepQP:
@@ -150,10 +158,11 @@ class StepQP:
         if m == 0:
             return StepSolution(dq_des, False, "none", 0.0)
         if solver == "active_set":
-            x, status = _project(G, h, lb, ub, dq_des, _PROJECTION_ITERATIONS)
-            if status == 1:  # feasible to 1e-12 and inside the bounds by construction
-                return StepSolution(x, False, solver, 0.0)
-            solver = "daqp"  # infeasible or unfinished: DAQP decides, and relaxes if it must
+            if _project:
+                x, status = _project(G, h, lb, ub, dq_des, _PROJECTION_ITERATIONS)
+                if status == 1:  # feasible to 1e-12 and inside the bounds by construction
+                    return StepSolution(x, False, solver, 0.0)
+            solver = "daqp"  # infeasible, unfinished or not compiled: DAQP decides, and relaxes if it must
             self._daqp_bounds = (np.concatenate((ub, h)), np.concatenate((lb, _minus_inf(m))))
         x = _solve(_eye(nv), -dq_des, G, h, lb, ub, solver, self._key, self._daqp_bounds)
         if x is not None and float((G @ x - h).max()) <= feasibility_tol:
