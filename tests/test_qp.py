@@ -48,18 +48,23 @@ def test_no_rows_and_non_finite_inputs():
 
 
 def test_projection_kernel_matches_daqp_and_reports_infeasibility():
-    """``_projection_kernel.project`` (the default ``active_set`` solver) against DAQP on 3,000 random step
-    QPs: feasible, degenerate (repeated rows, a bound at zero) and infeasible ones. Where DAQP solves, the
-    projection solves too and agrees to 1e-7 rad; where DAQP reports infeasible, it never claims a solution."""
+    """``_projection_kernel.project`` (the default ``active_set`` solver) against DAQP on 6,000 random step
+    QPs: feasible, degenerate (repeated rows, a bound at zero, rows that only involve the first 1-3 joints as
+    the rows of pairs on the first links do: rank-deficient, nearly parallel) and infeasible ones. It never
+    claims a solution DAQP calls infeasible, every solution it claims meets every row and bound, it agrees with
+    DAQP to 1e-7 rad, and it decides nearly every feasible problem itself (the rest go to DAQP)."""
     import daqp
 
     from workbench.planner._projection_kernel import project
 
     rng = np.random.default_rng(1)
-    solved = infeasible = 0
-    for trial in range(3000):
+    solved = undecided = infeasible = 0
+    for trial in range(6000):
         m = int(rng.integers(0, 12))
         G = rng.normal(size=(m, 7))
+        if trial % 2:  # rows of pairs on links 1-3: only their first k joints move them
+            for i in range(m):
+                G[i, int(rng.integers(1, 4)):] = 0.0
         if m > 2 and trial % 7 == 0:
             G[1] = G[0]  # a repeated row: linearly dependent normals
         h = G @ rng.uniform(-0.05, 0.05, 7) + rng.uniform(-0.02, 0.03, m)  # sometimes infeasible
@@ -69,15 +74,45 @@ def test_projection_kernel_matches_daqp_and_reports_infeasibility():
         d = np.clip(rng.normal(scale=0.08, size=7), lb, ub)
         x, status = project(G, h, lb, ub, d, 200)
         ref, _, flag, _ = daqp.solve(np.eye(7), -d, G, np.concatenate((ub, h)), np.concatenate((lb, np.full(m, -1e30))))
+        if status == 1:
+            assert np.all(x >= lb) and np.all(x <= ub) and (m == 0 or float((G @ x - h).max()) <= 1e-9), trial
         if flag > 0:
-            assert status == 1, trial
-            np.testing.assert_allclose(x, ref, atol=1e-7)
-            assert np.all(x >= lb) and np.all(x <= ub) and (m == 0 or float((G @ x - h).max()) <= 1e-10)
-            solved += 1
+            if status == 1:
+                np.testing.assert_allclose(x, ref, atol=1e-7)
+                solved += 1
+            else:
+                undecided += 1
         else:
             assert status != 1, trial
             infeasible += 1
-    assert solved > 2000 and infeasible > 50
+    assert solved > 2000 and infeasible > 500 and undecided <= 0.01 * solved
+
+
+def test_step_qp_meets_its_rows_or_says_it_relaxed():
+    """Whatever the rows (nearly parallel, rank-deficient, infeasible), ``StepQP`` with the default solver
+    raises nothing and returns a step inside the bounds that meets every row, or one flagged ``relaxed`` with
+    its true largest violation."""
+    from workbench.planner.qp import StepQP
+
+    rng = np.random.default_rng(2)
+    relaxed = 0
+    for trial in range(1500):
+        m = int(rng.integers(3, 10))
+        G = np.zeros((m, 7))
+        for i in range(m):
+            G[i, : int(rng.integers(1, 4))] = rng.normal(size=1) * 0.5 if trial % 3 == 0 else 0.5 * rng.normal()
+        G += 1e-9 * rng.normal(size=G.shape) * (trial % 2)  # nearly, not exactly, parallel rows
+        h = rng.uniform(-0.01, 0.02, m)
+        lb, ub = np.full(7, -0.05), np.full(7, 0.05)
+        sol = StepQP(G, h, lb, ub, solver="active_set").solve(rng.normal(scale=0.05, size=7))
+        assert np.all(sol.dq >= lb - 1e-12) and np.all(sol.dq <= ub + 1e-12)
+        worst = float((G @ sol.dq - h).max())
+        if sol.relaxed:
+            relaxed += 1
+            assert sol.max_violation == pytest.approx(max(0.0, worst), abs=1e-12)
+        else:
+            assert worst <= 1e-6, trial
+    assert relaxed > 50
 
 
 def test_active_set_hands_an_infeasible_problem_to_daqp_and_its_relaxation():

@@ -6,14 +6,19 @@ Euclidean projection of the desired step d on a polytope of 7 dimensions and a h
 in about 4 µs, but every call through its Python binding costs 8 µs more (argument checks, the bound
 vectors, the result tuple). This kernel starts from the unconstrained minimiser x = d and, while a row is
 violated, adds the most violated one to the active set, dropping rows whose multipliers would turn negative
-(the partial steps of the dual method), so that every iterate is dual feasible and the last one primal
-feasible too. With H = I the primal direction of row a is its projection on the null space of the active
-normals N, z = a - N (N^T N)^-1 N^T a, and the dual direction r = (N^T N)^-1 N^T a. The bounds are rows
-+-e_j like the others.
+(the partial steps of the dual method). With H = I the primal direction of row a is its projection on the null
+space of the active normals N, z = a - N (N^T N)^-1 N^T a, and the dual direction r = (N^T N)^-1 N^T a. The
+bounds are rows +-e_j like the others.
 
-Returns (x, status): status 1 solved, 0 infeasible (a violated row that the active rows make impossible: the
-caller then relaxes the problem), -1 not solved within the iteration cap (the caller falls back to DAQP).
-``tests/test_qp.py`` checks it against DAQP on random and recorded problems.
+Rounding: a row nearly parallel to the active ones leaves a direction z of rounding noise, which a fixed cutoff
+took for a real one (a huge step, then a "solution" that broke a row by centimetres). z counts as zero below
+``_REL_TOL`` of the row's own length, a full step must have a positive length, and before it reports a
+solution the kernel checks every row again, the active ones too; anything else is status -1.
+
+Returns (x, status): status 1 solved (every row and bound met to ``_FEAS_TOL``), 0 infeasible (a violated row
+that the active rows make impossible: the caller relaxes the problem), -1 not decided (iteration cap, a
+degenerate step, a final check that fails: the caller hands the problem to DAQP). ``tests/test_qp.py`` checks
+it against DAQP on random problems, rank-deficient and infeasible ones included.
 """
 
 from __future__ import annotations
@@ -23,7 +28,9 @@ import math
 import numpy as np
 from numba import njit
 
-_TOL = 1e-12  # m or rad: a row is violated beyond this; a direction shorter than this is zero
+_TOL = 1e-12  # m or rad: a row is violated beyond this
+_REL_TOL = 1e-10  # a primal direction with ||z||^2 below this fraction of ||a||^2 is zero (a dependent row)
+_FEAS_TOL = 1e-9  # m or rad: the final check of every row before status 1
 
 
 @njit(cache=True)
@@ -45,7 +52,7 @@ def _row(G, h, lb, ub, i, a):
 
 
 @njit("Tuple((float64[:], int64))(float64[:, :], float64[:], float64[:], float64[:], float64[:], int64)",
-      cache=True)
+      cache=True, error_model="numpy")  # a division by zero gives inf or nan (then caught below), never an exception
 def project(G, h, lb, ub, d, max_iterations):
     m, nv = G.shape
     n_rows = m + 2 * nv
@@ -80,8 +87,17 @@ def project(G, h, lb, ub, d, max_iterations):
         if p < 0:
             for c in range(nv):  # violations are below _TOL: clip them away on the bounds
                 x[c] = min(max(x[c], lb[c]), ub[c])
+            for i in range(m):  # every row again, the active ones too: their tightness was only assumed
+                s = -h[i]
+                for c in range(nv):
+                    s += G[i, c] * x[c]
+                if not s <= _FEAS_TOL:  # (a nan fails too)
+                    return x, -1
             return x, 1
         b_p = _row(G, h, lb, ub, p, a)
+        aa = 0.0
+        for c in range(nv):
+            aa += a[c] * a[c]
         u_p = 0.0
         while True:
             # r = (N^T N)^-1 N^T a, z = a - N r (Cholesky of the active normals' Gram matrix).
@@ -128,12 +144,14 @@ def project(G, h, lb, ub, d, max_iterations):
                     t = u[i] / r[i]
                     if t < t2:
                         t2, k_drop = t, i
-            if zz > _TOL * _TOL:
+            if zz > _REL_TOL * aa:  # relative: a direction this short is rounding noise
                 viol = -b_p
                 za = 0.0
                 for c in range(nv):
                     viol += a[c] * x[c]
                     za += z[c] * a[c]
+                if not (za > 0.0 and viol > 0.0):
+                    return x, -1  # a step that would not move toward the row: undecided, DAQP decides
                 t1 = viol / za  # the full step: the row becomes tight
             else:
                 t1 = np.inf
@@ -148,7 +166,7 @@ def project(G, h, lb, ub, d, max_iterations):
             u_p += t
             if t1 <= t2:  # full step: the row joins the active set
                 if n_act == nv:
-                    return x, -1  # (cannot happen with independent normals; let DAQP decide)
+                    return x, -1  # independent normals never get here; dependent ones from rounding may
                 for c in range(nv):
                     N[n_act, c] = a[c]
                 active[n_act] = p

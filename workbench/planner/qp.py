@@ -113,6 +113,11 @@ def _eye(n: int) -> np.ndarray:
     return np.eye(n)  # never written (DAQP wants a writable buffer)
 
 
+def _writable(a: np.ndarray) -> np.ndarray:
+    """``a``, or a copy when it is read-only (a snapshot's array): the compiled kernels take writable arrays."""
+    return a if a.flags.writeable else a.copy()
+
+
 def _load_projection() -> None:
     """The compiled projection, or False when numba is missing or ``WORKBENCH_NO_NUMBA`` is set (then the
     ``active_set`` solver hands every problem to DAQP)."""
@@ -159,10 +164,14 @@ class StepQP:
             return StepSolution(dq_des, False, "none", 0.0)
         if solver == "active_set":
             if _project:
-                x, status = _project(G, h, lb, ub, dq_des, _PROJECTION_ITERATIONS)
-                if status == 1:  # feasible to 1e-12 and inside the bounds by construction
+                try:
+                    x, status = _project(_writable(G), _writable(h), _writable(lb), _writable(ub),
+                                         _writable(dq_des), _PROJECTION_ITERATIONS)
+                except Exception:  # noqa: BLE001  (whatever went wrong, DAQP below decides)
+                    status = -1
+                if status == 1:  # every row rechecked to 1e-9 and inside the bounds
                     return StepSolution(x, False, solver, 0.0)
-            solver = "daqp"  # infeasible, unfinished or not compiled: DAQP decides, and relaxes if it must
+            solver = "daqp"  # infeasible, undecided or not compiled: DAQP decides, and relaxes if it must
             self._daqp_bounds = (np.concatenate((ub, h)), np.concatenate((lb, _minus_inf(m))))
         x = _solve(_eye(nv), -dq_des, G, h, lb, ub, solver, self._key, self._daqp_bounds)
         if x is not None and float((G @ x - h).max()) <= feasibility_tol:
