@@ -9,7 +9,7 @@ import pytest
 
 import workbench.planner.limits as limits
 import workbench.proximity as prox
-from workbench import _ik_kernel
+from workbench import _kinematics_kernel as _ik_kernel  # the IK step lives with the kinematics
 from workbench.ik import solve_ik
 from workbench.scene.model import Obstacle, Pose, Shape
 from workbench.world import World
@@ -36,9 +36,20 @@ def _free_configurations(world, n, seed=0):
     return out
 
 
-def test_the_compiled_kernels_are_in_use():
-    assert os.environ.get("WORKBENCH_NO_NUMBA") or (prox._broad_kernel is not None and limits._kernel is not None
-                                                    and _ik_kernel.COMPILED)
+def test_the_compiled_kernels_are_in_use(world):
+    """numba is a dependency: the planner must run the compiled kernels (the kinematics, the IK, the broad phase,
+    the limits, the projection QP), not silently their fallbacks (which WORKBENCH_NO_NUMBA=1 selects)."""
+    from workbench.ik import frame_ik
+    from workbench.planner import qp
+
+    if os.environ.get("WORKBENCH_NO_NUMBA"):
+        assert world.chain is None and frame_ik(world.robot) is None  # pinocchio's calls instead
+        return
+    assert prox._broad_kernel is not None and limits._kernel is not None and limits._limit_kernel is not None
+    assert _ik_kernel.COMPILED and world.chain is not None and frame_ik(world.robot) is not None
+    sol = qp.StepQP(np.eye(7)[:1], np.array([0.01]), np.full(7, -0.05), np.full(7, 0.05),
+                    solver="active_set").solve(np.full(7, 0.02))
+    assert qp._project and sol.solver == "active_set"
 
 
 def test_broad_phase_kernel_matches_the_numpy_form(world):
@@ -89,8 +100,9 @@ def test_ik_compiled_attempt_matches_the_pinocchio_loop(panda, monkeypatch):
     """The one-call attempt (``kinematics.FrameIK``) and the per-iteration pinocchio loop of ``solve_ik`` give
     the same solutions and iteration counts, reachable targets and unreachable ones alike."""
     import workbench.ik as ik
+    from workbench.kinematics import FrameIK
 
-    assert ik.frame_ik(panda) is not None
+    attempt = FrameIK.from_model(panda.model, panda.ee_frame_id)  # compiled, or its source under WORKBENCH_NO_NUMBA
     data = panda.model.createData()
     rng = np.random.default_rng(5)
     for i in range(30):
@@ -99,7 +111,9 @@ def test_ik_compiled_attempt_matches_the_pinocchio_loop(panda, monkeypatch):
         pin.framesForwardKinematics(panda.model, data, q_t)
         target = data.oMf[panda.ee_frame_id].translation.copy() + (0.0 if i % 3 else 0.6)  # every third: far
         kw = dict(q_init=q0, restarts=0, max_iterations=30, position_tol_m=1e-4, posture_weight=0.3)
-        a = solve_ik(panda, target, None, **kw)
+        with monkeypatch.context() as m:
+            m.setattr(ik, "frame_ik", lambda robot: attempt)
+            a = solve_ik(panda, target, None, **kw)
         with monkeypatch.context() as m:
             m.setattr(ik, "frame_ik", lambda robot: None)
             b = solve_ik(panda, target, None, data=data, **kw)

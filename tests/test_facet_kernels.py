@@ -86,3 +86,12 @@ def test_the_one_call_facet_displacement_matches_the_piecewise_one(panda, monkey
         checked += 1
         switched += int(fast[2].sum())
     assert checked > 50 and switched > 50
+
+
+def test_facet_displacement_without_active_obstacle_pairs_is_the_goal_step(panda):
+    world = World(panda, (Obstacle("b", Shape("box", size=(0.1, 0.1, 0.1)), Pose((0.5, 0.0, 0.4))),))
+    ps = active_pairs(world, panda.neutral(), 0.15, features=False)
+    dq_goal = np.full(7, 0.01)
+    vectors, dq, switched, weight = fs.facet_displacement(world, ps, np.zeros(0, int), np.zeros(len(ps)), 0.15,
+                                                          dq_goal, facet_step_m=0.03, damping=1e-4, step_rad=0.05)
+    assert len(vectors) == 0 and np.array_equal(dq, dq_goal) and switched.shape == (len(ps),) and not switched.any()

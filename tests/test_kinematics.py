@@ -68,3 +68,39 @@ def test_frame_ik_reaches_a_reachable_target_and_reports_an_unreachable_one(pand
     q, err, iterations, ok = ik.solve(q0, far, q0, panda.q_lower, panda.q_upper, **kw)
     assert not ok and err > 1.0 and iterations <= 25
     assert np.linalg.norm(ik.position(q) - far) == pytest.approx(err)
+
+
+def test_prismatic_and_unaligned_joints_match_pinocchio():
+    """A made-up chain with every joint kind ``ChainKinematics`` takes: RX, PY, revolute and prismatic about
+    unaligned axes, against pinocchio's placements and world Jacobian."""
+    model = pin.Model()
+    rng = np.random.default_rng(7)
+
+    def placement():
+        return pin.SE3(pin.exp3(rng.normal(size=3)), rng.uniform(-0.3, 0.3, 3))
+
+    parent = 0
+    for k, jm in enumerate([pin.JointModelRX(), pin.JointModelPY(),
+                            pin.JointModelRevoluteUnaligned(*(np.array([1.0, 2.0, -0.5]) / np.linalg.norm([1, 2, -0.5]))),
+                            pin.JointModelPrismaticUnaligned(*(np.array([0.3, -1.0, 0.4]) / np.linalg.norm([0.3, -1, 0.4]))),
+                            pin.JointModelRZ()]):
+        parent = model.addJoint(parent, jm, placement(), f"j{k}")
+    data = model.createData()
+    chain = ChainKinematics.from_model(model)
+    assert chain is not None and list(chain.kind) == [0, K.REVOLUTE, K.PRISMATIC, K.REVOLUTE, K.PRISMATIC, K.REVOLUTE]
+    for _ in range(20):
+        q = rng.uniform(-1.5, 1.5, model.nq)
+        pin.computeJointJacobians(model, data, q)
+        H = chain.placements(q)
+        for j in range(1, model.njoints):
+            np.testing.assert_allclose(H[j], data.oMi[j].homogeneous, atol=1e-12)
+        np.testing.assert_allclose(chain.world_jacobian(H), data.J, atol=1e-12)
+
+
+def test_read_only_configurations_are_accepted(panda):
+    """A snapshot's q is read-only; the compiled kernels take writable arrays, the wrappers copy."""
+    ik = FrameIK.from_model(panda.model, panda.ee_frame_id)
+    q = panda.neutral().copy()
+    q.flags.writeable = False
+    np.testing.assert_allclose(ik.chain.placements(q), ik.chain.placements(q.copy()))
+    np.testing.assert_allclose(ik.position(q), ik.position(q.copy()))

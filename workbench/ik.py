@@ -5,7 +5,7 @@ Damped least squares with joint-limit clamping and a few restarts. Failure is re
 The local graph calls this 26 times per level-1 evaluation from a warm start (the dead-lock configuration,
 a few iterations each), so the per-call overhead is kept small: for a position target on a chain of 1-DoF
 joints (every arm this tool loads) a whole attempt is one compiled call (``kinematics.FrameIK``: forward
-kinematics, the frame Jacobian and the step of ``_ik_kernel.dls_step``: damped least squares, the null-space
+kinematics, the frame Jacobian and the step of ``_kinematics_kernel.dls_step``: damped least squares, the null-space
 pull, joint-limit clamping); otherwise each iteration is one pinocchio kinematics call and one Jacobian read
 around the same compiled step. The random generator of the restarts is created only when a restart needs it.
 An attempt whose error stops falling below its best (``STALL_RATIO`` over ``STALL_ITERATIONS`` iterations: a
@@ -21,8 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from workbench._ik_kernel import dls_step, position_step
-from workbench.kinematics import FrameIK
+from workbench._kinematics_kernel import dls_step, position_step
+from workbench.kinematics import FrameIK, kinematics_compiled
 from workbench.robot import Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -40,14 +40,19 @@ class IKResult:
 
 
 _FRAME_IK: dict[tuple[int, int], tuple[pin.Model, FrameIK | None]] = {}
+_FRAME_IK_KEPT = 16  # models whose compiled IK is kept (the oldest is dropped first)
 
 
 def frame_ik(robot: Robot) -> FrameIK | None:
-    """The compiled position IK of the robot's end-effector frame (None when its model is not a 1-DoF chain),
-    built once per model."""
+    """The compiled position IK of the robot's end-effector frame, built once per model (None when its model is
+    not a 1-DoF chain or the kernels are not compiled: ``solve_ik`` then iterates through pinocchio)."""
+    if not kinematics_compiled():
+        return None
     key = (id(robot.model), robot.ee_frame_id)
     hit = _FRAME_IK.get(key)
     if hit is None or hit[0] is not robot.model:  # the model is kept in the entry: its id is not reused
+        if len(_FRAME_IK) >= _FRAME_IK_KEPT:
+            _FRAME_IK.pop(next(iter(_FRAME_IK)))
         hit = _FRAME_IK[key] = (robot.model, FrameIK.from_model(robot.model, robot.ee_frame_id))
     return hit[1]
 

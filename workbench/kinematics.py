@@ -19,6 +19,17 @@ from workbench import _kinematics_kernel as K
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
 
+def kinematics_compiled() -> bool:
+    """The kernels are compiled (numba present, ``WORKBENCH_NO_NUMBA`` unset). Uncompiled they are correct but
+    slower than pinocchio's own calls, so the world and the IK then keep pinocchio's."""
+    return K.COMPILED
+
+
+def _writable(a: np.ndarray) -> np.ndarray:
+    """``a``, or a copy when it is read-only (a snapshot's ``q``): the compiled kernels take writable arrays."""
+    return a if a.flags.writeable else a.copy()
+
+
 @dataclass(frozen=True)
 class ChainKinematics:
     parent: np.ndarray  # (njoints,) parent joint id (row 0: the world)
@@ -62,7 +73,7 @@ class ChainKinematics:
 
     def placements(self, q: np.ndarray) -> np.ndarray:
         """(njoints, 4, 4) world placement of every joint at ``q`` (row 0: the world), pinocchio's ``oMi``."""
-        return K.forward(q, self.parent, self.placement, self.kind, self.axis, self.idx_q)
+        return K.forward(_writable(q), self.parent, self.placement, self.kind, self.axis, self.idx_q)
 
     def world_jacobian(self, H: np.ndarray) -> np.ndarray:
         """(6, nv) every joint's motion subspace in the world frame at placements ``H`` (pinocchio's ``data.J``)."""
@@ -90,13 +101,14 @@ class FrameIK:
     def position(self, q: np.ndarray) -> np.ndarray:
         """World position (m) of the frame at ``q``."""
         c = self.chain
-        return K.position_at(q, c.parent, c.placement, c.kind, c.axis, c.idx_q, self.joint, self.placement)
+        return K.position_at(_writable(q), c.parent, c.placement, c.kind, c.axis, c.idx_q, self.joint, self.placement)
 
     def solve(self, q0: np.ndarray, target: np.ndarray, q_ref: np.ndarray, lower: np.ndarray, upper: np.ndarray, *,
               damping: float, posture_weight: float, step_limit_rad: float, tol_m: float, max_iterations: int,
               stall_ratio: float, stall_iterations: int) -> tuple[np.ndarray, float, int, bool]:
         """One attempt from ``q0``: (q, position error m, iterations, converged)."""
         c = self.chain
+        q0, target, q_ref = _writable(q0), _writable(np.asarray(target, dtype=float)), _writable(q_ref)
         return K.solve_position(q0, target, q_ref, lower, upper, float(damping), float(posture_weight),
                                 float(step_limit_rad), float(tol_m), int(max_iterations), float(stall_ratio),
                                 int(stall_iterations), c.parent, c.placement, c.kind, c.axis, c.idx_q, c.idx_v,

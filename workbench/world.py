@@ -14,7 +14,7 @@ import pinocchio as pin
 
 from workbench.geometry.polytope import Polytope
 from workbench.geometry.shapes import collision_geometry, local_aabb_half, polytope, se3
-from workbench.kinematics import ChainKinematics, FrameIK
+from workbench.kinematics import ChainKinematics, FrameIK, kinematics_compiled
 from workbench.robot import Robot, load_robot
 from workbench.scene.model import Obstacle, Payload, Pose, Scene
 
@@ -43,7 +43,8 @@ class World:
         self.robot = robot
         self.model = robot.model
         self.data = robot.model.createData()
-        self.chain = ChainKinematics.from_model(self.model)  # None: not a chain of 1-DoF joints (pinocchio reads)
+        # None: not a chain of 1-DoF joints, or the kernels are not compiled (then pinocchio's calls are cheaper)
+        self.chain = ChainKinematics.from_model(self.model) if kinematics_compiled() else None
         self._ee_ik = FrameIK.from_model(self.model, robot.ee_frame_id) if self.chain is not None else None
         self.obstacles = tuple(obstacles)
         self.payload = payload

@@ -235,6 +235,10 @@ def blend(dq_goal: np.ndarray, alphas: np.ndarray, dq_switch: list[np.ndarray | 
     return (a * dq_goal + (1.0 - a) * S).mean(axis=0)
 
 
+_NO_VECTORS = FacetVectors(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)),
+                           np.zeros((0, 3)), np.zeros(0), np.zeros(0, bool))
+
+
 def facet_displacement(world: World, pairs: PairSet, rows: np.ndarray, d_s: np.ndarray, d_i: float,
                        dq_goal: np.ndarray, *, facet_step_m: float, damping: float, step_rad: float,
                        null_space_weight: float = 0.0) -> tuple[FacetVectors, np.ndarray, np.ndarray, np.ndarray]:
@@ -247,6 +251,8 @@ def facet_displacement(world: World, pairs: PairSet, rows: np.ndarray, d_s: np.n
     """
     n = len(pairs)
     rows = np.asarray(rows, dtype=np.int64)
+    if rows.size == 0:  # no active obstacle pair: eq. 7 is the goal step
+        return _NO_VECTORS, dq_goal, np.zeros(n, bool), np.zeros(0)
     if _kernels is not None and bool(world.obs_is_box[pairs.obstacle[rows]].all()):
         use_goal = null_space_weight > 0
         pair, facet, v, v_robot, score, chosen, dq, switched, vec_weight, solved = _kernels.facet_step(
