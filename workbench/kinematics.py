@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from workbench import _kinematics_kernel as K
+from workbench._arrays import writable as _writable
 
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
@@ -23,11 +24,6 @@ def kinematics_compiled() -> bool:
     """The kernels are compiled (numba present, ``WORKBENCH_NO_NUMBA`` unset). Uncompiled they are correct but
     slower than pinocchio's own calls, so the world and the IK then keep pinocchio's."""
     return K.COMPILED
-
-
-def _writable(a: np.ndarray) -> np.ndarray:
-    """``a``, or a copy when it is read-only (a snapshot's ``q``): the compiled kernels take writable arrays."""
-    return a if a.flags.writeable else a.copy()
 
 
 @dataclass(frozen=True)

@@ -55,6 +55,10 @@ class FacetVectors:
         return self.v[rows[0]] if rows.size else None
 
 
+NO_VECTORS = FacetVectors(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)),
+                          np.zeros((0, 3)), np.zeros(0), np.zeros(0, bool))  # no V_i (shared, never written)
+
+
 # Box faces in the order of ``box_polytope``: (axis, sign).
 _BOX_AXIS = np.array([0, 0, 1, 1, 2, 2])
 _BOX_SIGN = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0])
@@ -99,8 +103,7 @@ def facet_vectors(world: World, pairs: PairSet, rows: np.ndarray) -> FacetVector
             facet = np.concatenate([facet, np.array(f_, dtype=np.int64)])
             v = np.concatenate([v, np.array(v_).reshape(-1, 3)])
     if pair.size == 0:
-        e = np.zeros((0, 3))
-        return FacetVectors(np.zeros(0, int), np.zeros(0, int), e, e, e, np.zeros(0), np.zeros(0, bool))
+        return NO_VECTORS
     pair, facet, v, v_robot, score, chosen = _kernels.finish_vectors(pair, facet, np.ascontiguousarray(v),
                                                                      pairs.n, MIN_V_NORM_M)
     return FacetVectors(pair, facet, pairs.p2[pair], v, v_robot, score, chosen)
@@ -144,8 +147,7 @@ def _facet_vectors_numpy(world: World, pairs: PairSet, rows: np.ndarray) -> Face
         out_facet.append(np.array(f_, dtype=int))
         out_v.append(np.array(v_))
     if not out_pair:
-        e = np.zeros((0, 3))
-        return FacetVectors(np.zeros(0, int), np.zeros(0, int), e, e, e, np.zeros(0), np.zeros(0, bool))
+        return NO_VECTORS
     pair = np.concatenate(out_pair)
     facet = np.concatenate(out_facet)
     v = np.concatenate(out_v)
@@ -235,10 +237,6 @@ def blend(dq_goal: np.ndarray, alphas: np.ndarray, dq_switch: list[np.ndarray | 
     return (a * dq_goal + (1.0 - a) * S).mean(axis=0)
 
 
-_NO_VECTORS = FacetVectors(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)),
-                           np.zeros((0, 3)), np.zeros(0), np.zeros(0, bool))
-
-
 def facet_displacement(world: World, pairs: PairSet, rows: np.ndarray, d_s: np.ndarray, d_i: float,
                        dq_goal: np.ndarray, *, facet_step_m: float, damping: float, step_rad: float,
                        null_space_weight: float = 0.0) -> tuple[FacetVectors, np.ndarray, np.ndarray, np.ndarray]:
@@ -252,7 +250,7 @@ def facet_displacement(world: World, pairs: PairSet, rows: np.ndarray, d_s: np.n
     n = len(pairs)
     rows = np.asarray(rows, dtype=np.int64)
     if rows.size == 0:  # no active obstacle pair: eq. 7 is the goal step
-        return _NO_VECTORS, dq_goal, np.zeros(n, bool), np.zeros(0)
+        return NO_VECTORS, dq_goal, np.zeros(n, bool), np.zeros(0)
     if _kernels is not None and bool(world.obs_is_box[pairs.obstacle[rows]].all()):
         use_goal = null_space_weight > 0
         pair, facet, v, v_robot, score, chosen, dq, switched, vec_weight, solved = _kernels.facet_step(

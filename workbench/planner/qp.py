@@ -15,9 +15,9 @@ than the solve of a 7-variable QP):
         most on the paper scenes' QPs), so plans may differ in the last digits.
   active_set  (the default) ``_projection_kernel.project``: the same dual active-set idea compiled by numba
         for this QP's identity Hessian, about 1 µs a solve against DAQP's 4 µs plus 8 µs of its binding's
-        per-call work. A problem it finds infeasible, or does not finish in ``_PROJECTION_ITERATIONS``, goes
-        to DAQP (the relaxation below too). It agrees with DAQP to 1e-9 rad on 19,000 random problems (once
-        by 9e-7 rad, where DAQP's step violated a row by as much and this one by 4e-17).
+        per-call work. A problem it finds infeasible or cannot decide (nearly dependent rows, the iteration
+        cap ``_PROJECTION_ITERATIONS``) goes to DAQP, and so does the relaxation below. tests/test_qp.py
+        checks it against DAQP on 6,000 random problems, rank-deficient and infeasible ones included.
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from workbench._arrays import writable as _writable
 from workbench.errors import NoSolutionFound
 
 RELAX_WEIGHT = 1e4
@@ -99,7 +100,7 @@ def _solve(P, qv, G, h, lb, ub, solver: str, key, daqp_bounds=None) -> np.ndarra
         x = _solve_piqp(P, qv, G, h, lb, ub, key)
     elif solver == "daqp":
         if daqp_bounds is None:
-            daqp_bounds = (np.concatenate((ub, h)), np.concatenate((lb, _minus_inf(G.shape[0]))))
+            daqp_bounds = _daqp_bounds(h, lb, ub)
         x = _solve_daqp(P, qv, G, *daqp_bounds)
     else:
         raise NoSolutionFound(f"unknown QP solver {solver!r} (one of {', '.join(SOLVERS)})")
@@ -113,9 +114,9 @@ def _eye(n: int) -> np.ndarray:
     return np.eye(n)  # never written (DAQP wants a writable buffer)
 
 
-def _writable(a: np.ndarray) -> np.ndarray:
-    """``a``, or a copy when it is read-only (a snapshot's array): the compiled kernels take writable arrays."""
-    return a if a.flags.writeable else a.copy()
+def _daqp_bounds(h: np.ndarray, lb: np.ndarray, ub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """DAQP's (upper, lower) bound vectors: the simple bounds first, then the rows G dq <= h (no lower side)."""
+    return np.concatenate((ub, h)), np.concatenate((lb, _minus_inf(h.shape[0])))
 
 
 def _load_projection() -> None:
@@ -150,8 +151,7 @@ class StepQP:
         self.G, self.h, self.lb, self.ub, self.solver, self.m = G, h, lb, ub, solver, m
         self.nv = lb.shape[0]
         self._key = ("step", self.nv, m)
-        self._daqp_bounds = ((np.concatenate((ub, h)), np.concatenate((lb, _minus_inf(m))))
-                             if solver == "daqp" and m else None)
+        self._daqp_bounds = _daqp_bounds(h, lb, ub) if solver == "daqp" and m else None
         if solver == "active_set" and _project is None:
             _load_projection()
 
@@ -172,7 +172,8 @@ class StepQP:
                 if status == 1:  # every row rechecked to 1e-9 and inside the bounds
                     return StepSolution(x, False, solver, 0.0)
             solver = "daqp"  # infeasible, undecided or not compiled: DAQP decides, and relaxes if it must
-            self._daqp_bounds = (np.concatenate((ub, h)), np.concatenate((lb, _minus_inf(m))))
+            if self._daqp_bounds is None:  # kept for this iteration's other solve
+                self._daqp_bounds = _daqp_bounds(h, lb, ub)
         x = _solve(_eye(nv), -dq_des, G, h, lb, ub, solver, self._key, self._daqp_bounds)
         if x is not None and float((G @ x - h).max()) <= feasibility_tol:
             return StepSolution(np.minimum(np.maximum(x, lb), ub), False, solver, 0.0)

@@ -29,7 +29,7 @@ from workbench.planner import snapshot as S
 from workbench.planner.constraints import stack
 from workbench.planner.damper import VelocityDamper, alpha
 from workbench.planner.displacement import DISPLACEMENTS, StepInput, StepOutput
-from workbench.planner.facet_switch import FacetVectors
+from workbench.planner.facet_switch import NO_VECTORS
 from workbench.planner.limits import JointLimitDamper, SweepLimit, step_bounds
 from workbench.planner.local_graph import constraint_keys
 from workbench.planner.methods import spec
@@ -272,7 +272,7 @@ class Stepper:
         alphas = alpha(pairs.d, d_s, p.d_i_m) if n else np.zeros(0)
         fa = S.frozen_array
         sa = S.sealed_array  # arrays made by this iteration's proximity, facet switch and displacement
-        vectors = out.vectors if out.vectors is not None else _NO_VECTORS
+        vectors = out.vectors if out.vectors is not None else NO_VECTORS
         binding = out.binding if out.binding.shape == (n,) else np.zeros(n, bool)
         switched = out.switched if out.switched.shape == (n,) else np.zeros(n, bool)
         weight = out.vec_weight if out.vec_weight.shape == (len(vectors),) else np.zeros(len(vectors))
@@ -289,7 +289,3 @@ class Stepper:
             detector=self._detector_view if self._detector_view is not None else self.detector.view(),
             graph_iteration=graph_view.iteration if graph_view is not None else 0,
             method=self.method)
-
-
-_NO_VECTORS = FacetVectors(np.zeros(0, int), np.zeros(0, int), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)),
-                           np.zeros(0), np.zeros(0, bool))
