@@ -32,6 +32,19 @@ joints = {goal if goal is not None else READY}
 """
 
 
+def random_boxes(rng, n: int = 6) -> tuple:
+    """``n`` boxes of 5-30 cm at random poses in front of the Panda (obstacles ``b0`` ... for kernel tests)."""
+    import pinocchio as pin
+
+    from workbench.scene.model import Obstacle, Pose, Shape
+
+    return tuple(
+        Obstacle(f"b{i}", Shape("box", size=tuple(rng.uniform(0.05, 0.3, 3))),
+                 Pose(tuple(rng.uniform([0.2, -0.5, 0.0], [0.7, 0.5, 0.8])),
+                      tuple(pin.Quaternion(pin.exp3(rng.normal(size=3))).coeffs())))
+        for i in range(n))
+
+
 @pytest.fixture(scope="session")
 def panda():
     from workbench.robot import load_robot

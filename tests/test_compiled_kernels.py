@@ -11,19 +11,13 @@ import workbench.planner.limits as limits
 import workbench.proximity as prox
 from workbench import _kinematics_kernel as _ik_kernel  # the IK step lives with the kinematics
 from workbench.ik import solve_ik
-from workbench.scene.model import Obstacle, Pose, Shape
 from workbench.world import World
+from conftest import random_boxes
 
 
 @pytest.fixture(scope="module")
 def world(panda):
-    rng = np.random.default_rng(11)
-    obstacles = tuple(
-        Obstacle(f"b{i}", Shape("box", size=tuple(rng.uniform(0.05, 0.3, 3))),
-                 Pose(tuple(rng.uniform([0.2, -0.5, 0.0], [0.7, 0.5, 0.8])),
-                      tuple(pin.Quaternion(pin.exp3(rng.normal(size=3))).coeffs())))
-        for i in range(6))
-    return World(panda, obstacles)
+    return World(panda, random_boxes(np.random.default_rng(11)))
 
 
 def _free_configurations(world, n, seed=0):

@@ -1,13 +1,22 @@
 """The compiled facet-switch kernels (numba) give what the numpy forms give."""
 
 import numpy as np
-import pinocchio as pin
 
 import workbench.planner.facet_switch as fs
 from workbench.proximity import active_pairs
 from workbench.scene.model import Obstacle, Pose, Shape
 from workbench.world import World
+from conftest import random_boxes
 
+
+
+def _obstacle_pairs(world, rng, n: int = 150):
+    """(pairs within 15 cm, rows of the obstacle pairs) at ``n`` random configurations that have any."""
+    for _ in range(n):
+        ps = active_pairs(world, rng.uniform(world.robot.q_lower, world.robot.q_upper), 0.15, features=False)
+        rows = np.flatnonzero(ps.obstacle >= 0)
+        if rows.size:
+            yield ps, rows
 
 
 def test_the_compiled_kernels_are_in_use():
@@ -20,19 +29,10 @@ def test_the_compiled_kernels_are_in_use():
 
 def test_kernels_match_the_numpy_forms(panda, monkeypatch):
     rng = np.random.default_rng(4)
-    obstacles = tuple(
-        Obstacle(f"b{i}", Shape("box", size=tuple(rng.uniform(0.05, 0.3, 3))),
-                 Pose(tuple(rng.uniform([0.2, -0.5, 0.0], [0.7, 0.5, 0.8])),
-                      tuple(pin.Quaternion(pin.exp3(rng.normal(size=3))).coeffs())))
-        for i in range(6)) + (Obstacle("cyl", Shape("cylinder", radius=0.05, length=0.4), Pose((0.4, 0.3, 0.3))),)
-    world = World(panda, obstacles)
+    world = World(panda, random_boxes(rng) + (
+        Obstacle("cyl", Shape("cylinder", radius=0.05, length=0.4), Pose((0.4, 0.3, 0.3))),))
     checked = 0
-    for _ in range(150):
-        q = rng.uniform(panda.q_lower, panda.q_upper)
-        ps = active_pairs(world, q, 0.15, features=False)
-        rows = np.flatnonzero(ps.obstacle >= 0)
-        if rows.size == 0:
-            continue
+    for ps, rows in _obstacle_pairs(world, rng):
         dq_goal = rng.normal(scale=0.03, size=7)
         fast = fs.facet_vectors(world, ps, rows)
         steps = fs.facet_switch_steps(fast, ps, rows, 0.03, 1e-4, step_rad=0.05, dq_goal=dq_goal,
@@ -58,19 +58,9 @@ def test_the_one_call_facet_displacement_matches_the_piecewise_one(panda, monkey
     """``facet_displacement`` on box obstacles (one compiled call: V_i, eq. 8, alpha, the eq. 7 blend) against
     its piecewise path (``facet_vectors``, ``facet_switch_steps``, ``blend``) in numpy."""
     rng = np.random.default_rng(6)
-    obstacles = tuple(
-        Obstacle(f"b{i}", Shape("box", size=tuple(rng.uniform(0.05, 0.3, 3))),
-                 Pose(tuple(rng.uniform([0.2, -0.5, 0.0], [0.7, 0.5, 0.8])),
-                      tuple(pin.Quaternion(pin.exp3(rng.normal(size=3))).coeffs())))
-        for i in range(6))
-    world = World(panda, obstacles)
+    world = World(panda, random_boxes(rng))
     checked = switched = 0
-    for _ in range(150):
-        q = rng.uniform(panda.q_lower, panda.q_upper)
-        ps = active_pairs(world, q, 0.15, features=False)
-        rows = np.flatnonzero(ps.obstacle >= 0)
-        if rows.size == 0:
-            continue
+    for ps, rows in _obstacle_pairs(world, rng):
         d_s = np.full(len(ps), 0.01)
         dq_goal = rng.normal(scale=0.03, size=7)
         kw = dict(facet_step_m=0.03, damping=1e-4, step_rad=0.05, null_space_weight=float(rng.integers(0, 2)))

@@ -18,12 +18,16 @@ def test_placements_and_world_jacobian_match_pinocchio(name):
     assert chain is not None
     rng = np.random.default_rng(3)
     for _ in range(30):
-        q = rng.uniform(robot.q_lower, robot.q_upper)
-        pin.computeJointJacobians(model, data, q)
-        H = chain.placements(q)
-        for j in range(1, model.njoints):
-            np.testing.assert_allclose(H[j], data.oMi[j].homogeneous, atol=1e-12)
-        np.testing.assert_allclose(chain.world_jacobian(H), data.J, atol=1e-12)
+        _assert_matches_pinocchio(chain, model, data, rng.uniform(robot.q_lower, robot.q_upper))
+
+
+def _assert_matches_pinocchio(chain, model, data, q):
+    """The chain's placements and world Jacobian at ``q`` are pinocchio's ``oMi`` and ``data.J``."""
+    pin.computeJointJacobians(model, data, q)
+    H = chain.placements(q)
+    for j in range(1, model.njoints):
+        np.testing.assert_allclose(H[j], data.oMi[j].homogeneous, atol=1e-12)
+    np.testing.assert_allclose(chain.world_jacobian(H), data.J, atol=1e-12)
 
 
 def test_point_jacobian_matches_finite_differences(panda):
@@ -89,12 +93,7 @@ def test_prismatic_and_unaligned_joints_match_pinocchio():
     chain = ChainKinematics.from_model(model)
     assert chain is not None and list(chain.kind) == [0, K.REVOLUTE, K.PRISMATIC, K.REVOLUTE, K.PRISMATIC, K.REVOLUTE]
     for _ in range(20):
-        q = rng.uniform(-1.5, 1.5, model.nq)
-        pin.computeJointJacobians(model, data, q)
-        H = chain.placements(q)
-        for j in range(1, model.njoints):
-            np.testing.assert_allclose(H[j], data.oMi[j].homogeneous, atol=1e-12)
-        np.testing.assert_allclose(chain.world_jacobian(H), data.J, atol=1e-12)
+        _assert_matches_pinocchio(chain, model, data, rng.uniform(-1.5, 1.5, model.nq))
 
 
 def test_read_only_configurations_are_accepted(panda):
