@@ -81,11 +81,7 @@ def broad_phase(world: World, d_i: float, H: np.ndarray | None = None) -> np.nda
     """Indices of pairs whose bounding volumes are closer than d_i (after ``update_placements``, whose joint
     placements ``H`` spare reading them again), in increasing order."""
     if _broad_kernel is not None and H is not None:
-        bp = world.broad
-        return _broad_kernel.candidates(
-            H, bp.moving_joint, bp.local_h, world.obs_rotation, world.obs_translation, world.obs_half,
-            bp.obs_pairs, bp.obs_slot, bp.obs_o, bp.obs_r, bp.centres, bp.moving, bp.rr_pairs, bp.rr_g1, bp.rr_g2,
-            bp.rr_r, world.n_pairs, float(d_i))
+        return _broad_kernel.candidates(H, *world.broad.kernel_args, float(d_i))
     return np.flatnonzero(pair_lower_bounds(world, H) < d_i)
 
 
@@ -100,10 +96,7 @@ def pair_lower_bounds(world: World, H: np.ndarray | None = None) -> np.ndarray:
     if H is None:
         H = world.joint_placements()
     if _broad_kernel is not None:
-        return _broad_kernel.lower_bounds(
-            H, bp.moving_joint, bp.local_h, world.obs_rotation, world.obs_translation, world.obs_half,
-            bp.obs_pairs, bp.obs_slot, bp.obs_o, bp.obs_r, bp.centres, bp.moving, bp.rr_pairs, bp.rr_g1, bp.rr_g2,
-            bp.rr_r, world.n_pairs)
+        return _broad_kernel.lower_bounds(H, *bp.kernel_args)
     return lower_bounds_numpy(world, H)
 
 

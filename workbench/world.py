@@ -165,6 +165,10 @@ class World:
             R_side=np.ascontiguousarray(obs_R.transpose(1, 0, 2).reshape(3, 3 * n)),
             RTt=np.einsum("oji,oj->oi", obs_R, obs_t).reshape(3 * n), half_all=obs_half,
             obs_slot=slot[g1[obs_pairs]], obs_o=o)
+        bp = self.broad
+        # The compiled bounds' arguments after the placements, in their order (_broad_kernel.lower_bounds).
+        bp.kernel_args = (bp.moving_joint, bp.local_h, obs_R, obs_t, obs_half, bp.obs_pairs, bp.obs_slot, bp.obs_o,
+                          bp.obs_r, bp.centres, bp.moving, bp.rr_pairs, bp.rr_g1, bp.rr_g2, bp.rr_r, self.n_pairs)
 
     def set_obstacle_pose(self, name: str, pose: Pose) -> None:
         """Move an obstacle in place (no structural change, the geometry data stays valid)."""
@@ -257,6 +261,7 @@ class _BroadPhase:
     half_all: np.ndarray  # (O, 3) obstacle half extents
     obs_slot: np.ndarray  # (P_obs,) row among the moving geometries of each obstacle pair's side 1
     obs_o: np.ndarray  # (P_obs,) obstacle of each obstacle pair
+    kernel_args: tuple = ()  # the arguments of _broad_kernel.lower_bounds / candidates after H (set by World)
 
 
 def _bounding_sphere(geom: coal.CollisionGeometry) -> tuple[np.ndarray, float]:
