@@ -39,7 +39,8 @@ def test_the_compiled_kernels_are_in_use(world):
     if os.environ.get("WORKBENCH_NO_NUMBA"):
         assert world.chain is None and frame_ik(world.robot) is None  # pinocchio's calls instead
         return
-    assert prox._broad_kernel is not None and limits._kernel is not None and limits._limit_kernel is not None
+    assert prox._broad_kernel is not None and prox._gjk_kernel is not None
+    assert limits._kernel is not None and limits._limit_kernel is not None
     assert _ik_kernel.COMPILED and world.chain is not None and frame_ik(world.robot) is not None
     sol = qp.StepQP(np.eye(7)[:1], np.array([0.01]), np.full(7, -0.05), np.full(7, 0.05),
                     solver="active_set").solve(np.full(7, 0.02))

@@ -14,6 +14,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import workbench.proximity as prox
+
 from workbench.errors import InvalidProblem, ParameterError
 from workbench.planner import snapshot as S
 from workbench.planner.params import METHODS, PlannerParams
@@ -284,8 +286,11 @@ FAULT_LOG: list[str] = []
 @pytest.mark.parametrize("mode", ["coincident", "zero", "nan"])
 @pytest.mark.parametrize("method", ["full", "constraints", "apf"])
 def test_degenerate_proximity_never_gives_nan(monkeypatch, u_trap, mode, method):
-    """Every distance result the planner reads has a zero or NaN normal (and coincident witness points)."""
+    """Every distance result the planner reads from coal has a zero or NaN normal (and coincident witness
+    points). The compiled narrow phase is switched off so that coal answers every pair (its own normals are
+    (p2 - p1) / d with d > 1 nm, never degenerate: tests/test_gjk_kernel.py)."""
     problem = u_trap[0]
+    monkeypatch.setattr(prox, "_gjk_kernel", None)
     real = pin.computeDistance
     hits = [0]
 

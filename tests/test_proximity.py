@@ -161,8 +161,9 @@ def test_broad_phase_never_drops_a_pair(panda):
 
 
 def test_witness_points_and_jacobians_match_the_per_pair_bindings(panda):
-    """The batched layer (p2 = p1 + d n, Jacobians from data.J) equals coal's witness points and pinocchio's
-    per-joint Jacobians (LOCAL_WORLD_ALIGNED, J_v - [p - o_j]x J_w) for every kind of pair."""
+    """The batched layer (p2 = p1 + d n, Jacobians from data.J) equals coal's witness points (asked again here:
+    the compiled narrow phase does not go through coal) and pinocchio's per-joint Jacobians
+    (LOCAL_WORLD_ALIGNED, J_v - [p - o_j]x J_w) for every kind of pair."""
     world = _world(panda)
     rng = np.random.default_rng(11)
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -171,9 +172,11 @@ def test_witness_points_and_jacobians_match_the_per_pair_bindings(panda):
         q = rng.uniform(panda.q_lower, panda.q_upper)
         ps = active_pairs(world, q, 0.2)
         for i in range(len(ps)):
-            res = world.geometry_data.distanceResults[int(ps.pair[i])]
-            assert np.allclose(ps.p1[i], res.getNearestPoint1(), atol=1e-12)
-            assert np.allclose(ps.p2[i], res.getNearestPoint2(), atol=1e-9)
+            res = pin.computeDistance(world.geometry_model, world.geometry_data, int(ps.pair[i]))
+            if res.min_distance > 1e-6:  # coal's penetration witnesses move between calls: separated pairs only
+                # 10 µm: witness points are ill-conditioned along nearly parallel faces (test_gjk_kernel)
+                assert np.allclose(ps.p1[i], res.getNearestPoint1(), atol=1e-5)
+                assert np.allclose(ps.p2[i], res.getNearestPoint2(), atol=1e-5)
             for side, J, p in ((0, ps.J1[i], ps.p1[i]), (1, ps.J2[i], ps.p2[i])):
                 j = int(world.geom_parent[world.pair_geoms[int(ps.pair[i]), side]])
                 if j == 0:

@@ -19,11 +19,12 @@ from workbench.world import PAYLOAD_OBSTACLE, ROBOT_OBSTACLE, World
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 _broad_kernel = None
-if not os.environ.get("WORKBENCH_NO_NUMBA"):  # set it to run (or measure) the numpy form
+_gjk_kernel = None
+if not os.environ.get("WORKBENCH_NO_NUMBA"):  # set it to run (or measure) the numpy form and coal alone
     try:
-        from workbench import _broad_kernel
+        from workbench import _broad_kernel, _gjk_kernel
     except ImportError:  # pragma: no cover
-        _broad_kernel = None
+        _broad_kernel = _gjk_kernel = None
 
 
 @dataclass(frozen=True)
@@ -122,11 +123,30 @@ def lower_bounds_numpy(world: World, H: np.ndarray) -> np.ndarray:
 def near_witnesses(world: World, d_i: float, H: np.ndarray | None = None
                    ) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray]:
     """(pair indices, signed distances m, robot-side witness points, raw normals) of every pair closer than
-    ``d_i`` (after ``update_placements``, which gave ``H``): the broad phase, then one coal call per candidate."""
+    ``d_i`` (after ``update_placements``, which gave ``H``), in increasing pair order: the broad phase, then the
+    compiled GJK over the candidates (``_gjk_kernel``) with coal for the pairs it leaves (other shapes, contact,
+    penetration), or coal for every candidate without numba."""
+    cand = broad_phase(world, d_i, H)
+    if _gjk_kernel is not None and H is not None:
+        keep, d, p1, n, left = _gjk_kernel.candidates_distances(H, cand, *world.narrow.kernel_args, float(d_i))
+        if not left.shape[0]:
+            return keep.tolist(), d, p1, n
+        k2, d2, p12, n2 = _coal_witnesses(world, left.tolist(), d_i)
+        if not k2:
+            return keep.tolist(), d, p1, n
+        order = np.argsort(np.concatenate([keep, np.array(k2, dtype=np.int64)]), kind="stable")
+        return (np.concatenate([keep, np.array(k2, dtype=np.int64)])[order].tolist(), np.concatenate([d, d2])[order],
+                np.concatenate([p1, p12])[order], np.concatenate([n, n2])[order])
+    return _coal_witnesses(world, cand.tolist(), d_i)
+
+
+def _coal_witnesses(world: World, cand: list[int], d_i: float) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray]:
+    """``near_witnesses`` of the pairs ``cand`` by one coal call each (pinocchio's geometry placements must be
+    those of the configuration: ``update_placements`` sets them)."""
     gm, gd = world.geometry_model, world.geometry_data
     compute = pin.computeDistance
     keep, d_list, p1_list, n_list = [], [], [], []
-    for k in broad_phase(world, d_i, H).tolist():
+    for k in cand:
         res = compute(gm, gd, k)
         d = res.min_distance
         if d < d_i:
@@ -197,9 +217,12 @@ def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = Tr
 
 def near_pairs(world: World, q: np.ndarray, d_i: float) -> tuple[np.ndarray, np.ndarray]:
     """(pair indices, signed distances m) of every pair closer than ``d_i`` at ``q``: the distances of
-    ``active_pairs`` without witness points, normals or Jacobians (the local graph's cell test needs only these)."""
-    gm, gd = world.geometry_model, world.geometry_data
+    ``active_pairs`` without normals or Jacobians (the local graph's cell test needs only these)."""
     H = world.update_placements(q)
+    if _gjk_kernel is not None:
+        keep, d, _, _ = near_witnesses(world, d_i, H)
+        return np.array(keep, dtype=int), d
+    gm, gd = world.geometry_model, world.geometry_data
     compute = pin.computeDistance
     keep, d_list = [], []
     for k in broad_phase(world, d_i, H).tolist():

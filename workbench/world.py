@@ -138,6 +138,7 @@ class World:
             for s in model.supports[j]:
                 if s > 0:
                     self.support_mask[j, model.idx_vs[s]: model.idx_vs[s] + model.nvs[s]] = 1.0
+        self.narrow = _NarrowPhase.build(cm, self.pair_geoms)
         self._refresh_obstacle_arrays()
 
     def _refresh_obstacle_arrays(self) -> None:
@@ -169,6 +170,8 @@ class World:
         # The compiled bounds' arguments after the placements, in their order (_broad_kernel.lower_bounds).
         bp.kernel_args = (bp.moving_joint, bp.local_h, obs_R, obs_t, obs_half, bp.obs_pairs, bp.obs_slot, bp.obs_o,
                           bp.obs_r, bp.centres, bp.moving, bp.rr_pairs, bp.rr_g1, bp.rr_g2, bp.rr_r, self.n_pairs)
+        for info in self.obstacle_info:  # the narrow phase places obstacles from the world (joint 0) too
+            self.narrow.placement[info.geom_id] = self.geometry_model.geometryObjects[info.geom_id].placement.homogeneous
 
     def set_obstacle_pose(self, name: str, pose: Pose) -> None:
         """Move an obstacle in place (no structural change, the geometry data stays valid)."""
@@ -262,6 +265,65 @@ class _BroadPhase:
     obs_slot: np.ndarray  # (P_obs,) row among the moving geometries of each obstacle pair's side 1
     obs_o: np.ndarray  # (P_obs,) obstacle of each obstacle pair
     kernel_args: tuple = ()  # the arguments of _broad_kernel.lower_bounds / candidates after H (set by World)
+
+
+@dataclass
+class _NarrowPhase:
+    """The shapes of the compiled narrow phase (``_gjk_kernel``), laid out once per world: per geometry its
+    kind (a hull's vertex list, a box, or another shape left to coal), its placement in its joint's frame (an
+    obstacle's: in the world), a box's half extents, a hull's vertices and their adjacency (from coal's hull)."""
+
+    joint: np.ndarray  # (G,) the joint carrying each geometry (0: the world)
+    placement: np.ndarray  # (G, 4, 4) each geometry in its joint's frame
+    kind: np.ndarray  # (G,) _gjk_kernel.POINTS, BOX or OTHER
+    half: np.ndarray  # (G, 3) box half extents, m
+    verts: np.ndarray  # (V, 3) every hull's vertices in its geometry's frame, m
+    nb_off: np.ndarray  # (V + 1,) each vertex's neighbours are nbrs[nb_off[v]:nb_off[v + 1]]
+    nbrs: np.ndarray
+    vert_off: np.ndarray  # (G,) a hull's first vertex in verts
+    vert_cnt: np.ndarray  # (G,) its vertex count
+    kernel_args: tuple = ()  # the arguments of _gjk_kernel.candidates_distances after H and the candidates
+
+    @classmethod
+    def build(cls, cm: pin.GeometryModel, pair_geoms: np.ndarray) -> "_NarrowPhase":
+        from workbench import _gjk_kernel as GK  # the kind constants only: importing it compiles nothing
+
+        kinds, halves, offs, cnts, verts, nbl = [], [], [], [], [], []
+        n_verts = 0
+        for g in cm.geometryObjects:
+            geom = g.geometry
+            name = type(geom).__name__
+            pts = np.asarray(geom.points()) if hasattr(geom, "points") and hasattr(geom, "neighbors") else None
+            if name == "Box":
+                kinds.append(GK.BOX)
+                halves.append(np.array(geom.halfSide, dtype=float))
+                offs.append(0)
+                cnts.append(0)
+            elif pts is not None and len(pts) >= 1:
+                kinds.append(GK.POINTS)
+                halves.append(np.zeros(3))
+                offs.append(n_verts)
+                cnts.append(len(pts))
+                verts.append(pts)
+                nbl.extend([n_verts + int(j) for j in geom.neighbors(i)] for i in range(len(pts)))
+                n_verts += len(pts)
+            else:  # spheres, cylinders, capsules, meshes that are not hulls: coal
+                kinds.append(GK.OTHER)
+                halves.append(np.zeros(3))
+                offs.append(0)
+                cnts.append(0)
+        narrow = cls(joint=np.array([int(g.parentJoint) for g in cm.geometryObjects], dtype=np.int64),
+                     placement=np.array([g.placement.homogeneous for g in cm.geometryObjects]).reshape(-1, 4, 4),
+                     kind=np.array(kinds, dtype=np.int64), half=np.array(halves).reshape(-1, 3),
+                     verts=np.concatenate(verts) if verts else np.zeros((0, 3)),
+                     nb_off=np.cumsum([0] + [len(x) for x in nbl]).astype(np.int64),
+                     nbrs=np.array([j for x in nbl for j in x], dtype=np.int64),
+                     vert_off=np.array(offs, dtype=np.int64), vert_cnt=np.array(cnts, dtype=np.int64))
+        narrow.kernel_args = (np.ascontiguousarray(pair_geoms[:, 0], dtype=np.int64),
+                              np.ascontiguousarray(pair_geoms[:, 1], dtype=np.int64), narrow.joint, narrow.placement,
+                              narrow.kind, narrow.half, narrow.verts, narrow.nb_off, narrow.nbrs, narrow.vert_off,
+                              narrow.vert_cnt)
+        return narrow
 
 
 def _bounding_sphere(geom: coal.CollisionGeometry) -> tuple[np.ndarray, float]:

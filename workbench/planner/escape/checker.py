@@ -5,7 +5,7 @@ metres, ``reach[g][i]`` an upper bound (independent of the configuration) of the
 to any point of g (the joint offsets from i down to g's joint, plus g's bounding sphere): 0 when joint i does not
 carry g. For a robot/obstacle pair the bound of g alone applies; for a self pair, the sum of both geometries'.
 
-Advancement along a -> b: at q(t) the pairs whose bounding volumes are within ``lookahead_m`` get an exact coal
+Advancement along a -> b: at q(t) the pairs whose bounding volumes are within ``lookahead_m`` get an exact
 distance d_k (the others are at least ``lookahead_m`` apart); the segment is clear up to
 t + min_k (d_k - margin) / M_k(b - a). Any pair closer than ``margin_m`` fails the segment. In open space one
 distance query clears several centimetres of motion, where fixed-resolution collision checks (RRTConnect's)
@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from workbench import proximity as _prox
 from workbench.proximity import pair_lower_bounds
 
 MIN_ADVANCE = 1e-4  # fraction of the segment: a pair this close to the margin counts as blocking
@@ -37,24 +38,29 @@ class SegmentChecker:
         self.lower, self.upper = world.robot.q_lower, world.robot.q_upper
         self.queries = 0
         self.quick_checks = 0
-        self.exact = 0  # exact (coal) distance calls
+        self.exact = 0  # exact distance computations (compiled GJK or coal)
         self.prefilter = True
 
     def _distances(self, q: np.ndarray) -> np.ndarray:
-        """Per pair, a lower bound (m) of its signed distance at q: coal's exact distance for the pairs whose
-        broad-phase bound is below ``lookahead_m``, the broad-phase bound (bounding sphere against box or
-        sphere) for the others."""
+        """Per pair, a lower bound (m) of its signed distance at q: the exact distance for the pairs whose
+        broad-phase bound is below ``lookahead_m`` (the compiled GJK, coal for what it leaves), the broad-phase
+        bound (bounding sphere against box or sphere) for the others."""
         self.queries += 1
         if self.budget is not None:
             self.budget -= 1
         w = self.world
-        lower = pair_lower_bounds(w, w.update_placements(q))
-        cand = np.flatnonzero(lower < self.lookahead_m).tolist()
+        H = w.update_placements(q)
+        lower = pair_lower_bounds(w, H)
+        cand = np.flatnonzero(lower < self.lookahead_m)
+        self.exact += len(cand)
         gm, gd = w.geometry_model, w.geometry_data
         compute = pin.computeDistance
-        for k in cand:
+        if _prox._gjk_kernel is not None:
+            keep, d, _, _, left = _prox._gjk_kernel.candidates_distances(H, cand, *w.narrow.kernel_args, np.inf)
+            lower[keep] = d
+            cand = left
+        for k in cand.tolist():
             lower[k] = compute(gm, gd, k).min_distance
-        self.exact += len(cand)
         return lower
 
     def _within_limits(self, q: np.ndarray) -> bool:

@@ -1,0 +1,288 @@
+"""The narrow phase of the proximity layer, compiled: GJK distance between convex polytopes (numba, cached).
+
+``proximity.near_witnesses`` used to call coal once per broad-phase candidate from Python: a binding call and
+three result reads, about 1.7 µs a pair on the reference VM, most of it the crossing into C++ and back, while
+the floor's ``pin.computeDistances`` loops over every pair in C++. ``candidates_distances`` runs the whole loop
+over the candidates in one call instead, for the pairs whose two sides are both polytopes (the robot's convex
+hulls, boxes: every pair of the shipped scenes and of the MotionBenchMaker problems but cylinders and spheres).
+
+The algorithm is Gilbert, Johnson and Keerthi's (1988) on the Minkowski difference A - B, with the closest
+point of each simplex found by Voronoi regions (Ericson, Real-Time Collision Detection, 5.1.5 and 5.1.6). On
+polytopes it ends in finitely many iterations, when the support point in the direction of the origin is no
+closer than the current point (``REL_TOLERANCE``: the distance is exact to a relative 1e-11, tighter than
+coal's 1e-10 absolute gjk_tolerance that the world sets). Anything it cannot answer exactly goes back to coal
+(status ``FALLBACK``): penetration or contact (the signed distance inside needs EPA), a pair with another
+shape, or no convergence in ``MAX_ITERATIONS``. The start is the difference of the two shapes' origins, a
+function of the configuration only, so a plan never depends on what was computed before it.
+
+tests/test_gjk_kernel.py compares every result with coal's on random configurations of the scenes and on
+random polytope pairs: distances to 1e-9 m, witness points and normals where they are unique.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+POINTS, BOX, OTHER = 0, 1, 2  # geometry kinds: a vertex list (convex hull), an oriented box, anything else
+OK, FALLBACK = 0, 1
+MAX_ITERATIONS = 64
+REL_TOLERANCE = 1e-11  # stop when ||v||^2 - v.w <= this * ||v||^2 (the distance error <= this * distance) ...
+ABS_TOLERANCE_M2 = 1e-13  # ... or <= this: the rounding of the simplex's closest point (the error <= this / d)
+SCAN_VERTICES = 24  # hulls up to this size are scanned whole, larger ones climbed
+CONTACT_M2 = 1e-18  # ||v||^2 below this (1e-9 m): contact, handed to coal
+
+
+@njit(cache=True)
+def candidates_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geom_half, verts, nb_off, nbrs,
+                         vert_off, vert_cnt, d_i):
+    """Over the broad phase's candidate pairs ``cand``: (kept pair indices, distances m, robot-side witness
+    points, unit normals from side 1 to side 2) of the pairs closer than ``d_i``, and the pairs left to coal
+    (another shape, contact, penetration, no convergence), each list in the order of ``cand``.
+
+    One function on purpose: numba maintains a reference count for every array passed to another compiled
+    function, two atomic operations per array per call, which cost more than GJK's arithmetic. The helpers
+    below are closures, which numba inlines, over the scratch arrays of this call:
+      S (12, 3): rows 0-3 the simplex's points w = a - b of A - B, rows 4-7 their support points a on shape 1,
+                 rows 8-11 b on shape 2;
+      L (12,):   the simplex's barycentric weights L[0:4], a candidate's L[4:8], a tetrahedron face's L[8:12];
+      R (2, 3, 3), T (2, 3): the two shapes' world placements."""
+    N = cand.shape[0]
+    keep = np.empty(N, np.int64)
+    dist = np.empty(N)
+    p1 = np.empty((N, 3))
+    normal = np.empty((N, 3))
+    left = np.empty(N, np.int64)
+    S = np.empty((12, 3))
+    L = np.zeros(12)
+    R = np.empty((2, 3, 3))
+    T = np.empty((2, 3))
+    gs = np.empty(2, np.int64)
+    hint = np.empty(2, np.int64)
+
+    def support(side, dx, dy, dz, row):
+        """The point of the pair's shape ``side`` (world frame, m) furthest along the world direction d, into
+        S[row]. A hull with more than ``SCAN_VERTICES`` vertices is climbed along its edges (coal's adjacency)
+        from the previous support vertex: on a convex polytope a vertex no neighbour beats is the furthest."""
+        g = gs[side]
+        lx = R[side, 0, 0] * dx + R[side, 1, 0] * dy + R[side, 2, 0] * dz  # R^T d: the shape's frame
+        ly = R[side, 0, 1] * dx + R[side, 1, 1] * dy + R[side, 2, 1] * dz
+        lz = R[side, 0, 2] * dx + R[side, 1, 2] * dy + R[side, 2, 2] * dz
+        if geom_kind[g] == BOX:
+            sx = geom_half[g, 0] if lx >= 0.0 else -geom_half[g, 0]
+            sy = geom_half[g, 1] if ly >= 0.0 else -geom_half[g, 1]
+            sz = geom_half[g, 2] if lz >= 0.0 else -geom_half[g, 2]
+        else:
+            off, cnt = vert_off[g], vert_cnt[g]
+            if cnt <= SCAN_VERTICES:
+                best = -np.inf
+                bi = off
+                for i in range(off, off + cnt):
+                    s = verts[i, 0] * lx + verts[i, 1] * ly + verts[i, 2] * lz
+                    if s > best:
+                        best = s
+                        bi = i
+            else:
+                bi = hint[side] if hint[side] >= 0 else off
+                best = verts[bi, 0] * lx + verts[bi, 1] * ly + verts[bi, 2] * lz
+                moved = True
+                while moved:
+                    moved = False
+                    cur = bi
+                    for e in range(nb_off[cur], nb_off[cur + 1]):
+                        j = nbrs[e]
+                        s = verts[j, 0] * lx + verts[j, 1] * ly + verts[j, 2] * lz
+                        if s > best:
+                            best = s
+                            bi = j
+                            moved = True
+            hint[side] = bi
+            sx, sy, sz = verts[bi, 0], verts[bi, 1], verts[bi, 2]
+        for a in range(3):
+            S[row, a] = R[side, a, 0] * sx + R[side, a, 1] * sy + R[side, a, 2] * sz + T[side, a]
+
+    def segment(i, j, o):
+        """Closest point to the origin on the segment S[i] S[j]: weights into L[o:o + 4]; its squared norm."""
+        ab0, ab1, ab2 = S[j, 0] - S[i, 0], S[j, 1] - S[i, 1], S[j, 2] - S[i, 2]
+        den = ab0 * ab0 + ab1 * ab1 + ab2 * ab2
+        num = -(S[i, 0] * ab0 + S[i, 1] * ab1 + S[i, 2] * ab2)
+        for r in range(4):
+            L[o + r] = 0.0
+        if num <= 0.0 or den <= 0.0:
+            L[o + i] = 1.0
+            return S[i, 0] * S[i, 0] + S[i, 1] * S[i, 1] + S[i, 2] * S[i, 2]
+        if num >= den:
+            L[o + j] = 1.0
+            return S[j, 0] * S[j, 0] + S[j, 1] * S[j, 1] + S[j, 2] * S[j, 2]
+        u = num / den
+        L[o + i] = 1.0 - u
+        L[o + j] = u
+        x0, x1, x2 = S[i, 0] + u * ab0, S[i, 1] + u * ab1, S[i, 2] + u * ab2
+        return x0 * x0 + x1 * x1 + x2 * x2
+
+    def triangle(ia, ib, ic, o):
+        """Closest point to the origin on the triangle S[ia] S[ib] S[ic] by its Voronoi regions (Ericson
+        5.1.5): weights into L[o:o + 4]; its squared norm."""
+        a0, a1, a2 = S[ia, 0], S[ia, 1], S[ia, 2]
+        b0, b1, b2 = S[ib, 0], S[ib, 1], S[ib, 2]
+        c0, c1, c2 = S[ic, 0], S[ic, 1], S[ic, 2]
+        ab0, ab1, ab2 = b0 - a0, b1 - a1, b2 - a2
+        ac0, ac1, ac2 = c0 - a0, c1 - a1, c2 - a2
+        d1 = -(ab0 * a0 + ab1 * a1 + ab2 * a2)
+        d2 = -(ac0 * a0 + ac1 * a1 + ac2 * a2)
+        d3 = -(ab0 * b0 + ab1 * b1 + ab2 * b2)
+        d4 = -(ac0 * b0 + ac1 * b1 + ac2 * b2)
+        d5 = -(ab0 * c0 + ab1 * c1 + ab2 * c2)
+        d6 = -(ac0 * c0 + ac1 * c1 + ac2 * c2)
+        va = d3 * d6 - d5 * d4
+        vb = d5 * d2 - d1 * d6
+        vc = d1 * d4 - d3 * d2
+        # the region of the origin: a vertex (u = v), an edge (u, v) or the face (u = -1)
+        u, v = -1, -1
+        if d1 <= 0.0 and d2 <= 0.0:
+            u, v = ia, ia
+        elif d3 >= 0.0 and d4 <= d3:
+            u, v = ib, ib
+        elif vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+            u, v = ia, ib
+        elif d6 >= 0.0 and d5 <= d6:
+            u, v = ic, ic
+        elif vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+            u, v = ia, ic
+        elif va <= 0.0 and d4 - d3 >= 0.0 and d5 - d6 >= 0.0:
+            u, v = ib, ic
+        elif not va + vb + vc > 0.0:  # a flat triangle (rounding): its edge closest to the origin
+            u, v = ia, ib
+            best = segment(ia, ib, o)
+            s = segment(ia, ic, o)
+            if s < best:
+                best, u, v = s, ia, ic
+            s = segment(ib, ic, o)
+            if s < best:
+                u, v = ib, ic
+        if u >= 0:
+            return segment(u, v, o)  # a vertex is the segment from it to itself
+        den = va + vb + vc
+        for r in range(4):
+            L[o + r] = 0.0
+        wb = vb / den
+        wc = vc / den
+        L[o + ia] = 1.0 - wb - wc
+        L[o + ib] = wb
+        L[o + ic] = wc
+        x0 = a0 + wb * ab0 + wc * ac0
+        x1 = a1 + wb * ab1 + wc * ac1
+        x2 = a2 + wb * ab2 + wc * ac2
+        return x0 * x0 + x1 * x1 + x2 * x2
+
+    def closest(n):
+        """Closest point to the origin on the simplex S[:n] (n = 2..4): weights into L[4:8]; its squared norm,
+        or -1 when the origin is inside the tetrahedron (the shapes intersect)."""
+        if n == 2:
+            return segment(0, 1, 4)
+        if n == 3:
+            return triangle(0, 1, 2, 4)
+        best = np.inf
+        for f in range(4):  # the faces (0 1 2 | 3), (0 2 3 | 1), (0 3 1 | 2), (1 3 2 | 0)
+            ia = 0 if f < 3 else 1
+            ib = (1, 2, 3, 3)[f]
+            ic = (2, 3, 1, 2)[f]
+            io = (3, 1, 2, 0)[f]
+            ab0, ab1, ab2 = S[ib, 0] - S[ia, 0], S[ib, 1] - S[ia, 1], S[ib, 2] - S[ia, 2]
+            ac0, ac1, ac2 = S[ic, 0] - S[ia, 0], S[ic, 1] - S[ia, 1], S[ic, 2] - S[ia, 2]
+            n0 = ab1 * ac2 - ab2 * ac1
+            n1 = ab2 * ac0 - ab0 * ac2
+            n2 = ab0 * ac1 - ab1 * ac0
+            sp = -(S[ia, 0] * n0 + S[ia, 1] * n1 + S[ia, 2] * n2)
+            sd = (S[io, 0] - S[ia, 0]) * n0 + (S[io, 1] - S[ia, 1]) * n1 + (S[io, 2] - S[ia, 2]) * n2
+            # the origin beyond this face (or the tetrahedron flat there: test the face anyway)
+            if sp * sd < 0.0 or sd * sd <= (n0 * n0 + n1 * n1 + n2 * n2) * 1e-24:
+                s = triangle(ia, ib, ic, 8)
+                if s < best:
+                    best = s
+                    for r in range(4):
+                        L[4 + r] = L[8 + r]
+        return -1.0 if best == np.inf else best
+
+    nk = 0
+    nl = 0
+    for c in range(N):
+        k = cand[c]
+        gs[0], gs[1] = pair_g1[k], pair_g2[k]
+        if geom_kind[gs[0]] == OTHER or geom_kind[gs[1]] == OTHER:
+            left[nl] = k
+            nl += 1
+            continue
+        for side in range(2):  # R, T = H[joint] @ M: the joint's world placement times the geometry's in it
+            g = gs[side]
+            j = geom_joint[g]
+            for r in range(3):
+                for q in range(3):
+                    R[side, r, q] = H[j, r, 0] * geom_M[g, 0, q] + H[j, r, 1] * geom_M[g, 1, q] + H[j, r, 2] * geom_M[g, 2, q]
+                T[side, r] = H[j, r, 0] * geom_M[g, 0, 3] + H[j, r, 1] * geom_M[g, 1, 3] + H[j, r, 2] * geom_M[g, 2, 3] + H[j, r, 3]
+            hint[side] = -1
+
+        # GJK on A - B from the difference of the two shapes' origins
+        vx, vy, vz = T[0, 0] - T[1, 0], T[0, 1] - T[1, 1], T[0, 2] - T[1, 2]
+        if vx * vx + vy * vy + vz * vz < 1e-24:
+            vx, vy, vz = 1.0, 0.0, 0.0
+        n = 0
+        status = FALLBACK
+        vv = 0.0
+        for _ in range(MAX_ITERATIONS + 1):
+            support(0, -vx, -vy, -vz, 4 + n)
+            support(1, vx, vy, vz, 8 + n)
+            wx, wy, wz = S[4 + n, 0] - S[8 + n, 0], S[4 + n, 1] - S[8 + n, 1], S[4 + n, 2] - S[8 + n, 2]
+            if n > 0 and vv - (vx * wx + vy * wy + vz * wz) <= REL_TOLERANCE * vv + ABS_TOLERANCE_M2:
+                status = OK  # the support point is no closer: v is the closest point of A - B
+                break
+            S[n, 0], S[n, 1], S[n, 2] = wx, wy, wz
+            n += 1
+            if n == 1:
+                s = wx * wx + wy * wy + wz * wz
+                L[4] = 1.0
+            else:
+                s = closest(n)
+                if s < 0.0:
+                    break  # the origin inside: penetration
+                if s >= vv * (1.0 - 1e-14):  # no progress (rounding): the previous simplex and weights are the answer
+                    n -= 1
+                    status = OK
+                    break
+            m = 0  # keep the points with a positive weight, in order
+            for i in range(n):
+                if L[4 + i] > 0.0:
+                    if m != i:
+                        for a in range(3):
+                            S[m, a] = S[i, a]
+                            S[4 + m, a] = S[4 + i, a]
+                            S[8 + m, a] = S[8 + i, a]
+                    L[m] = L[4 + i]
+                    m += 1
+            n = m
+            vx = vy = vz = 0.0
+            for i in range(n):
+                vx += L[i] * S[i, 0]
+                vy += L[i] * S[i, 1]
+                vz += L[i] * S[i, 2]
+            vv = vx * vx + vy * vy + vz * vz
+            if vv < CONTACT_M2:
+                break  # contact: coal decides
+        if status != OK or vv < CONTACT_M2:
+            left[nl] = k
+            nl += 1
+            continue
+        d = np.sqrt(vv)
+        if d < d_i:
+            keep[nk] = k
+            dist[nk] = d
+            for a in range(3):
+                s1 = 0.0
+                s2 = 0.0
+                for i in range(n):
+                    s1 += L[i] * S[4 + i, a]
+                    s2 += L[i] * S[8 + i, a]
+                p1[nk, a] = s1
+                normal[nk, a] = (s2 - s1) / d
+            nk += 1
+    return keep[:nk], dist[:nk], p1[:nk], normal[:nk], left[:nl]
