@@ -3,6 +3,7 @@ coal exactly what it cannot answer: penetration, contact, shapes that are not po
 
 import os
 
+import coal
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -100,6 +101,7 @@ def test_penetration_is_left_to_coal_and_merged_in_pair_order(panda):
     ref = prox._coal_witnesses(w, prox.broad_phase(w, 0.5, H).tolist(), 0.5)
     assert keep == ref[0] and min(d) < 0.0
     np.testing.assert_allclose(d, ref[1], atol=1e-6)  # coal's penetration depth moves by ~1e-7 between calls
+    np.testing.assert_allclose(p1, ref[2], atol=1e-3)
     np.testing.assert_allclose(n, ref[3], atol=1e-6)
 
 
@@ -144,3 +146,105 @@ def test_the_kernel_answers_from_the_configuration_alone(panda):
         assert a[0] == b[0]
         for x, y in zip(a[1:], b[1:]):
             assert np.array_equal(x, y)
+
+
+class _Shapes:
+    """Shapes laid out for ``candidates_distances`` directly, each placed in the world (joint 0), and coal's
+    distance between two of them: the kernel without a robot model around it."""
+
+    def __init__(self, geoms):
+        from workbench import _gjk_kernel as GK
+
+        kinds, halves, offs, cnts, verts, nbl, self.coal = [], [], [], [], [], [], []
+        n = 0
+        for kind, g in geoms:
+            if kind == "box":  # g: half extents
+                kinds.append(GK.BOX), halves.append(np.asarray(g, float)), offs.append(0), cnts.append(0)
+                self.coal.append(coal.Box(*(2.0 * np.asarray(g, float))))
+            else:  # g: a coal.Convex
+                pts = np.asarray(g.points())
+                kinds.append(GK.POINTS), halves.append(np.zeros(3)), offs.append(n), cnts.append(len(pts))
+                verts.append(pts)
+                nbl += [[n + int(j) for j in g.neighbors(i)] for i in range(len(pts))]
+                n += len(pts)
+                self.coal.append(g)
+        self.args = (np.array(kinds, np.int64), np.array(halves).reshape(-1, 3), np.concatenate(verts),
+                     np.cumsum([0] + [len(x) for x in nbl]).astype(np.int64),
+                     np.array([j for x in nbl for j in x], np.int64), np.array(offs, np.int64), np.array(cnts, np.int64))
+
+    def kernel(self, M, a, b):
+        from workbench import _gjk_kernel as GK
+
+        one = np.zeros(1, np.int64)
+        return GK.candidates_distances(np.eye(4)[None].copy(), one, one + a, one + b, np.zeros(len(M), np.int64),
+                                       np.ascontiguousarray(M), *self.args, np.inf)
+
+    def coal_distance(self, M, a, b):
+        req, res = coal.DistanceRequest(), coal.DistanceResult()
+        req.gjk_tolerance, req.gjk_max_iterations = 1e-10, 1000
+        coal.distance(self.coal[a], coal.Transform3s(M[a][:3, :3], M[a][:3, 3]),
+                      self.coal[b], coal.Transform3s(M[b][:3, :3], M[b][:3, 3]), req, res)
+        return res.min_distance, np.array(res.normal)
+
+
+def test_near_contact_is_never_reported_as_a_separation(panda):
+    """Two of the Panda's hulls (or a hull and a box) slid together along their normal until they are within
+    1 nm to 0.1 mm of touching, either side: where the kernel answers, coal's distance is not negative and
+    equal to 1 nm; a pair coal finds penetrating is always left to coal. (A stop test with an absolute tolerance in
+    m^2 once certified penetrations of up to 0.4 µm as separations, about 1 in 1,400 such pairs.)"""
+    hulls = [g.geometry for g in panda.collision_model.geometryObjects if type(g.geometry).__name__ == "Convex"]
+    shapes = _Shapes([("hull", h) for h in hulls[:6]] + [("box", (0.1, 0.05, 0.2)), ("box", (0.2, 0.2, 0.0005))])
+    rng = np.random.default_rng(41)
+    answered = penetrating = 0
+    for _ in range(3000):
+        a, b = int(rng.integers(0, 6)), int(rng.integers(0, 8))
+        if a == b:
+            continue
+        M = np.array([np.eye(4)] * 8)
+        for g, scale in ((a, 0.1), (b, 0.5)):
+            M[g][:3, :3] = pin.exp3(rng.normal(size=3))
+            M[g][:3, 3] = rng.normal(size=3) * scale
+        d0, n0 = shapes.coal_distance(M, a, b)
+        if d0 <= 0.0:
+            continue
+        M[b][:3, 3] -= n0 * (d0 + rng.choice([-1.0, 1.0]) * 10 ** rng.uniform(-9, -4))
+        coal_d = shapes.coal_distance(M, a, b)[0]
+        keep, d, _, _, left = shapes.kernel(M, a, b)
+        if keep.size:
+            answered += 1
+            # coal answers 0.0 for a pair within its tolerance of touching: the kernel's certified nanometres
+            assert coal_d >= 0.0 and abs(d[0] - coal_d) < (1e-8 if coal_d == 0.0 else 1e-9), (a, b, d[0], coal_d)
+        else:
+            assert left.size == 1
+            penetrating += coal_d < 0.0
+    assert answered > 500 and penetrating > 500
+
+    # the case the review found: hull 4 against hull 1, coal -3.95e-7 m, once answered +4.9e-8 m
+    M = np.array([np.eye(4)] * 8)
+    M[4] = [[0.9671966841653378, 0.14726048601975847, -0.20699015289815237, 0.017000001388096046],
+            [-0.24225309624140925, 0.7799042677868212, -0.5771159072919, -0.04728724061145488],
+            [0.07644613463757664, 0.6083285973428562, 0.7899951304621103, -0.09212857596626614], [0, 0, 0, 1]]
+    M[1] = [[0.37900901581238083, 0.47437318055157107, -0.7945578968875189, 0.0028459451693145094],
+            [-0.029480227138194454, 0.8643703252554038, 0.5019908933693398, 0.17159712945663547],
+            [0.9249232844624526, -0.16683532716800117, 0.34158877538340615, -0.14377864216179215], [0, 0, 0, 1]]
+    assert shapes.coal_distance(M, 4, 1)[0] < 0.0 and shapes.kernel(M, 4, 1)[0].size == 0
+
+
+def test_small_hulls_are_scanned_and_agree_with_coal(panda, tmp_path):
+    """Mesh obstacles of a few vertices (the kernel scans them whole instead of climbing) among the arm."""
+    import trimesh
+
+    from workbench import _gjk_kernel as GK
+
+    rng = np.random.default_rng(31)
+    obstacles = []
+    for i in range(4):
+        path = tmp_path / f"rock{i}.stl"
+        trimesh.Trimesh(vertices=rng.normal(0.0, 0.08, (int(rng.integers(5, 14)), 3))).convex_hull.export(path)
+        obstacles.append(Obstacle(f"rock{i}", Shape("mesh", mesh=str(path)),
+                                  Pose(tuple(rng.uniform([0.25, -0.4, 0.1], [0.6, 0.4, 0.7])), (0.0, 0.0, 0.0, 1.0))))
+    w = World(panda, tuple(obstacles))
+    for o in w.obstacle_info:
+        assert w.narrow.kind[o.geom_id] == GK.POINTS and 0 < w.narrow.vert_cnt[o.geom_id] <= GK.SCAN_VERTICES
+    compared, _ = _compare(w, _configurations(w, 120, 32))
+    assert compared > 200

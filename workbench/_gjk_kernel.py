@@ -9,14 +9,16 @@ hulls, boxes: every pair of the shipped scenes and of the MotionBenchMaker probl
 The algorithm is Gilbert, Johnson and Keerthi's (1988) on the Minkowski difference A - B, with the closest
 point of each simplex found by Voronoi regions (Ericson, Real-Time Collision Detection, 5.1.5 and 5.1.6). On
 polytopes it ends in finitely many iterations, when the support point in the direction of the origin is no
-closer than the current point (``REL_TOLERANCE``: the distance is exact to a relative 1e-11, tighter than
-coal's 1e-10 absolute gjk_tolerance that the world sets). Anything it cannot answer exactly goes back to coal
-(status ``FALLBACK``): penetration or contact (the signed distance inside needs EPA), a pair with another
-shape, or no convergence in ``MAX_ITERATIONS``. The start is the difference of the two shapes' origins, a
+closer than the current point, to 1e-11 relative plus 1e-10 m (coal's gjk_tolerance, which the world sets).
+Anything it cannot answer exactly goes back to coal (status ``FALLBACK``): a pair it cannot certify separated
+by more than 1 nm (penetration or contact: the signed distance inside needs EPA), a pair with another shape,
+or no convergence in ``MAX_ITERATIONS``. The start is the difference of the two shapes' origins, a
 function of the configuration only, so a plan never depends on what was computed before it.
 
-tests/test_gjk_kernel.py compares every result with coal's on random configurations of the scenes and on
-random polytope pairs: distances to 1e-9 m, witness points and normals where they are unique.
+tests/test_gjk_kernel.py compares every result with coal's on random configurations of the scenes, among random
+boxes and small scanned hulls, and near contact (a pair within nanometres of touching, either side): distances
+to 1e-9 m, normals to 1e-6, witness points to 10 µm (they slide along nearly parallel faces), and never a
+penetration reported as a separation.
 """
 
 from __future__ import annotations
@@ -27,10 +29,16 @@ from numba import njit
 POINTS, BOX, OTHER = 0, 1, 2  # geometry kinds: a vertex list (convex hull), an oriented box, anything else
 OK, FALLBACK = 0, 1
 MAX_ITERATIONS = 64
-REL_TOLERANCE = 1e-11  # stop when ||v||^2 - v.w <= this * ||v||^2 (the distance error <= this * distance) ...
-ABS_TOLERANCE_M2 = 1e-13  # ... or <= this: the rounding of the simplex's closest point (the error <= this / d)
+# GJK's bounds at a support point w in the direction -v: v.w / |v| <= distance <= |v|. It stops when
+#   |v|^2 - v.w <= REL_TOLERANCE |v|^2 + ABS_TOLERANCE_M |v|,
+# so the distance is |v| to within REL_TOLERANCE |v| + ABS_TOLERANCE_M, and only when the lower bound
+# v.w / |v| is above CONTACT_M: a pair it cannot certify separated goes to coal.
+REL_TOLERANCE = 1e-11
+ABS_TOLERANCE_M = 1e-10  # the rounding of the simplex's closest point; coal's own gjk_tolerance
+CONTACT_M = 1e-9
+NO_PROGRESS_REL = 1e-9  # the no-progress exit accepts |v| only within this relative gap (else coal)
 SCAN_VERTICES = 24  # hulls up to this size are scanned whole, larger ones climbed
-CONTACT_M2 = 1e-18  # ||v||^2 below this (1e-9 m): contact, handed to coal
+CONTACT_M2 = CONTACT_M * CONTACT_M
 
 
 @njit(cache=True)
@@ -229,13 +237,19 @@ def candidates_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kin
         n = 0
         status = FALLBACK
         vv = 0.0
+        v_norm = 0.0
+        vw = 0.0
         for _ in range(MAX_ITERATIONS + 1):
             support(0, -vx, -vy, -vz, 4 + n)
             support(1, vx, vy, vz, 8 + n)
             wx, wy, wz = S[4 + n, 0] - S[8 + n, 0], S[4 + n, 1] - S[8 + n, 1], S[4 + n, 2] - S[8 + n, 2]
-            if n > 0 and vv - (vx * wx + vy * wy + vz * wz) <= REL_TOLERANCE * vv + ABS_TOLERANCE_M2:
-                status = OK  # the support point is no closer: v is the closest point of A - B
-                break
+            vw = vx * wx + vy * wy + vz * wz
+            if n > 0:
+                v_norm = np.sqrt(vv)
+                if vv - vw <= REL_TOLERANCE * vv + ABS_TOLERANCE_M * v_norm:
+                    if vw > CONTACT_M * v_norm:  # certified separated by more than CONTACT_M
+                        status = OK  # the support point is no closer: v is the closest point of A - B
+                    break
             S[n, 0], S[n, 1], S[n, 2] = wx, wy, wz
             n += 1
             if n == 1:
@@ -245,9 +259,10 @@ def candidates_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kin
                 s = closest(n)
                 if s < 0.0:
                     break  # the origin inside: penetration
-                if s >= vv * (1.0 - 1e-14):  # no progress (rounding): the previous simplex and weights are the answer
-                    n -= 1
-                    status = OK
+                if s >= vv * (1.0 - 1e-14):  # no progress (rounding): the previous simplex and weights are the
+                    n -= 1  # answer, if the gap at the last support point is small and the pair certified apart
+                    if vv - vw <= NO_PROGRESS_REL * vv + ABS_TOLERANCE_M * v_norm and vw > CONTACT_M * v_norm:
+                        status = OK
                     break
             m = 0  # keep the points with a positive weight, in order
             for i in range(n):
@@ -268,7 +283,7 @@ def candidates_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kin
             vv = vx * vx + vy * vy + vz * vz
             if vv < CONTACT_M2:
                 break  # contact: coal decides
-        if status != OK or vv < CONTACT_M2:
+        if status != OK:
             left[nl] = k
             nl += 1
             continue

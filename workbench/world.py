@@ -299,7 +299,7 @@ class _NarrowPhase:
                 halves.append(np.array(geom.halfSide, dtype=float))
                 offs.append(0)
                 cnts.append(0)
-            elif pts is not None and len(pts) >= 1:
+            elif pts is not None and len(pts) >= 1 and _climbable(geom, len(pts), GK.SCAN_VERTICES):
                 kinds.append(GK.POINTS)
                 halves.append(np.zeros(3))
                 offs.append(n_verts)
@@ -307,7 +307,7 @@ class _NarrowPhase:
                 verts.append(pts)
                 nbl.extend([n_verts + int(j) for j in geom.neighbors(i)] for i in range(len(pts)))
                 n_verts += len(pts)
-            else:  # spheres, cylinders, capsules, meshes that are not hulls: coal
+            else:  # spheres, cylinders, capsules, meshes that are not hulls (or hulls without an adjacency): coal
                 kinds.append(GK.OTHER)
                 halves.append(np.zeros(3))
                 offs.append(0)
@@ -324,6 +324,16 @@ class _NarrowPhase:
                               narrow.kind, narrow.half, narrow.verts, narrow.nb_off, narrow.nbrs, narrow.vert_off,
                               narrow.vert_cnt)
         return narrow
+
+
+def _climbable(geom, n_points: int, scan_vertices: int) -> bool:
+    """A hull the kernel may climb: small enough to be scanned whole, or every vertex with at least 3
+    neighbours in a symmetric adjacency (a vertex without them would stop the climb short of the furthest
+    vertex, and GJK would then over-estimate the distance)."""
+    if n_points <= scan_vertices:
+        return True
+    nbrs = [set(int(j) for j in geom.neighbors(i)) for i in range(n_points)]
+    return all(len(nb) >= 3 and all(0 <= j < n_points and i in nbrs[j] for j in nb) for i, nb in enumerate(nbrs))
 
 
 def _bounding_sphere(geom: coal.CollisionGeometry) -> tuple[np.ndarray, float]:
