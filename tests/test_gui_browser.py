@@ -17,7 +17,10 @@ from playwright.sync_api import expect
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"  # gitignored; CI keeps it
-TIMEOUT_MS = 30_000
+# Generous waits: on a slow 2-vCPU VM (software WebGL) a second tab took over 30 s to show its canvas and the
+# page's round trips several seconds. The waits bound how long a test may take, never what it asserts.
+TIMEOUT_MS = 90_000
+expect.set_options(timeout=20_000)  # playwright's default is 5 s
 
 
 def _open(browser, url: str, *, settle: bool = True):
@@ -350,7 +353,7 @@ def test_inspector_restores_an_iteration_with_a_graph(page, workbench):
     last = workbench.wait_done(timeout=60)
     assert last.iteration > g
     slider_row(page, "iteration").locator("input.mantine-NumberInput-input").fill(str(g))
-    assert workbench.wait_for(lambda: planner.inspect == g, timeout=10)
+    assert workbench.wait_for(lambda: planner.inspect == g, timeout=30)
     workbench.sync()
     snap = planner.run.at(g)
     assert snap.iteration == g and snap.graph is not None
