@@ -134,9 +134,10 @@ def near_witnesses(world: World, d_i: float, H: np.ndarray | None = None
         k2, d2, p12, n2 = _coal_witnesses(world, left.tolist(), d_i)
         if not k2:
             return keep.tolist(), d, p1, n
-        order = np.argsort(np.concatenate([keep, np.array(k2, dtype=np.int64)]), kind="stable")
-        return (np.concatenate([keep, np.array(k2, dtype=np.int64)])[order].tolist(), np.concatenate([d, d2])[order],
-                np.concatenate([p1, p12])[order], np.concatenate([n, n2])[order])
+        pairs = np.concatenate([keep, np.array(k2, dtype=np.int64)])
+        order = np.argsort(pairs, kind="stable")
+        return (pairs[order].tolist(), np.concatenate([d, d2])[order], np.concatenate([p1, p12])[order],
+                np.concatenate([n, n2])[order])
     return _coal_witnesses(world, cand.tolist(), d_i)
 
 
