@@ -294,18 +294,19 @@ class _NarrowPhase:
             geom = g.geometry
             name = type(geom).__name__
             pts = np.asarray(geom.points()) if hasattr(geom, "points") and hasattr(geom, "neighbors") else None
+            nb = [[int(j) for j in geom.neighbors(i)] for i in range(len(pts))] if pts is not None else []
             if name == "Box":
                 kinds.append(GK.BOX)
                 halves.append(np.array(geom.halfSide, dtype=float))
                 offs.append(0)
                 cnts.append(0)
-            elif pts is not None and len(pts) >= 1 and _climbable(geom, len(pts), GK.SCAN_VERTICES):
+            elif pts is not None and len(pts) >= 1 and _climbable(nb, GK.SCAN_VERTICES):
                 kinds.append(GK.POINTS)
                 halves.append(np.zeros(3))
                 offs.append(n_verts)
                 cnts.append(len(pts))
                 verts.append(pts)
-                nbl.extend([n_verts + int(j) for j in geom.neighbors(i)] for i in range(len(pts)))
+                nbl.extend([n_verts + j for j in x] for x in nb)
                 n_verts += len(pts)
             else:  # spheres, cylinders, capsules, meshes that are not hulls (or hulls without an adjacency): coal
                 kinds.append(GK.OTHER)
@@ -326,13 +327,14 @@ class _NarrowPhase:
         return narrow
 
 
-def _climbable(geom, n_points: int, scan_vertices: int) -> bool:
+def _climbable(neighbours: list[list[int]], scan_vertices: int) -> bool:
     """A hull the kernel may climb: small enough to be scanned whole, or every vertex with at least 3
     neighbours in a symmetric adjacency (a vertex without them would stop the climb short of the furthest
     vertex, and GJK would then over-estimate the distance)."""
+    n_points = len(neighbours)
     if n_points <= scan_vertices:
         return True
-    nbrs = [set(int(j) for j in geom.neighbors(i)) for i in range(n_points)]
+    nbrs = [set(x) for x in neighbours]
     return all(len(nb) >= 3 and all(0 <= j < n_points and i in nbrs[j] for j in nb) for i, nb in enumerate(nbrs))
 
 
