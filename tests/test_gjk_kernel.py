@@ -20,6 +20,9 @@ D_ALL_M = 0.3  # every candidate closer than this is compared
 # Witness points are ill-conditioned where two faces are nearly parallel (a 1e-12 m change of the distance
 # slides them along the faces): they are compared to 10 µm, distances to 1 nm.
 WITNESS_TOL_M = 1e-5
+# Where a side is curved, GJK (coal's and the kernel's) stops at a distance tolerance (1e-10 m), which leaves the
+# direction of the closest points uncertain by about sqrt(2 tol / radius): 1e-4 and less seen on radii of 2-10 cm.
+CURVED_TOL = 5e-4  # m for witness points, unit for normals
 
 
 def _coal(world, cand):
@@ -47,15 +50,20 @@ def _compare(world, configurations):
         for i, k in enumerate(keep.tolist()):
             rd, rp1, rp2, rn = ref[k]
             assert abs(d[i] - rd) < 1e-9, (world.pair_names[k], d[i], rd)
-            np.testing.assert_allclose(p1[i], rp1, atol=WITNESS_TOL_M, err_msg=str(world.pair_names[k]))
-            np.testing.assert_allclose(n[i], rn, atol=1e-6, err_msg=str(world.pair_names[k]))
-            np.testing.assert_allclose(p1[i] + d[i] * n[i], rp2, atol=WITNESS_TOL_M)
+            # on a curved side (a cylinder, a sphere) GJK converges to its tolerance, not exactly: directions
+            # agree to what that tolerance leaves of a curved surface's normal
+            curved = {int(world.narrow.kind[g]) for g in world.pair_geoms[k]} & {GK.CYLINDER, GK.SPHERE}
+            tol_p, tol_n = (CURVED_TOL, CURVED_TOL) if curved else (WITNESS_TOL_M, 1e-6)
+            np.testing.assert_allclose(p1[i], rp1, atol=tol_p, err_msg=str(world.pair_names[k]))
+            np.testing.assert_allclose(n[i], rn, atol=tol_n, err_msg=str(world.pair_names[k]))
+            np.testing.assert_allclose(p1[i] + d[i] * n[i], rp2, atol=tol_p)
         for k, (rd, *_rest) in ref.items():  # nothing closer than D_ALL_M is lost
             if rd < D_ALL_M - 1e-9 and k not in set(keep.tolist()):
                 assert k in set(left.tolist()), (world.pair_names[k], rd)
-        for k in left.tolist():  # what it leaves to coal: contact, penetration, or a shape that is no polytope
-            other = GK.OTHER in (world.narrow.kind[world.pair_geoms[k, 0]], world.narrow.kind[world.pair_geoms[k, 1]])
-            assert other or ref[k][0] < 1e-6, (world.pair_names[k], ref[k][0])
+        for k in left.tolist():  # what it leaves to coal: contact, penetration, a shape it does not know, or
+            # (rarely, on a curved side) no convergence in MAX_ITERATIONS
+            kinds = {int(world.narrow.kind[g]) for g in world.pair_geoms[k]}
+            assert kinds & {GK.OTHER, GK.CYLINDER, GK.SPHERE} or ref[k][0] < 1e-6, (world.pair_names[k], ref[k][0])
         compared += len(keep)
         left_total += len(left)
     return compared, left_total
@@ -105,26 +113,41 @@ def test_penetration_is_left_to_coal_and_merged_in_pair_order(panda):
     np.testing.assert_allclose(n, ref[3], atol=1e-6)
 
 
-def test_spheres_and_cylinders_go_to_coal(panda):
+def test_spheres_and_cylinders_agree_with_coal(panda):
+    """Curved obstacles (every MotionBenchMaker problem has cylinders): GJK converges on them to its tolerance,
+    not in finitely many steps, so the witness points and normals agree with coal's to what that tolerance
+    leaves of a curved surface's direction (``CURVED_TOL``), the distances still to 1 nm; a pair that has not converged
+    in ``MAX_ITERATIONS`` goes to coal (rare)."""
     from workbench import _gjk_kernel as GK
 
-    obstacles = (Obstacle("ball", Shape("sphere", radius=0.08), Pose((0.45, 0.1, 0.5), (0.0, 0.0, 0.0, 1.0))),
-                 Obstacle("post", Shape("cylinder", radius=0.05, length=0.6), Pose((0.4, -0.3, 0.3), (0.0, 0.0, 0.0, 1.0))),
-                 Obstacle("crate", Shape("box", size=(0.2, 0.2, 0.2)), Pose((0.5, 0.3, 0.2), (0.0, 0.0, 0.0, 1.0))))
-    w = World(panda, obstacles)
-    kinds = {w.pair_names[k][1] for k in range(w.n_pairs)
-             if w.narrow.kind[w.pair_geoms[k, 1]] == GK.OTHER}
-    assert kinds == {"ball", "post"}
-    for q in _configurations(w, 60, 5):
-        if w.clearance(q)[0] < 0.002:  # coal's penetration depth is not repeatable to 1e-9 between calls
-            continue
-        H = w.update_placements(q, jacobians=True)
-        keep, d, p1, n = prox.near_witnesses(w, D_ALL_M, H)
-        ref = prox._coal_witnesses(w, prox.broad_phase(w, D_ALL_M, H).tolist(), D_ALL_M)
-        assert keep == ref[0]
-        np.testing.assert_allclose(d, ref[1], atol=1e-9)
-        if len(keep):
-            np.testing.assert_allclose(p1, ref[2], atol=WITNESS_TOL_M)
+    rng = np.random.default_rng(3)
+    obstacles = []
+    for i in range(8):
+        pose = Pose((rng.uniform(0.2, 0.7), rng.uniform(-0.5, 0.5), rng.uniform(0.0, 0.8)),
+                    tuple(pin.Quaternion(pin.exp3(rng.normal(size=3))).coeffs()))
+        shape = (Shape("cylinder", radius=rng.uniform(0.02, 0.1), length=rng.uniform(0.1, 0.6)) if i % 2
+                 else Shape("sphere", radius=rng.uniform(0.02, 0.1)))
+        obstacles.append(Obstacle(f"o{i}", shape, pose))
+    w = World(panda, tuple(obstacles))
+    kinds = {int(w.narrow.kind[info.geom_id]) for info in w.obstacle_info}
+    assert kinds == {GK.CYLINDER, GK.SPHERE}
+    compared = unconverged = 0
+    for q in _configurations(w, 150, 5):
+        H = w.update_placements(q)
+        cand = prox.broad_phase(w, D_ALL_M, H)
+        keep, d, p1, n, left = GK.candidates_distances(H, cand, *w.narrow.kernel_args, D_ALL_M)
+        ref = _coal(w, cand)
+        for i, k in enumerate(keep.tolist()):
+            rd, rp1, rp2, rn = ref[k]
+            assert abs(d[i] - rd) < 1e-9, (w.pair_names[k], d[i], rd)
+            np.testing.assert_allclose(p1[i], rp1, atol=CURVED_TOL, err_msg=str(w.pair_names[k]))
+            np.testing.assert_allclose(n[i], rn, atol=CURVED_TOL, err_msg=str(w.pair_names[k]))
+        for k in left.tolist():
+            unconverged += ref[k][0] > 1e-6
+        for k, (rd, *_rest) in ref.items():  # nothing closer than D_ALL_M is lost
+            assert rd >= D_ALL_M - 1e-9 or k in set(keep.tolist()) | set(left.tolist())
+        compared += len(keep)
+    assert compared > 3000 and unconverged < 0.005 * compared
 
 
 def test_a_moved_obstacle_moves_in_the_narrow_phase(panda):

@@ -1,32 +1,36 @@
-"""The narrow phase of the proximity layer, compiled: GJK distance between convex polytopes (numba, cached).
+"""The narrow phase of the proximity layer, compiled: GJK distance between convex shapes (numba, cached).
 
 ``proximity.near_witnesses`` used to call coal once per broad-phase candidate from Python: a binding call and
 three result reads, about 1.7 µs a pair on the reference VM, most of it the crossing into C++ and back, while
 the floor's ``pin.computeDistances`` loops over every pair in C++. ``candidates_distances`` runs the whole loop
-over the candidates in one call instead, for the pairs whose two sides are both polytopes (the robot's convex
-hulls, boxes: every pair of the shipped scenes and of the MotionBenchMaker problems but cylinders and spheres).
+over the candidates in one call instead, for the pairs whose two sides are both shapes it knows: polytopes (the
+robot's convex hulls, boxes) and cylinders and spheres (every MotionBenchMaker problem has cylinders).
 
 The algorithm is Gilbert, Johnson and Keerthi's (1988) on the Minkowski difference A - B, with the closest
 point of each simplex found by Voronoi regions (Ericson, Real-Time Collision Detection, 5.1.5 and 5.1.6). On
 polytopes it ends in finitely many iterations, when the support point in the direction of the origin is no
-closer than the current point, to 1e-11 relative plus 1e-10 m (coal's gjk_tolerance, which the world sets).
+closer than the current point, to 1e-11 relative plus 1e-10 m (coal's gjk_tolerance, which the world sets); on
+a curved side it converges to that same tolerance, as coal's GJK does there.
 Anything it cannot answer exactly goes back to coal (status ``FALLBACK``): a pair it cannot certify separated
 by more than 1 nm (penetration or contact: the signed distance inside needs EPA), a pair with another shape,
-or no convergence in ``MAX_ITERATIONS``. The start is the difference of the two shapes' origins, a
+or no convergence in ``MAX_ITERATIONS``. ``pair_distances`` also says which of those pairs GJK certified in
+contact (a boolean collision test needs no more). The start is the difference of the two shapes' origins, a
 function of the configuration only, so a plan never depends on what was computed before it.
 
 tests/test_gjk_kernel.py compares every result with coal's on random configurations of the scenes, among random
-boxes and small scanned hulls, and near contact (a pair within nanometres of touching, either side): distances
-to 1e-9 m, normals to 1e-6, witness points to 10 µm (they slide along nearly parallel faces), and never a
-penetration reported as a separation.
+boxes, cylinders and spheres and small scanned hulls, and near contact (a pair within nanometres of touching,
+either side): distances to 1e-9 m, normals to 1e-6 (5e-4 on a curved side, where a distance tolerance of 1e-10
+m leaves the direction uncertain by about sqrt(2e-10 m / radius)), witness points to 10 µm (they slide along
+nearly parallel faces), and never a penetration reported as a separation.
 """
-
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-POINTS, BOX, OTHER = 0, 1, 2  # geometry kinds: a vertex list (convex hull), an oriented box, anything else
+# geometry kinds: a vertex list (convex hull), an oriented box, anything else (coal), a cylinder along its z
+# axis (coal's: half extents row = radius, half length), a sphere (row = radius)
+POINTS, BOX, OTHER, CYLINDER, SPHERE = 0, 1, 2, 3, 4
 OK, FALLBACK = 0, 1
 MAX_ITERATIONS = 64
 # GJK's bounds at a support point w in the direction -v: v.w / |v| <= distance <= |v|. It stops when
@@ -46,7 +50,19 @@ def candidates_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kin
                          vert_off, vert_cnt, d_i):
     """Over the broad phase's candidate pairs ``cand``: (kept pair indices, distances m, robot-side witness
     points, unit normals from side 1 to side 2) of the pairs closer than ``d_i``, and the pairs left to coal
-    (another shape, contact, penetration, no convergence), each list in the order of ``cand``.
+    (another shape, contact, penetration, no convergence), each list in the order of ``cand``."""
+    keep, dist, p1, normal, left, _ = pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind,
+                                                     geom_half, verts, nb_off, nbrs, vert_off, vert_cnt, d_i)
+    return keep, dist, p1, normal, left
+
+
+@njit(cache=True)
+def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geom_half, verts, nb_off, nbrs,
+                   vert_off, vert_cnt, d_i):
+    """``candidates_distances`` and, aligned with the pairs left to coal, whether GJK certified each one in
+    contact (``left_hit``: the origin inside a simplex of A - B, or within ``CONTACT_M`` of one: the two
+    shapes are closer than 1 nm or intersect). A boolean collision test (``_cell_kernel``) needs no more;
+    the signed distance of such a pair still needs coal's EPA.
 
     One function on purpose: numba maintains a reference count for every array passed to another compiled
     function, two atomic operations per array per call, which cost more than GJK's arithmetic. The helpers
@@ -61,6 +77,7 @@ def candidates_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kin
     p1 = np.empty((N, 3))
     normal = np.empty((N, 3))
     left = np.empty(N, np.int64)
+    left_hit = np.zeros(N, np.bool_)
     S = np.empty((12, 3))
     L = np.zeros(12)
     R = np.empty((2, 3, 3))
@@ -76,10 +93,24 @@ def candidates_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kin
         lx = R[side, 0, 0] * dx + R[side, 1, 0] * dy + R[side, 2, 0] * dz  # R^T d: the shape's frame
         ly = R[side, 0, 1] * dx + R[side, 1, 1] * dy + R[side, 2, 1] * dz
         lz = R[side, 0, 2] * dx + R[side, 1, 2] * dy + R[side, 2, 2] * dz
-        if geom_kind[g] == BOX:
+        kind = geom_kind[g]
+        if kind == BOX:
             sx = geom_half[g, 0] if lx >= 0.0 else -geom_half[g, 0]
             sy = geom_half[g, 1] if ly >= 0.0 else -geom_half[g, 1]
             sz = geom_half[g, 2] if lz >= 0.0 else -geom_half[g, 2]
+        elif kind == CYLINDER:  # the rim point of the cap facing d (the cap's centre when d is the axis)
+            rxy = np.sqrt(lx * lx + ly * ly)
+            if rxy > 0.0:
+                sx, sy = geom_half[g, 0] * lx / rxy, geom_half[g, 0] * ly / rxy
+            else:
+                sx, sy = 0.0, 0.0
+            sz = geom_half[g, 1] if lz >= 0.0 else -geom_half[g, 1]
+        elif kind == SPHERE:
+            rn = np.sqrt(lx * lx + ly * ly + lz * lz)
+            if rn > 0.0:
+                sx, sy, sz = geom_half[g, 0] * lx / rn, geom_half[g, 0] * ly / rn, geom_half[g, 0] * lz / rn
+            else:
+                sx, sy, sz = geom_half[g, 0], 0.0, 0.0
         else:
             off, cnt = vert_off[g], vert_cnt[g]
             if cnt <= SCAN_VERTICES:
@@ -239,6 +270,7 @@ def candidates_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kin
         vv = 0.0
         v_norm = 0.0
         vw = 0.0
+        hit = False
         for _ in range(MAX_ITERATIONS + 1):
             support(0, -vx, -vy, -vz, 4 + n)
             support(1, vx, vy, vz, 8 + n)
@@ -258,6 +290,7 @@ def candidates_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kin
             else:
                 s = closest(n)
                 if s < 0.0:
+                    hit = True
                     break  # the origin inside: penetration
                 if s >= vv * (1.0 - 1e-14):  # no progress (rounding): the previous simplex and weights are the
                     n -= 1  # answer, if the gap at the last support point is small and the pair certified apart
@@ -282,9 +315,11 @@ def candidates_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kin
                 vz += L[i] * S[i, 2]
             vv = vx * vx + vy * vy + vz * vz
             if vv < CONTACT_M2:
+                hit = True
                 break  # contact: coal decides
         if status != OK:
             left[nl] = k
+            left_hit[nl] = hit
             nl += 1
             continue
         d = np.sqrt(vv)
@@ -300,4 +335,4 @@ def candidates_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kin
                 p1[nk, a] = s1
                 normal[nk, a] = (s2 - s1) / d
             nk += 1
-    return keep[:nk], dist[:nk], p1[:nk], normal[:nk], left[:nl]
+    return keep[:nk], dist[:nk], p1[:nk], normal[:nk], left[:nl], left_hit[:nl]

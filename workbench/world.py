@@ -223,6 +223,21 @@ class World:
         and as RRTConnect's validity checker. It writes its own geometry data, not ``geometry_data``."""
         return bool(pin.computeCollisions(self.model, self.data, self._collision_manager, q, True))
 
+    def static_collision(self) -> bool:
+        """A fixed robot geometry (the base) in collision with an obstacle, by coal: the pairs ``in_collision``
+        checks beyond the planner's (``static_pairs``), the same at every configuration. Their placements are
+        those of joint 0, written here."""
+        n = len(self.static_pairs)
+        if n == 0:
+            return False
+        gm, gd = self.geometry_model, self.geometry_data
+        for k in range(self.n_pairs, self.n_pairs + n):
+            for g in (gm.collisionPairs[k].first, gm.collisionPairs[k].second):
+                gd.oMg[g] = gm.geometryObjects[g].placement
+            if pin.computeCollision(gm, gd, k):
+                return True
+        return False
+
     def ee_pose(self, q: np.ndarray) -> pin.SE3:
         pin.forwardKinematics(self.model, self.data, q)  # the end-effector frame alone, not every frame
         return pin.SE3(pin.updateFramePlacement(self.model, self.data, self.robot.ee_frame_id))
@@ -275,8 +290,8 @@ class _NarrowPhase:
 
     joint: np.ndarray  # (G,) the joint carrying each geometry (0: the world)
     placement: np.ndarray  # (G, 4, 4) each geometry in its joint's frame
-    kind: np.ndarray  # (G,) _gjk_kernel.POINTS, BOX or OTHER
-    half: np.ndarray  # (G, 3) box half extents, m
+    kind: np.ndarray  # (G,) _gjk_kernel.POINTS, BOX, CYLINDER, SPHERE or OTHER
+    half: np.ndarray  # (G, 3) box half extents; cylinder radius, half length; sphere radius (m)
     verts: np.ndarray  # (V, 3) every hull's vertices in its geometry's frame, m
     nb_off: np.ndarray  # (V + 1,) each vertex's neighbours are nbrs[nb_off[v]:nb_off[v + 1]]
     nbrs: np.ndarray
@@ -295,9 +310,16 @@ class _NarrowPhase:
             name = type(geom).__name__
             pts = np.asarray(geom.points()) if hasattr(geom, "points") and hasattr(geom, "neighbors") else None
             nb = [[int(j) for j in geom.neighbors(i)] for i in range(len(pts))] if pts is not None else []
-            if name == "Box":
-                kinds.append(GK.BOX)
-                halves.append(np.array(geom.halfSide, dtype=float))
+            if name in ("Box", "Cylinder", "Sphere"):
+                if name == "Box":
+                    kinds.append(GK.BOX)
+                    halves.append(np.array(geom.halfSide, dtype=float))
+                elif name == "Cylinder":
+                    kinds.append(GK.CYLINDER)
+                    halves.append(np.array([geom.radius, geom.halfLength, 0.0]))
+                else:
+                    kinds.append(GK.SPHERE)
+                    halves.append(np.array([geom.radius, 0.0, 0.0]))
                 offs.append(0)
                 cnts.append(0)
             elif pts is not None and len(pts) >= 1 and _climbable(nb, GK.SCAN_VERTICES):
@@ -308,7 +330,7 @@ class _NarrowPhase:
                 verts.append(pts)
                 nbl.extend([n_verts + j for j in x] for x in nb)
                 n_verts += len(pts)
-            else:  # spheres, cylinders, capsules, meshes that are not hulls (or hulls without an adjacency): coal
+            else:  # capsules, cones, meshes that are not hulls (or hulls without an adjacency): coal
                 kinds.append(GK.OTHER)
                 halves.append(np.zeros(3))
                 offs.append(0)
