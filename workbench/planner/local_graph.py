@@ -20,6 +20,12 @@ cells (``graph_max_cells``, so that an outcome does not depend on the machine's 
 (``graph_time_budget_s``) as an outer limit; ``preset=paper`` keeps the paper's time budget alone.
 ``graph_max_level`` (0: none) can cap the growth.
 
+Speed: ``_cell`` is the reference evaluation of one cell (Python, pinocchio, coal). When the kernels are
+compiled and the arm is a chain, all the new neighbours of a parent are evaluated in one call of
+``_cell_kernel.neighbour_cells`` on the same compiled IK, broad phase and GJK, with the same results; a cell it
+cannot decide goes through ``_cell``. The budgets are then checked per parent: the cell budget exactly, the
+clock before each batch of at most 26 cells.
+
 The sub-goal is the A* path, not only its last cell: each cell of the path was checked from its parent's
 configuration, so the stepper drives the path cell by cell, each cell a sub-goal (``GraphSearch.path``).
 
@@ -39,13 +45,18 @@ from typing import Callable
 
 import numpy as np
 
-from workbench.ik import solve_ik
+from workbench import proximity as _prox
+from workbench.ik import STALL_ITERATIONS, STALL_RATIO, frame_ik, solve_ik
 from workbench.planner.params import PlannerParams
 from workbench.proximity import near_pairs
 from workbench.world import World
 
 MAX_IK_JUMP_RAD = 1.2
 IK_ITERATIONS = 25  # a reachable cell 6 cm away converges in 2-6 damped least-squares iterations  # a cell whose IK solution is this far (max joint) from its seed is not a neighbour
+
+_cell_kernel = None
+if _prox._gjk_kernel is not None:  # compiled GJK (numba present, WORKBENCH_NO_NUMBA unset)
+    from workbench.planner import _cell_kernel
 
 FREE, COLLISION, UNREACHABLE, TABU, CENTRE = "free", "collision", "unreachable", "tabu", "centre"
 _NEIGHBOURS = tuple(d for d in itertools.product((-1, 0, 1), repeat=3) if d != (0, 0, 0))
@@ -166,6 +177,7 @@ class LocalGraph:
         self._fractions: dict[int, list[float]] = {}
         self._seed_key: tuple[int, int, int] | None = None
         self._postures: tuple[np.ndarray, ...] = ()
+        self._inputs: tuple | None = None  # the world's arrays of the compiled cells (``_kernel_inputs``)
 
     def h_ratio(self, q: np.ndarray) -> float:
         e = self.q_goal - q
@@ -198,20 +210,32 @@ class LocalGraph:
                 return False
         return True
 
-    def _cell(self, offset, position, parent: Cell, params: PlannerParams, tabu: np.ndarray,
-              zeta: float) -> Cell:
-        robot = self.world.robot
-        seed_q = parent.q
-        r_tabu = params.graph_tabu_radius_m
-        is_tabu = r_tabu > 0 and len(tabu) > 0 and bool(
-            np.min(np.einsum("ti,ti->t", tabu - position, tabu - position)) < r_tabu * r_tabu)
-        # Position-only IK whose redundancy is pulled toward the goal configuration (the cell's q then also
-        # lowers h); if that posture collides on the way or at the cell, the least-motion posture (pulled toward
-        # the parent's) is tried. A target the IK cannot reach in IK_ITERATIONS is unreachable.
-        if self._seed_key != parent.offset:  # the parent's postures, shared by all its neighbours
+    def _postures_of(self, parent: Cell, params: PlannerParams) -> tuple[np.ndarray, ...]:
+        """The IK postures of the parent's neighbours (shared by all of them): pulled toward the goal, then the
+        parent's own."""
+        if self._seed_key != parent.offset:
+            seed_q = parent.q
             pull = np.clip(self.q_goal - seed_q, -params.graph_goal_pull_rad, params.graph_goal_pull_rad)
             self._seed_key = parent.offset
             self._postures = (seed_q + pull, seed_q)
+        return self._postures
+
+    @staticmethod
+    def _is_tabu(position: np.ndarray, tabu: np.ndarray, params: PlannerParams) -> bool:
+        r_tabu = params.graph_tabu_radius_m
+        return r_tabu > 0 and len(tabu) > 0 and bool(
+            np.min(np.einsum("ti,ti->t", tabu - position, tabu - position)) < r_tabu * r_tabu)
+
+    def _cell(self, offset, position, parent: Cell, params: PlannerParams, tabu: np.ndarray,
+              zeta: float) -> Cell:
+        """One cell evaluated through Python, pinocchio and coal: the reference of ``_cells_compiled``."""
+        robot = self.world.robot
+        seed_q = parent.q
+        is_tabu = self._is_tabu(position, tabu, params)
+        # Position-only IK whose redundancy is pulled toward the goal configuration (the cell's q then also
+        # lowers h); if that posture collides on the way or at the cell, the least-motion posture (pulled toward
+        # the parent's) is tried. A target the IK cannot reach in IK_ITERATIONS is unreachable.
+        self._postures_of(parent, params)
         fallback: Cell | None = None
         for q_posture in self._postures:
             res = solve_ik(robot, position, None, q_init=seed_q, data=self._data, restarts=0,
@@ -230,6 +254,64 @@ class LocalGraph:
             # A tabu cell is free to pass through (the search expands it) but is never a sub-goal.
             return Cell(offset, position, res.q, TABU if is_tabu else FREE, k, g, h, F, dmin, parent.offset)
         return fallback or Cell(offset, position, None, UNREACHABLE, 0, 0.0, 1.0, math.inf, math.nan, parent.offset)
+
+    def _kernel_inputs(self, params: PlannerParams) -> tuple | None:
+        """The world's arrays for ``_cell_kernel.neighbour_cells`` (None: the cells go through ``_cell``: no
+        compiled kernels, a model that is not a chain, or a fixed robot geometry touching an obstacle, which
+        ``world.in_collision`` would report at every point)."""
+        world = self.world
+        fik = frame_ik(world.robot)
+        if _cell_kernel is None or fik is None or _prox._gjk_kernel is None or world.chain is None:
+            return None
+        if world.static_collision():
+            return None
+        if self._inputs is None or self._inputs[0] is not world.narrow:
+            c = fik.chain
+            ids = constraint_ids(world)
+            self._inputs = (world.narrow, (c.parent, c.placement, c.kind, c.axis, c.idx_q, c.idx_v, int(fik.joint),
+                                           fik.placement, fik.mask),
+                            np.ascontiguousarray(ids, dtype=np.int64), int(ids.max()) + 1 if len(ids) else 1)
+        _, chain, ids, n_ids = self._inputs
+        d_s = (np.ascontiguousarray(self.d_s_pair, dtype=float) if self.d_s_pair is not None
+               else np.full(world.n_pairs, float(params.d_s_m)))
+        checks = params.graph_segment_checks
+        fractions = np.linspace(0.0, 1.0, checks + 2)[-2:0:-1] if checks else np.zeros(0)
+        return chain, ids, n_ids, d_s, fractions
+
+    def _cells_compiled(self, offsets: list[tuple[int, int, int]], positions: np.ndarray, parent: Cell,
+                        params: PlannerParams, tabu: np.ndarray, zeta: float, inputs: tuple) -> list[Cell]:
+        """``_cell`` for every offset in one compiled call (``_cell_kernel``); a cell the kernel cannot decide
+        goes through ``_cell``, a collision cell with a pair in contact asks coal for its smallest distance."""
+        chain, ids, n_ids, d_s, fractions = inputs
+        world = self.world
+        robot = world.robot
+        postures = np.ascontiguousarray(np.stack(self._postures_of(parent, params)))
+        status, qs, ks, dmins = _cell_kernel.neighbour_cells(
+            np.ascontiguousarray(parent.q, dtype=float), positions, postures, robot.q_lower, robot.q_upper,
+            1e-3, IK_ITERATIONS, 0.3, 1e-3, 0.5, STALL_RATIO, STALL_ITERATIONS, MAX_IK_JUMP_RAD, fractions,
+            float(params.d_i_m), d_s, ids, n_ids, chain, world.broad.kernel_args, world.narrow.kernel_args)
+        out = []
+        for i, (off, st) in enumerate(zip(offsets, status.tolist())):
+            position = positions[i]
+            if st == _cell_kernel.FREE:
+                q = qs[i]
+                k = int(ks[i])
+                g, h, F = cost(k, self.h_ratio(q), zeta)
+                out.append(Cell(off, position, q, TABU if self._is_tabu(position, tabu, params) else FREE, k, g, h,
+                                F, float(dmins[i]), parent.offset))
+            elif st == _cell_kernel.COLLISION:
+                q = qs[i]
+                if math.isnan(dmins[i]):
+                    k, dmin, _, g, h, _ = self.evaluate(q, params, zeta)
+                else:
+                    k, dmin = int(ks[i]), float(dmins[i])
+                    g, h, _ = cost(k, self.h_ratio(q), zeta)
+                out.append(Cell(off, position, q, COLLISION, k, g, h, math.inf, dmin, parent.offset))
+            elif st == _cell_kernel.UNREACHABLE:
+                out.append(Cell(off, position, None, UNREACHABLE, 0, 0.0, 1.0, math.inf, math.nan, parent.offset))
+            else:
+                out.append(self._cell(off, position, parent, params, tabu, zeta))
+        return out
 
     def search(self, q: np.ndarray, params: PlannerParams, *, tabu: list[np.ndarray] | None = None,
                deadline: float | None = None, min_level: int = 1) -> GraphSearch:
@@ -275,9 +357,14 @@ class LocalGraph:
                     return c
             return None
 
+        inputs = self._kernel_inputs(params)
+
         def expand(parent: Cell, level: int) -> tuple[list[Cell], bool]:
-            """Evaluate the unseen neighbours of ``parent`` within ``level``; (new cells, pruned by the level)."""
+            """Evaluate the unseen neighbours of ``parent`` within ``level``; (new cells, pruned by the level).
+            The budgets are checked before each cell, or, compiled, before each parent's batch of cells (the
+            cell budget exactly: the batch stops at it; the clock may run over by one batch, about a ms)."""
             new, pruned = [], False
+            todo = []
             for d in _NEIGHBOURS:
                 off = (parent.offset[0] + d[0], parent.offset[1] + d[1], parent.offset[2] + d[2])
                 if off in cells or off == (0, 0, 0):
@@ -285,13 +372,29 @@ class LocalGraph:
                 if max(abs(c) for c in off) > level:
                     pruned = True
                     continue
+                if inputs is None:
+                    if time.perf_counter() > deadline:
+                        raise TimeoutError("time")
+                    if params.graph_max_cells and len(cells) >= params.graph_max_cells:
+                        raise TimeoutError("cells")
+                    c = self._cell(off, p0 + spacing * np.array(off), parent, params, tabu, zeta)
+                    cells[off] = c
+                    new.append(c)
+                else:
+                    todo.append(off)
+            if todo:
                 if time.perf_counter() > deadline:
                     raise TimeoutError("time")
-                if params.graph_max_cells and len(cells) >= params.graph_max_cells:
+                room = params.graph_max_cells - len(cells) if params.graph_max_cells else len(todo)
+                if room <= 0:
                     raise TimeoutError("cells")
-                c = self._cell(off, p0 + spacing * np.array(off), parent, params, tabu, zeta)
-                cells[off] = c
-                new.append(c)
+                batch = todo[:room]
+                positions = p0 + spacing * np.array(batch, dtype=float)
+                for c in self._cells_compiled(batch, positions, parent, params, tabu, zeta, inputs):
+                    cells[c.offset] = c
+                    new.append(c)
+                if len(batch) < len(todo):
+                    raise TimeoutError("cells")
             return new, pruned
 
         counter = itertools.count()

@@ -1,0 +1,181 @@
+"""The local graph's cells, compiled: every new neighbour of one parent cell in one call (numba, cached).
+
+``LocalGraph._cell`` is the reference: per cell, up to two IK attempts (the goal-pulled posture, then the
+least-motion one), the straight C-space segment from the parent checked at a few interior points, and the
+cell's own test (the pairs within d_i, a pair closer than its security distance is a collision). Written in
+Python it costs a few dozen compiled or C++ calls per cell, each paying numba's or pybind's entry and the
+boxing of its arrays: on the reference VM a level-1 graph took 5.5 ms for 26 cells, most of it in those
+crossings. ``neighbour_cells`` does the same work for every cell of a parent in one call, on the same
+compiled parts (the IK attempt of ``_kinematics_kernel``, the broad phase of ``_broad_kernel``, the GJK of
+``_gjk_kernel``), so its cells are the reference's to the last digit of the IK and of the distances.
+
+What GJK cannot certify (a shape it does not know, no convergence; a pair in contact where its own security
+distance is not above 1 nm) makes the cell ``UNDECIDED``: the caller evaluates that cell the reference way,
+with coal. A pair GJK certifies in contact (closer than 1 nm, or intersecting) is a collision, for the segment
+test as for the cell's; the cell's smallest distance is then unknown (NaN, coal's EPA gives it) and the
+caller asks coal for it. ``world.in_collision`` (coal) reports contact at zero distance, this test within
+1 nm: it rejects a segment that grazes an obstacle by less than a nanometre, the conservative side.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from workbench import _broad_kernel as BK
+from workbench import _gjk_kernel as GK
+from workbench import _kinematics_kernel as KK
+
+FREE, COLLISION, UNREACHABLE, UNDECIDED = 0, 1, 2, 3
+CLEAR_M = 1e-6  # the segment test: a pair whose broad-phase bound is above this is not in contact
+_UNKNOWN, _CLEAR, _BLOCKED = 0, 1, 2
+
+
+@njit(cache=True)
+def _contact(q, chain, broad, narrow):
+    """At configuration q (rad): _CLEAR (every pair certified more than 1 nm apart), _BLOCKED (a pair in
+    contact or intersecting) or _UNKNOWN (a pair GJK cannot decide)."""
+    H = KK.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
+    cand = BK.candidates(H, *broad, CLEAR_M)
+    if cand.shape[0] == 0:
+        return _CLEAR
+    _, _, _, _, left, left_hit = GK.pair_distances(H, cand, *narrow, CLEAR_M)
+    out = _CLEAR
+    for j in range(left.shape[0]):
+        if left_hit[j]:
+            return _BLOCKED
+        out = _UNKNOWN
+    return out
+
+
+@njit(cache=True)
+def _cell_test(q, d_i, d_s_pair, constraint_id, mark, chain, broad, narrow):
+    """The cell's own test at q: (UNDECIDED or not, in collision, k active constraints, smallest distance m or
+    NaN when a pair is in contact). ``mark`` is scratch, one slot per constraint id, left zeroed."""
+    H = KK.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
+    cand = BK.candidates(H, *broad, d_i)
+    keep, dist, _, _, left, left_hit = GK.pair_distances(H, cand, *narrow, d_i)
+    colliding = False
+    dmin = np.inf
+    for j in range(left.shape[0]):
+        if not left_hit[j] or d_s_pair[left[j]] <= GK.CONTACT_M:
+            return True, False, 0, np.nan
+        colliding = True
+        dmin = np.nan
+    k = 0
+    for j in range(keep.shape[0]):
+        c = constraint_id[keep[j]]
+        if mark[c] == 0:
+            mark[c] = 1
+            k += 1
+        if dist[j] < d_s_pair[keep[j]]:
+            colliding = True
+        if dist[j] < dmin:  # NaN (a pair in contact) stays NaN
+            dmin = dist[j]
+    for j in range(left.shape[0]):
+        c = constraint_id[left[j]]
+        if mark[c] == 0:
+            mark[c] = 1
+            k += 1
+    for j in range(keep.shape[0]):
+        mark[constraint_id[keep[j]]] = 0
+    for j in range(left.shape[0]):
+        mark[constraint_id[left[j]]] = 0
+    return False, colliding, k, dmin
+
+
+@njit(cache=True)
+def neighbour_cells(seed_q, targets, postures, lower, upper, ik_tol_m, ik_iterations, posture_weight, damping,
+                    step_limit_rad, stall_ratio, stall_iterations, max_jump_rad, fractions, d_i, d_s_pair,
+                    constraint_id, n_constraints, chain, broad, narrow):
+    """The cells at ``targets`` (m, 3; end-effector positions, m) reached from the parent at ``seed_q``: per
+    cell (status, q, k, smallest distance m), in the order of ``LocalGraph._cell``: for each posture of
+    ``postures`` (rows), the IK from ``seed_q`` pulled toward it, the jump and the segment test at
+    ``fractions`` of the way from the cell back to the parent, the cell's test; the first free posture is
+    the cell (FREE), else the first colliding one (COLLISION), else UNREACHABLE. ``chain`` is the arm's
+    kinematics (parent, placement, kind, axis, idx_q, idx_v, the frame's joint, placement, support mask),
+    ``broad`` and ``narrow`` the world's kernel arguments."""
+    m = targets.shape[0]
+    nv = seed_q.shape[0]
+    status = np.full(m, UNREACHABLE, np.int64)
+    q_out = np.zeros((m, nv))
+    k_out = np.zeros(m, np.int64)
+    d_out = np.full(m, np.nan)
+    mark = np.zeros(n_constraints, np.int64)
+    q0 = np.empty(nv)
+    for j in range(nv):
+        q0[j] = min(max(seed_q[j], lower[j]), upper[j])
+    point = np.empty(nv)
+    for c in range(m):
+        have_fallback = False
+        for p in range(postures.shape[0]):
+            q, _, _, ok = KK.solve_position(q0, targets[c], postures[p], lower, upper, damping, posture_weight,
+                                            step_limit_rad, ik_tol_m, ik_iterations, stall_ratio,
+                                            stall_iterations, chain[0], chain[1], chain[2], chain[3], chain[4],
+                                            chain[5], chain[6], chain[7], chain[8])
+            if not ok:
+                continue
+            jump = 0.0
+            for j in range(nv):
+                jump = max(jump, abs(q[j] - seed_q[j]))
+            if jump > max_jump_rad:
+                continue
+            seg = _CLEAR
+            for s in fractions:
+                for j in range(nv):
+                    point[j] = seed_q[j] + s * (q[j] - seed_q[j])
+                seg = _contact(point, chain, broad, narrow)
+                if seg != _CLEAR:
+                    break
+            if seg == _UNKNOWN:
+                status[c] = UNDECIDED
+                break
+            if seg == _BLOCKED:
+                continue
+            undecided, colliding, k, dmin = _cell_test(q, d_i, d_s_pair, constraint_id, mark, chain, broad, narrow)
+            if undecided:
+                status[c] = UNDECIDED
+                break
+            if colliding:
+                if not have_fallback:
+                    have_fallback = True
+                    status[c] = COLLISION
+                    q_out[c] = q
+                    k_out[c] = k
+                    d_out[c] = dmin
+                continue
+            status[c] = FREE
+            q_out[c] = q
+            k_out[c] = k
+            d_out[c] = dmin
+            break
+    return status, q_out, k_out, d_out
+
+
+def _flush_if_dependencies_changed() -> None:
+    """numba's disk cache of a function is keyed on its own file only, but these functions carry compiled
+    copies of the kernels they call, from three other files: after any of those changes (an update of the
+    project), the cached machine code would still run the old kernels. A digest of the four sources is kept
+    beside the cache; when it differs, the cache of this module's functions is emptied before first use."""
+    import hashlib
+    from pathlib import Path
+
+    digest = hashlib.sha256()
+    for mod in (BK, GK, KK):
+        digest.update(Path(mod.__file__).read_bytes())
+    digest.update(Path(__file__).read_bytes())
+    stamp = Path(neighbour_cells._cache._cache_path) / "_cell_kernel.dependencies"
+    try:
+        if stamp.read_text() == digest.hexdigest():
+            return
+    except OSError:
+        pass
+    for fn in (_contact, _cell_test, neighbour_cells):
+        fn._cache.flush()
+    try:
+        stamp.write_text(digest.hexdigest())
+    except OSError:  # a read-only cache directory: numba then caches elsewhere or not at all
+        pass
+
+
+_flush_if_dependencies_changed()
