@@ -10,4 +10,8 @@ fi
 .venv/bin/python -m pip install --quiet -e '.[test,pyroboplan]'
 # The pyroboplan benchmark peer pins pin==4.0.0; its planners run on our pinocchio, so it goes in without its pins.
 .venv/bin/python -m pip install --quiet --no-deps pyroboplan==1.3.1
+# numba compiles the planner's kernels into their disk cache (workbench/**/__pycache__) on first use: a few
+# minutes from scratch on a 2-core VM. One plan here pays it once, instead of the first plan a user starts.
+echo "compiling the planner's kernels (first run only, a few minutes)..."
+.venv/bin/workbench plan scenes/u_trap.toml --method full >/dev/null || echo "warning: the warm-up plan did not succeed (exit $?)"
 echo "workbench installed in .venv ($(.venv/bin/python -c 'import workbench; print(workbench.__version__)'))"

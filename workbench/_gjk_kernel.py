@@ -31,7 +31,7 @@ from numba import njit
 # geometry kinds: a vertex list (convex hull), an oriented box, anything else (coal), a cylinder along its z
 # axis (coal's: half extents row = radius, half length), a sphere (row = radius)
 POINTS, BOX, OTHER, CYLINDER, SPHERE = 0, 1, 2, 3, 4
-OK, FALLBACK = 0, 1
+OK, FALLBACK, BEYOND = 0, 1, 2  # a pair's outcome: its distance, coal's, or not within d_i (not kept)
 MAX_ITERATIONS = 64
 # GJK's bounds at a support point w in the direction -v: v.w / |v| <= distance <= |v|. It stops when
 #   |v|^2 - v.w <= REL_TOLERANCE |v|^2 + ABS_TOLERANCE_M |v|,
@@ -45,18 +45,15 @@ SCAN_VERTICES = 24  # hulls up to this size are scanned whole, larger ones climb
 CONTACT_M2 = CONTACT_M * CONTACT_M
 
 
-@njit(cache=True)
-def candidates_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geom_half, verts, nb_off, nbrs,
-                         vert_off, vert_cnt, d_i):
-    """Over the broad phase's candidate pairs ``cand``: (kept pair indices, distances m, robot-side witness
-    points, unit normals from side 1 to side 2) of the pairs closer than ``d_i``, and the pairs left to coal
-    (another shape, contact, penetration, no convergence), each list in the order of ``cand``."""
-    keep, dist, p1, normal, left, _ = pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind,
-                                                     geom_half, verts, nb_off, nbrs, vert_off, vert_cnt, d_i)
-    return keep, dist, p1, normal, left
+# Explicit signatures: compiled (or loaded from numba's disk cache) at import, like the other kernels, so that
+# no plan's clock runs while the GJK compiles (tens of seconds from scratch).
+_ARGS = ("float64[:, :, :], int64[:], int64[:], int64[:], int64[:], float64[:, :, :], int64[:], float64[:, :], "
+         "float64[:, :], int64[:], int64[:], int64[:], int64[:], float64")
+_SIG_PAIRS = "Tuple((int64[:], float64[:], float64[:, :], float64[:, :], int64[:], boolean[:]))(" + _ARGS + ")"
+_SIG_CANDIDATES = "Tuple((int64[:], float64[:], float64[:, :], float64[:, :], int64[:]))(" + _ARGS + ")"
 
 
-@njit(cache=True)
+@njit(_SIG_PAIRS, cache=True)
 def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geom_half, verts, nb_off, nbrs,
                    vert_off, vert_cnt, d_i):
     """``candidates_distances`` and, aligned with the pairs left to coal, whether GJK certified each one in
@@ -276,8 +273,14 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
             support(1, vx, vy, vz, 8 + n)
             wx, wy, wz = S[4 + n, 0] - S[8 + n, 0], S[4 + n, 1] - S[8 + n, 1], S[4 + n, 2] - S[8 + n, 2]
             vw = vx * wx + vy * wy + vz * wz
+            # v.w / |v| bounds the distance from below for any direction v (w is A - B's support point in
+            # -v): at or above d_i the pair is not kept, whatever its distance (the early exit of a pair the
+            # broad phase let through, and all a collision test with a small d_i needs)
+            v_norm = np.sqrt(vv) if n > 0 else np.sqrt(vx * vx + vy * vy + vz * vz)
+            if vw >= d_i * v_norm and vw > CONTACT_M * v_norm:
+                status = BEYOND
+                break
             if n > 0:
-                v_norm = np.sqrt(vv)
                 if vv - vw <= REL_TOLERANCE * vv + ABS_TOLERANCE_M * v_norm:
                     if vw > CONTACT_M * v_norm:  # certified separated by more than CONTACT_M
                         status = OK  # the support point is no closer: v is the closest point of A - B
@@ -317,6 +320,8 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
             if vv < CONTACT_M2:
                 hit = True
                 break  # contact: coal decides
+        if status == BEYOND:
+            continue
         if status != OK:
             left[nl] = k
             left_hit[nl] = hit
@@ -336,3 +341,14 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
                 normal[nk, a] = (s2 - s1) / d
             nk += 1
     return keep[:nk], dist[:nk], p1[:nk], normal[:nk], left[:nl], left_hit[:nl]
+
+
+@njit(_SIG_CANDIDATES, cache=True)
+def candidates_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geom_half, verts, nb_off, nbrs,
+                         vert_off, vert_cnt, d_i):
+    """Over the broad phase's candidate pairs ``cand``: (kept pair indices, distances m, robot-side witness
+    points, unit normals from side 1 to side 2) of the pairs closer than ``d_i``, and the pairs left to coal
+    (another shape, contact, penetration, no convergence), each list in the order of ``cand``."""
+    keep, dist, p1, normal, left, _ = pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind,
+                                                     geom_half, verts, nb_off, nbrs, vert_off, vert_cnt, d_i)
+    return keep, dist, p1, normal, left

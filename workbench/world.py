@@ -142,6 +142,7 @@ class World:
         self._refresh_obstacle_arrays()
 
     def _refresh_obstacle_arrays(self) -> None:
+        self._static_collision: bool | None = None  # static_collision, recomputed on demand
         n = len(self.obstacle_info)
         obs_R = np.array([o.rotation for o in self.obstacle_info]).reshape(n, 3, 3)
         obs_t = np.array([o.translation for o in self.obstacle_info]).reshape(n, 3)
@@ -226,17 +227,18 @@ class World:
     def static_collision(self) -> bool:
         """A fixed robot geometry (the base) in collision with an obstacle, by coal: the pairs ``in_collision``
         checks beyond the planner's (``static_pairs``), the same at every configuration. Their placements are
-        those of joint 0, written here."""
-        n = len(self.static_pairs)
-        if n == 0:
-            return False
-        gm, gd = self.geometry_model, self.geometry_data
-        for k in range(self.n_pairs, self.n_pairs + n):
-            for g in (gm.collisionPairs[k].first, gm.collisionPairs[k].second):
-                gd.oMg[g] = gm.geometryObjects[g].placement
-            if pin.computeCollision(gm, gd, k):
-                return True
-        return False
+        those of joint 0, written here; the answer is kept until an obstacle moves."""
+        if self._static_collision is None:
+            gm, gd = self.geometry_model, self.geometry_data
+            hit = False
+            for k in range(self.n_pairs, self.n_pairs + len(self.static_pairs)):
+                for g in (gm.collisionPairs[k].first, gm.collisionPairs[k].second):
+                    gd.oMg[g] = gm.geometryObjects[g].placement
+                if pin.computeCollision(gm, gd, k):
+                    hit = True
+                    break
+            self._static_collision = hit
+        return self._static_collision
 
     def ee_pose(self, q: np.ndarray) -> pin.SE3:
         pin.forwardKinematics(self.model, self.data, q)  # the end-effector frame alone, not every frame

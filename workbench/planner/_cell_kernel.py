@@ -84,6 +84,9 @@ def _cell_test(q, d_i, d_s_pair, constraint_id, mark, chain, broad, narrow):
     return False, colliding, k, dmin
 
 
+cell_test = _cell_test  # the test alone, for the centre of a graph
+
+
 @njit(cache=True)
 def neighbour_cells(seed_q, targets, postures, lower, upper, ik_tol_m, ik_iterations, posture_weight, damping,
                     step_limit_rad, stall_ratio, stall_iterations, max_jump_rad, fractions, d_i, d_s_pair,

@@ -183,9 +183,18 @@ class LocalGraph:
         e = self.q_goal - q
         return math.sqrt(float(e @ e)) / self.norm0  # eq. 11 before the cap
 
-    def evaluate(self, q: np.ndarray, params: PlannerParams, zeta: float | None = None
-                 ) -> tuple[int, float, bool, float, float, float]:
-        """(k, min distance m, in collision by the stepper's rule, g, h, F) at configuration q."""
+    def evaluate(self, q: np.ndarray, params: PlannerParams, zeta: float | None = None, *,
+                 inputs: tuple | None = None) -> tuple[int, float, bool, float, float, float]:
+        """(k, min distance m, in collision by the stepper's rule, g, h, F) at configuration q; with the
+        ``inputs`` of ``_kernel_inputs``, by the compiled cell test when it can decide (the same figures)."""
+        zeta = params.zeta if zeta is None else zeta
+        if inputs is not None:
+            chain, ids, n_ids, d_s, _ = inputs
+            undecided, colliding, k, dmin = _cell_kernel.cell_test(
+                np.ascontiguousarray(q, dtype=float), float(params.d_i_m), d_s, ids, np.zeros(n_ids, np.int64),
+                chain, self.world.broad.kernel_args, self.world.narrow.kernel_args)
+            if not undecided and not math.isnan(dmin):
+                return (k, dmin, colliding) + cost(k, self.h_ratio(q), zeta)
         pair, d = near_pairs(self.world, q, params.d_i_m)
         k = count_constraints(self.world, pair)
         if len(pair):
@@ -194,7 +203,7 @@ class LocalGraph:
             dmin = float(d.min())
         else:
             colliding, dmin = False, math.inf
-        g, h, F = cost(k, self.h_ratio(q), params.zeta if zeta is None else zeta)
+        g, h, F = cost(k, self.h_ratio(q), zeta)
         return k, dmin, colliding, g, h, F
 
     def _segment_free(self, q_a: np.ndarray, q_b: np.ndarray, checks: int) -> bool:
@@ -278,6 +287,21 @@ class LocalGraph:
         fractions = np.linspace(0.0, 1.0, checks + 2)[-2:0:-1] if checks else np.zeros(0)
         return chain, ids, n_ids, d_s, fractions
 
+    def warm_up(self, params: PlannerParams) -> None:
+        """Run the compiled cells once on this world (one cell at the end-effector of ``q_init``), so that
+        numba compiles them, or loads them from its disk cache, here and not inside a search's time budget:
+        compiling from scratch takes tens of seconds. The stepper calls it when it is built."""
+        inputs = self._kernel_inputs(params)
+        if inputs is None:
+            return
+        parent = Cell((0, 0, 0), self.world.ee_position(self.q_init), self.q_init.copy(), CENTRE, 0, 0.0, 1.0, 1.0,
+                      math.inf)
+        self._seed_key = None
+        self._cells_compiled([(1, 0, 0)], parent.position[None, :].copy(), parent, params, np.zeros((0, 3)), 1.0,
+                             inputs)
+        self.evaluate(self.q_init, params, inputs=inputs)
+        self._seed_key = None
+
     def _cells_compiled(self, offsets: list[tuple[int, int, int]], positions: np.ndarray, parent: Cell,
                         params: PlannerParams, tabu: np.ndarray, zeta: float, inputs: tuple) -> list[Cell]:
         """``_cell`` for every offset in one compiled call (``_cell_kernel``); a cell the kernel cannot decide
@@ -290,22 +314,29 @@ class LocalGraph:
             np.ascontiguousarray(parent.q, dtype=float), positions, postures, robot.q_lower, robot.q_upper,
             1e-3, IK_ITERATIONS, 0.3, 1e-3, 0.5, STALL_RATIO, STALL_ITERATIONS, MAX_IK_JUMP_RAD, fractions,
             float(params.d_i_m), d_s, ids, n_ids, chain, world.broad.kernel_args, world.narrow.kernel_args)
+        e = self.q_goal - qs
+        h_raw = (np.sqrt(np.einsum("ci,ci->c", e, e)) / self.norm0).tolist()  # eq. 11 before the cap
+        r_tabu = params.graph_tabu_radius_m
+        if r_tabu > 0 and len(tabu):
+            gap = positions[:, None, :] - tabu[None, :, :]
+            tabu_cell = (np.einsum("cti,cti->ct", gap, gap).min(axis=1) < r_tabu * r_tabu).tolist()
+        else:
+            tabu_cell = [False] * len(offsets)
+        ks_l, d_l = ks.tolist(), dmins.tolist()
         out = []
         for i, (off, st) in enumerate(zip(offsets, status.tolist())):
             position = positions[i]
             if st == _cell_kernel.FREE:
-                q = qs[i]
-                k = int(ks[i])
-                g, h, F = cost(k, self.h_ratio(q), zeta)
-                out.append(Cell(off, position, q, TABU if self._is_tabu(position, tabu, params) else FREE, k, g, h,
-                                F, float(dmins[i]), parent.offset))
+                g, h, F = cost(ks_l[i], h_raw[i], zeta)
+                out.append(Cell(off, position, qs[i], TABU if tabu_cell[i] else FREE, ks_l[i], g, h, F, d_l[i],
+                                parent.offset))
             elif st == _cell_kernel.COLLISION:
                 q = qs[i]
-                if math.isnan(dmins[i]):
+                if math.isnan(d_l[i]):
                     k, dmin, _, g, h, _ = self.evaluate(q, params, zeta)
                 else:
-                    k, dmin = int(ks[i]), float(dmins[i])
-                    g, h, _ = cost(k, self.h_ratio(q), zeta)
+                    k, dmin = ks_l[i], d_l[i]
+                    g, h, _ = cost(k, h_raw[i], zeta)
                 out.append(Cell(off, position, q, COLLISION, k, g, h, math.inf, dmin, parent.offset))
             elif st == _cell_kernel.UNREACHABLE:
                 out.append(Cell(off, position, None, UNREACHABLE, 0, 0.0, 1.0, math.inf, math.nan, parent.offset))
@@ -323,7 +354,8 @@ class LocalGraph:
         self._seed_key = None  # offsets name cells of this search only
         p0 = self.world.ee_position(q)
         zeta = effective_zeta(params, min(1.0, self.h_ratio(q)))
-        k0, d0, _, g0, h0, F0 = self.evaluate(q, params, zeta)
+        inputs = self._kernel_inputs(params)
+        k0, d0, _, g0, h0, F0 = self.evaluate(q, params, zeta, inputs=inputs)
         centre = Cell((0, 0, 0), p0, np.array(q), CENTRE, k0, g0, h0, F0, d0)
         spacing = params.graph_cell_m
         cells: dict[tuple[int, int, int], Cell] = {}
@@ -357,7 +389,6 @@ class LocalGraph:
                     return c
             return None
 
-        inputs = self._kernel_inputs(params)
 
         def expand(parent: Cell, level: int) -> tuple[list[Cell], bool]:
             """Evaluate the unseen neighbours of ``parent`` within ``level``; (new cells, pruned by the level).

@@ -53,6 +53,7 @@ class LocalGraphUnblocking:
         self.graph = LocalGraph(stepper.world, stepper.q_start, stepper.q_goal, d_s_pair=stepper.d_s_pair,
                                 accept=(lambda cell: _lookahead_ok(stepper, cell)) if lookahead else None,
                                 max_accept_checks=p.lookahead_candidates)
+        self.graph.warm_up(p)  # compiled (or loaded from numba's cache) before any clock runs
         self.tabu: list[np.ndarray] = []  # end-effector positions of earlier dead-locks and sub-goals, m
         self.deadlocks: list[np.ndarray] = []  # end-effector positions of earlier dead-locks, m
 
