@@ -170,3 +170,89 @@ def test_a_path_touching_a_joint_limit_is_executed_within_it(panda):
     timed, dev = executable_timing(path, panda.v_max, panda.a_max, lower=lo, upper=hi)
     excess = limit_excess_per_interval(timed.positions, timed.velocities, timed.accelerations, timed.times, lo, hi)
     assert excess.max() <= 1e-7 and dev.max() <= 5e-4
+
+
+# ------------------------------------------------------------------ the verifier's batched arithmetic
+def _peak_velocity_reference(c, T):
+    """The per-joint loop the verifier used before its batched form: numpy's polyroots of d2q/dt2 per joint."""
+    out = np.zeros(c.shape[1])
+    for j in range(c.shape[1]):
+        d1 = np.array([c[1, j], 2 * c[2, j], 3 * c[3, j], 4 * c[4, j], 5 * c[5, j]])
+        d2 = np.array([d1[1], 2 * d1[2], 3 * d1[3], 4 * d1[4]])
+        taus = [0.0, T]
+        if np.any(d2[1:] != 0):
+            roots = np.polynomial.polynomial.polyroots(d2)
+            taus += [float(r.real) for r in np.atleast_1d(roots) if abs(r.imag) < 1e-9 and 0.0 < r.real < T]
+        out[j] = float(np.max(np.abs(np.polynomial.polynomial.polyval(np.array(taus), d1))))
+    return out
+
+
+def _position_range_reference(c, T):
+    lo, hi = np.zeros(c.shape[1]), np.zeros(c.shape[1])
+    for j in range(c.shape[1]):
+        d1 = np.array([c[1, j], 2 * c[2, j], 3 * c[3, j], 4 * c[4, j], 5 * c[5, j]])
+        taus = [0.0, T]
+        if np.any(d1[1:] != 0):
+            roots = np.polynomial.polynomial.polyroots(d1)
+            taus += [float(r.real) for r in np.atleast_1d(roots) if abs(r.imag) < 1e-9 and 0.0 < r.real < T]
+        vals = np.polynomial.polynomial.polyval(np.array(taus), c[:, j])
+        lo[j], hi[j] = vals.min(), vals.max()
+    return lo, hi
+
+
+def test_batched_peaks_and_ranges_are_the_per_joint_roots():
+    """The exact velocity peaks and position ranges of the executed quintics, all intervals in one batch, equal
+    numpy's per-joint polyroots, degenerate intervals included (lower degree, constant, a zero quintic)."""
+    from workbench.trajectory import quintic
+
+    rng = np.random.default_rng(5)
+    K, n = 400, 7
+    q0, q1 = rng.normal(size=(K, n)), rng.normal(size=(K, n))
+    v0, v1, a0, a1 = (rng.normal(size=(K, n)) for _ in range(4))
+    T = rng.uniform(0.01, 2.0, K)
+    c = np.stack([quintic.coefficients(q0[k], v0[k], a0[k], q1[k], v1[k], a1[k], T[k]) for k in range(K)], axis=1)
+    c[5, :40] = 0.0  # a quartic
+    c[4:, 40:80] = 0.0  # a cubic
+    c[3:, 80:120] = 0.0  # a parabola
+    c[2:, 120:160] = 0.0  # a line
+    c[1:, 160:200] = 0.0  # a constant
+    c[:, 200:210] = 0.0  # nothing moves
+    c[[2, 4], 210:250] = 0.0  # gaps among the coefficients
+    peaks = quintic.max_abs_velocity_all(c, T)
+    lo, hi = quintic.position_range_all(c, T)
+    for k in range(K):
+        np.testing.assert_allclose(peaks[k], _peak_velocity_reference(c[:, k], T[k]), rtol=1e-12, atol=1e-12)
+        rlo, rhi = _position_range_reference(c[:, k], T[k])
+        np.testing.assert_allclose(lo[k], rlo, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(hi[k], rhi, rtol=1e-12, atol=1e-12)
+    assert np.all(peaks >= np.abs(c[1])) and np.all(lo <= c[0]) and np.all(hi >= c[0])
+
+
+def test_reach_bounds_are_every_moved_sphere_read_per_geometry(panda):
+    """The verifier's per-joint reach, computed from the bounding spheres read once, equals the loop over
+    geometries that read coal's AABB at every point."""
+    import pinocchio as pin
+
+    from workbench.trajectory.verify import _Reach
+
+    model, gm = panda.model, panda.collision_model
+    data, gd = model.createData(), pin.GeometryData(gm)
+    reach = _Reach(model, gm)
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        q = rng.uniform(panda.q_lower, panda.q_upper)
+        pin.forwardKinematics(model, data, q)
+        pin.updateGeometryPlacements(model, data, gm, gd)
+        ref = np.zeros(model.nv)
+        for k, g in enumerate(gm.geometryObjects):
+            j = g.parentJoint
+            if j == 0:
+                continue
+            g.geometry.computeLocalAABB()
+            c = gd.oMg[k].act(np.asarray(g.geometry.aabb_center))
+            while j > 0:
+                i = model.joints[j].idx_v
+                ref[i] = max(ref[i], float(np.linalg.norm(c - data.oMi[j].translation)) + g.geometry.aabb_radius)
+                j = model.parents[j]
+        np.testing.assert_allclose(reach.bounds(data, q), ref, rtol=1e-12, atol=1e-12)
+        assert np.all(ref[1:] > 0)

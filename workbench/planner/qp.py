@@ -131,6 +131,13 @@ def _load_projection() -> None:
             _project = False
 
 
+def prepare(solver: str) -> None:
+    """Load what ``solver`` needs before the first solve (the stepper calls it when it is built): importing the
+    compiled projection compiles it, or loads it from numba's cache, outside any plan's clock."""
+    if solver == "active_set" and _project is None:
+        _load_projection()
+
+
 class StepQP:
     """The step QP of one iteration: minimise 1/2 ||dq - dq_des||^2 (eq. 3) subject to G dq <= h and
     lb <= dq <= ub. The rows are checked and laid out for the solver once; ``solve`` is then called for each

@@ -34,6 +34,7 @@ from workbench.planner.limits import JointLimitDamper, SweepLimit, step_bounds
 from workbench.planner.local_graph import constraint_keys
 from workbench.planner.methods import spec
 from workbench.planner.params import PlannerParams
+from workbench.planner.qp import prepare as prepare_qp
 from workbench.planner.task import goal_step
 from workbench.planner.unblocking import make_unblocking
 from workbench.planner.zigzag import ZigZagDetector
@@ -74,6 +75,7 @@ class Stepper:
         self.sweep = SweepLimit(world)
         self._configure()
         self.unblocking = make_unblocking(self.spec.unblocking, self)
+        prepare_qp(self._params.qp_solver)
         pairs = active_pairs(world, self.q, self._params.d_i_m, features=False)
         self.min_clearance_m = min(self.min_clearance_m, pairs.min_distance)
         self.snapshot = self._snapshot(S.MOVING, pairs, StepOutput(np.zeros(world.model.nv)), None, [], {}, "")

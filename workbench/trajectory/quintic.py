@@ -30,21 +30,77 @@ def evaluate(c: np.ndarray, tau: np.ndarray, derivative: int = 0) -> np.ndarray:
     return out
 
 
-def max_abs_velocity(c: np.ndarray, T: float) -> np.ndarray:
-    """Per joint, max over [0, T] of |dq/dt| (rad/s), exact: endpoints and the real roots of
-    d2q/dt2 = 0 (a cubic) inside the interval."""
-    n = c.shape[1]
-    out = np.zeros(n)
-    for j in range(n):
-        d1 = np.array([c[1, j], 2 * c[2, j], 3 * c[3, j], 4 * c[4, j], 5 * c[5, j]])  # ascending powers
-        d2 = np.array([d1[1], 2 * d1[2], 3 * d1[3], 4 * d1[4]])
-        taus = [0.0, T]
-        if np.any(d2[1:] != 0):
-            roots = np.polynomial.polynomial.polyroots(d2)
-            taus += [float(r.real) for r in np.atleast_1d(roots) if abs(r.imag) < 1e-9 and 0.0 < r.real < T]
-        vals = np.polynomial.polynomial.polyval(np.array(taus), d1)
-        out[j] = float(np.max(np.abs(vals)))
+def _roots_inside(p: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """(M, m) the real roots inside (0, T_r) of each row r of ``p`` (M, m + 1; ascending powers), NaN elsewhere:
+    ``np.polynomial.polynomial.polyroots`` row by row (trailing zero coefficients dropped, then the roots of
+    degree 1 by division and of higher degrees as the eigenvalues of the same companion matrix), in batches of
+    one degree: one LAPACK call for all the rows of a degree instead of one per row."""
+    M, m1 = p.shape
+    out = np.full((M, m1 - 1), np.nan)
+    nonzero = p != 0
+    degree = np.where(nonzero.any(axis=1), m1 - 1 - np.argmax(nonzero[:, ::-1], axis=1), 0)
+    for d in range(1, m1):
+        rows = np.flatnonzero(degree == d)
+        if not rows.size:
+            continue
+        c = p[rows, :d + 1]
+        if d == 1:
+            r = (-c[:, 0] / c[:, 1])[:, None].astype(complex)
+        else:
+            mat = np.zeros((len(rows), d, d))
+            mat[:, np.arange(1, d), np.arange(d - 1)] = 1.0  # polycompanion: ones below the diagonal,
+            mat[:, :, -1] -= c[:, :-1] / c[:, -1:]  # minus the normalised coefficients in the last column
+            r = np.linalg.eigvals(mat[:, ::-1, ::-1])
+        inside = (np.abs(r.imag) < 1e-9) & (r.real > 0.0) & (r.real < T[rows, None])
+        out[rows, :d] = np.where(inside, r.real, np.nan)
     return out
+
+
+def _polyval(x: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``np.polynomial.polynomial.polyval`` (Horner, the same order of operations) of each row's own
+    polynomial: x (M, k) points, c (M, m + 1) ascending coefficients."""
+    out = c[:, -1:] + 0.0 * x
+    for i in range(2, c.shape[1] + 1):
+        out = c[:, -i:-i + 1 or None] + out * x
+    return out
+
+
+def max_abs_velocity_all(c: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """(K, n) per interval and joint, max over [0, T_k] of |dq/dt| (rad/s), exact: endpoints and the real roots
+    of d2q/dt2 = 0 (a cubic) inside the interval; ``c`` (6, K, n) coefficients, ``T`` (K,) s."""
+    K, n = c.shape[1], c.shape[2]
+    rows = c.reshape(6, K * n).T  # (M, 6)
+    d1 = rows[:, 1:] * np.arange(1.0, 6.0)  # ascending powers of dq/dt
+    d2 = d1[:, 1:] * np.arange(1.0, 5.0)
+    Tr = np.repeat(np.asarray(T, dtype=float), n)
+    roots = np.where(np.any(d2[:, 1:] != 0, axis=1, keepdims=True), _roots_inside(d2, Tr), np.nan)
+    taus = np.concatenate([np.zeros((K * n, 1)), Tr[:, None], roots], axis=1)
+    vals = np.abs(_polyval(np.nan_to_num(taus, nan=0.0), d1))  # a NaN slot is re-read at tau = 0
+    return vals.max(axis=1).reshape(K, n)
+
+
+def max_abs_velocity(c: np.ndarray, T: float) -> np.ndarray:
+    """Per joint, max over [0, T] of |dq/dt| (rad/s), exact (``max_abs_velocity_all`` of one interval)."""
+    return max_abs_velocity_all(c[:, None, :], np.array([float(T)]))[0]
+
+
+def position_range_all(c: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(K, n) each, per interval and joint, the exact (min, max) of q over [0, T_k] (rad): endpoints and the real
+    roots of dq/dt (a quartic) inside; ``c`` (6, K, n), ``T`` (K,) s."""
+    K, n = c.shape[1], c.shape[2]
+    rows = c.reshape(6, K * n).T
+    d1 = rows[:, 1:] * np.arange(1.0, 6.0)
+    Tr = np.repeat(np.asarray(T, dtype=float), n)
+    roots = np.where(np.any(d1[:, 1:] != 0, axis=1, keepdims=True), _roots_inside(d1, Tr), np.nan)
+    taus = np.concatenate([np.zeros((K * n, 1)), Tr[:, None], roots], axis=1)
+    vals = _polyval(np.nan_to_num(taus, nan=0.0), rows)
+    return vals.min(axis=1).reshape(K, n), vals.max(axis=1).reshape(K, n)
+
+
+def position_range(c: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint, the exact (min, max) of q over [0, T] (rad) (``position_range_all`` of one interval)."""
+    lo, hi = position_range_all(c[:, None, :], np.array([float(T)]))
+    return lo[0], hi[0]
 
 
 def segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -128,11 +184,9 @@ def limit_excess_per_interval(q: np.ndarray, v: np.ndarray, a: np.ndarray, t: np
     margin = 4.0 * step * speed + 1e-6  # rad (x4: the sampled speed under-reads the peak)
     gap = np.minimum(pts - lower, upper - pts).min(axis=(1, 2))  # rad to the nearest limit, over the samples
     near = np.flatnonzero((gap < margin) | (T <= 0))
-    for k in near:
-        T = float(t[k + 1] - t[k])
-        if T <= 0:
-            out[k] = np.inf
-            continue
-        lo, hi = position_range(coefficients(q[k], v[k], a[k], q[k + 1], v[k + 1], a[k + 1], T), T)
-        out[k] = float(max(np.max(lower - lo), np.max(hi - upper), 0.0))
+    out[near[T[near] <= 0]] = np.inf
+    near = near[T[near] > 0]
+    if near.size:
+        lo, hi = position_range_all(c[:, near, :], T[near])
+        out[near] = np.maximum(np.maximum((lower - lo).max(axis=1), (hi - upper).max(axis=1)), 0.0)
     return out

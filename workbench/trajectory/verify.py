@@ -197,24 +197,44 @@ def _build(doc: dict[str, Any]):
     return model, gm, movers, payload_id
 
 
-def _reach_bounds(model, data, gm, gd, q) -> np.ndarray:
-    """Per joint j, an upper bound (m) of |p - o_j| over every geometry point moved by joint j at q."""
-    pin.forwardKinematics(model, data, q)
-    pin.updateGeometryPlacements(model, data, gm, gd)
-    bounds = np.zeros(model.nv)
-    for k, g in enumerate(gm.geometryObjects):
-        j = g.parentJoint
-        if j == 0:
-            continue
-        geom = g.geometry
-        geom.computeLocalAABB()
-        r = float(geom.aabb_radius)
-        c = gd.oMg[k].act(np.asarray(geom.aabb_center))
-        while j > 0:
-            idx = model.joints[j].idx_v
-            bounds[idx] = max(bounds[idx], float(np.linalg.norm(c - data.oMi[j].translation)) + r)
-            j = model.parents[j]
-    return bounds
+class _Reach:
+    """Per joint j, an upper bound (m) of |p - o_j| over every geometry point moved by joint j: each moving
+    geometry's bounding sphere (coal's local AABB centre and radius, read once), its centre placed by its
+    joint, its distance to the origin of every joint that moves it, plus its radius."""
+
+    def __init__(self, model, gm):
+        self.model = model
+        geoms, centres, radii, joints, slots = [], [], [], [], []
+        for k, g in enumerate(gm.geometryObjects):
+            if g.parentJoint == 0:
+                continue
+            geom = g.geometry
+            geom.computeLocalAABB()
+            geoms.append(k)
+            centres.append(g.placement.act(np.asarray(geom.aabb_center)))  # in its joint's frame
+            radii.append(float(geom.aabb_radius))
+            j = g.parentJoint
+            while j > 0:  # every joint that moves it
+                joints.append(j)
+                slots.append(len(geoms) - 1)
+                j = model.parents[j]
+        self.parent = np.array([gm.geometryObjects[k].parentJoint for k in geoms], dtype=int)
+        self.centre_local = np.array(centres, dtype=float).reshape(-1, 3)
+        self.radius = np.array(radii, dtype=float)
+        self.joint = np.array(joints, dtype=int)  # (geometry, supporting joint) rows
+        self.slot = np.array(slots, dtype=int)
+        self.idx_v = np.array([model.joints[j].idx_v for j in joints], dtype=int)
+
+    def bounds(self, data, q) -> np.ndarray:
+        model = self.model
+        pin.forwardKinematics(model, data, q)
+        R = np.array([data.oMi[j].rotation for j in range(model.njoints)])
+        t = np.array([data.oMi[j].translation for j in range(model.njoints)])
+        c = np.einsum("gij,gj->gi", R[self.parent], self.centre_local) + t[self.parent]  # world centres, m
+        reach = np.linalg.norm(c[self.slot] - t[self.joint], axis=1) + self.radius[self.slot]
+        bounds = np.zeros(model.nv)
+        np.maximum.at(bounds, self.idx_v, reach)
+        return bounds
 
 
 def _read_points(doc: dict[str, Any]):
@@ -286,7 +306,8 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
     hit = collide(q[0])
     if hit:
         collisions.append(f"point 0: {hit}")
-    bounds = [_reach_bounds(model, data, gm, gd, q[i]) for i in range(len(q) - 1)]
+    reach = _Reach(model, gm)
+    bounds = [reach.bounds(data, q[i]) for i in range(len(q) - 1)]
 
     if "straight" in curves:
         checks["straight"] += 1
@@ -306,10 +327,13 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
         checks["executed"] += 1
         exec_clear, exec_pair = clearance(q[0])
         peak_v = np.zeros(len(vmax))
+        coeffs = [quintic.coefficients(q[i - 1], v[i - 1], a[i - 1], q[i], v[i], a[i], float(dt[i - 1]))
+                  for i in range(1, len(q))]
+        peaks = quintic.max_abs_velocity_all(np.stack(coeffs, axis=1), dt)  # rad/s, exact per joint and interval
         for i in range(1, len(q)):
             T = float(dt[i - 1])
-            c = quintic.coefficients(q[i - 1], v[i - 1], a[i - 1], q[i], v[i], a[i], T)
-            vpk = quintic.max_abs_velocity(c, T)  # rad/s, exact peak per joint on the interval
+            c = coeffs[i - 1]
+            vpk = peaks[i - 1]
             peak_v = np.maximum(peak_v, vpk / vmax)
             # Any robot point moves at most sum_j bound_j * |dq_j/dt| m/s: samples dt_s apart are <= resolution.
             travel = float(vpk @ bounds[i - 1]) * REACH_MARGIN * T + 1e-12
