@@ -211,6 +211,8 @@ def test_batched_peaks_and_ranges_are_the_per_joint_roots():
     v0, v1, a0, a1 = (rng.normal(size=(K, n)) for _ in range(4))
     T = rng.uniform(0.01, 2.0, K)
     c = np.stack([quintic.coefficients(q0[k], v0[k], a0[k], q1[k], v1[k], a1[k], T[k]) for k in range(K)], axis=1)
+    # all intervals at once: the same numbers to the last bit
+    np.testing.assert_array_equal(quintic.coefficients(q0, v0, a0, q1, v1, a1, T[:, None]), c)
     c[5, :40] = 0.0  # a quartic
     c[4:, 40:80] = 0.0  # a cubic
     c[3:, 80:120] = 0.0  # a parabola

@@ -9,8 +9,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def coefficients(q0, v0, a0, q1, v1, a1, T: float) -> np.ndarray:
-    """(6, n) coefficients c0..c5 of q(tau) = sum c_k tau^k, tau in [0, T] s, for n joints."""
+def coefficients(q0, v0, a0, q1, v1, a1, T) -> np.ndarray:
+    """(6, n) coefficients c0..c5 of q(tau) = sum c_k tau^k, tau in [0, T] s, for n joints; with (K, n) end
+    values and T of shape (K, 1), (6, K, n) for K intervals at once (the same arithmetic, element by element)."""
     q0, v0, a0, q1, v1, a1 = (np.asarray(x, dtype=float) for x in (q0, v0, a0, q1, v1, a1))
     T2, T3 = T * T, T * T * T
     T4, T5 = T3 * T, T3 * T2

@@ -289,8 +289,14 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
         if bad.size:
             violations.append(f"segment speed above the limit on {bad.size} segments (first {int(bad[0])})")
 
+    # coal's collision test over every pair, behind coal's own broad phase (AABB overlap before the narrow
+    # phase: the same pairs and answers as the plain loop, a few times cheaper); the pair is named by the loop
+    collision_gd = pin.GeometryData(gm)
+    manager = pin.BroadPhaseManager_NaiveCollisionManager(model, gm, collision_gd)
+
     def collide(qc: np.ndarray) -> str | None:
-        if pin.computeCollisions(model, data, gm, gd, qc, True):
+        if pin.computeCollisions(model, data, manager, qc, True):
+            pin.computeCollisions(model, data, gm, gd, qc, True)
             for k, res in enumerate(gd.collisionResults):
                 if res.isCollision():
                     p = gm.collisionPairs[k]
@@ -327,12 +333,12 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
         checks["executed"] += 1
         exec_clear, exec_pair = clearance(q[0])
         peak_v = np.zeros(len(vmax))
-        coeffs = [quintic.coefficients(q[i - 1], v[i - 1], a[i - 1], q[i], v[i], a[i], float(dt[i - 1]))
-                  for i in range(1, len(q))]
-        peaks = quintic.max_abs_velocity_all(np.stack(coeffs, axis=1), dt)  # rad/s, exact per joint and interval
+        # (6, K, n): every interval's quintic at once, the same arithmetic as one interval's
+        coeffs = quintic.coefficients(q[:-1], v[:-1], a[:-1], q[1:], v[1:], a[1:], dt[:, None])
+        peaks = quintic.max_abs_velocity_all(coeffs, dt)  # rad/s, exact per joint and interval
         for i in range(1, len(q)):
             T = float(dt[i - 1])
-            c = coeffs[i - 1]
+            c = coeffs[:, i - 1, :]
             vpk = peaks[i - 1]
             peak_v = np.maximum(peak_v, vpk / vmax)
             # Any robot point moves at most sum_j bound_j * |dq_j/dt| m/s: samples dt_s apart are <= resolution.
