@@ -51,8 +51,12 @@ from workbench.planner.params import PlannerParams
 from workbench.proximity import near_pairs
 from workbench.world import World
 
-MAX_IK_JUMP_RAD = 1.2
-IK_ITERATIONS = 25  # a reachable cell 6 cm away converges in 2-6 damped least-squares iterations  # a cell whose IK solution is this far (max joint) from its seed is not a neighbour
+MAX_IK_JUMP_RAD = 1.2  # a cell whose IK solution is this far (max joint) from its seed is not a neighbour
+IK_ITERATIONS = 25  # a reachable cell 6 cm away converges in 2-6 damped least-squares iterations
+IK_TOL_M = 1e-3  # a cell's end-effector position is reached to this
+IK_POSTURE_WEIGHT = 0.3  # the null-space pull toward the cell's posture
+IK_DAMPING = 1e-3  # damped least squares (ik.solve_ik's default)
+IK_STEP_LIMIT_RAD = 0.5  # largest joint change of one IK iteration (ik.solve_ik's default)
 
 _cell_kernel = None
 if _prox._gjk_kernel is not None:  # compiled GJK (numba present, WORKBENCH_NO_NUMBA unset)
@@ -105,6 +109,12 @@ class GraphSearch:
     @property
     def level1(self) -> tuple[Cell, ...]:
         return tuple(c for c in self.cells if c.level == 1)
+
+
+def _contiguous(arrays: tuple) -> tuple:
+    """The arrays of a tuple C-contiguous (a no-op for those that are): numba compiles a lazily typed kernel
+    once per layout, and a second layout would compile again inside a search."""
+    return tuple(np.ascontiguousarray(a) if isinstance(a, np.ndarray) else a for a in arrays)
 
 
 def count_constraints(world: World, pair_rows: np.ndarray) -> int:
@@ -189,10 +199,10 @@ class LocalGraph:
         ``inputs`` of ``_kernel_inputs``, by the compiled cell test when it can decide (the same figures)."""
         zeta = params.zeta if zeta is None else zeta
         if inputs is not None:
-            chain, ids, n_ids, d_s, _ = inputs
+            chain, ids, n_ids, d_s, _, broad, narrow = inputs
             undecided, colliding, k, dmin = _cell_kernel.cell_test(
                 np.ascontiguousarray(q, dtype=float), float(params.d_i_m), d_s, ids, np.zeros(n_ids, np.int64),
-                chain, self.world.broad.kernel_args, self.world.narrow.kernel_args)
+                chain, broad, narrow)
             if not undecided and not math.isnan(dmin):
                 return (k, dmin, colliding) + cost(k, self.h_ratio(q), zeta)
         pair, d = near_pairs(self.world, q, params.d_i_m)
@@ -248,8 +258,8 @@ class LocalGraph:
         fallback: Cell | None = None
         for q_posture in self._postures:
             res = solve_ik(robot, position, None, q_init=seed_q, data=self._data, restarts=0,
-                           max_iterations=IK_ITERATIONS, position_tol_m=1e-3, posture_weight=0.3,
-                           q_posture=q_posture)
+                           max_iterations=IK_ITERATIONS, position_tol_m=IK_TOL_M, posture_weight=IK_POSTURE_WEIGHT,
+                           damping=IK_DAMPING, step_limit_rad=IK_STEP_LIMIT_RAD, q_posture=q_posture)
             if not res.success:
                 continue  # the goal pull can balance the task at a joint limit: the least-motion posture may reach
             if (float(np.abs(res.q - seed_q).max()) > MAX_IK_JUMP_RAD
@@ -277,15 +287,17 @@ class LocalGraph:
         if self._inputs is None or self._inputs[0] is not world.narrow:
             c = fik.chain
             ids = constraint_ids(world)
-            self._inputs = (world.narrow, (c.parent, c.placement, c.kind, c.axis, c.idx_q, c.idx_v, int(fik.joint),
-                                           fik.placement, fik.mask),
+            self._inputs = (world.narrow, _contiguous((c.parent, c.placement, c.kind, c.axis, c.idx_q, c.idx_v,
+                                                       int(fik.joint), fik.placement, fik.mask)),
                             np.ascontiguousarray(ids, dtype=np.int64), int(ids.max()) + 1 if len(ids) else 1)
         _, chain, ids, n_ids = self._inputs
         d_s = (np.ascontiguousarray(self.d_s_pair, dtype=float) if self.d_s_pair is not None
                else np.full(world.n_pairs, float(params.d_s_m)))
         checks = params.graph_segment_checks
-        fractions = np.linspace(0.0, 1.0, checks + 2)[-2:0:-1] if checks else np.zeros(0)
-        return chain, ids, n_ids, d_s, fractions
+        fractions = np.ascontiguousarray(np.linspace(0.0, 1.0, checks + 2)[-2:0:-1] if checks else np.zeros(0))
+        # read per search: moving an obstacle replaces the broad phase's arrays
+        return (chain, ids, n_ids, d_s, fractions, _contiguous(world.broad.kernel_args),
+                _contiguous(world.narrow.kernel_args))
 
     def warm_up(self, params: PlannerParams) -> None:
         """Run the compiled cells once on this world (one cell at the end-effector of ``q_init``), so that
@@ -306,14 +318,15 @@ class LocalGraph:
                         params: PlannerParams, tabu: np.ndarray, zeta: float, inputs: tuple) -> list[Cell]:
         """``_cell`` for every offset in one compiled call (``_cell_kernel``); a cell the kernel cannot decide
         goes through ``_cell``, a collision cell with a pair in contact asks coal for its smallest distance."""
-        chain, ids, n_ids, d_s, fractions = inputs
+        chain, ids, n_ids, d_s, fractions, broad, narrow = inputs
         world = self.world
         robot = world.robot
         postures = np.ascontiguousarray(np.stack(self._postures_of(parent, params)))
         status, qs, ks, dmins = _cell_kernel.neighbour_cells(
-            np.ascontiguousarray(parent.q, dtype=float), positions, postures, robot.q_lower, robot.q_upper,
-            1e-3, IK_ITERATIONS, 0.3, 1e-3, 0.5, STALL_RATIO, STALL_ITERATIONS, MAX_IK_JUMP_RAD, fractions,
-            float(params.d_i_m), d_s, ids, n_ids, chain, world.broad.kernel_args, world.narrow.kernel_args)
+            np.ascontiguousarray(parent.q, dtype=float), positions, postures,
+            np.ascontiguousarray(robot.q_lower, dtype=float), np.ascontiguousarray(robot.q_upper, dtype=float),
+            IK_TOL_M, IK_ITERATIONS, IK_POSTURE_WEIGHT, IK_DAMPING, IK_STEP_LIMIT_RAD, STALL_RATIO,
+            STALL_ITERATIONS, MAX_IK_JUMP_RAD, fractions, float(params.d_i_m), d_s, ids, n_ids, chain, broad, narrow)
         e = self.q_goal - qs
         h_raw = (np.sqrt(np.einsum("ci,ci->c", e, e)) / self.norm0).tolist()  # eq. 11 before the cap
         r_tabu = params.graph_tabu_radius_m
