@@ -258,3 +258,26 @@ def test_reach_bounds_are_every_moved_sphere_read_per_geometry(panda):
                 j = model.parents[j]
         np.testing.assert_allclose(reach.bounds(data, q), ref, rtol=1e-12, atol=1e-12)
         assert np.all(ref[1:] > 0)
+
+
+def test_the_verifiers_broad_phase_gives_the_plain_loops_collisions(exported):
+    """coal's broad phase before the collision test (the verifier's ``collide``) answers as the loop over every
+    pair, on configurations spread over the joint range, many of them in collision."""
+    import pinocchio as pin
+
+    from workbench.trajectory.verify import _build
+
+    doc = json.loads(exported.read_text())
+    model, gm, _, _ = _build(doc)
+    data, gd, gd_b = model.createData(), pin.GeometryData(gm), pin.GeometryData(gm)
+    manager = pin.BroadPhaseManager_NaiveCollisionManager(model, gm, gd_b)
+    lower = np.array(doc["robot"]["position_lower_rad"])
+    upper = np.array(doc["robot"]["position_upper_rad"])
+    rng = np.random.default_rng(4)
+    hits = 0
+    for _ in range(300):
+        q = rng.uniform(lower, upper)
+        plain = bool(pin.computeCollisions(model, data, gm, gd, q, True))
+        assert bool(pin.computeCollisions(model, data, manager, q, True)) == plain
+        hits += plain
+    assert 20 < hits < 280
