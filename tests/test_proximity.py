@@ -58,18 +58,18 @@ def test_distance_gradient_matches_finite_differences(panda):
     for _ in range(150):
         q = rng.uniform(panda.q_lower, panda.q_upper)
         ps = active_pairs(world, q, 0.3)
+        if not len(ps):
+            continue
+        grad_fd = np.zeros((world.n_pairs, world.model.nv))  # every pair's central difference at once
+        for j in range(world.model.nv):
+            dq = np.zeros(world.model.nv)
+            dq[j] = eps
+            plus, minus = world.distances(q + dq), world.distances(q - dq)
+            grad_fd[:, j] = (plus[:world.n_pairs] - minus[:world.n_pairs]) / (2 * eps)
         for i in range(len(ps)):
             if ps.d[i] < 0.005:  # near contact the closest features may switch inside the difference
                 continue
-            k = int(ps.pair[i])
-            grad_fd = np.zeros(world.model.nv)
-            for j in range(world.model.nv):
-                dq = np.zeros(world.model.nv)
-                dq[j] = eps
-                dp = world.distances(q + dq)[k]
-                dm = world.distances(q - dq)[k]
-                grad_fd[j] = (dp - dm) / (2 * eps)
-            errors.append(float(np.abs(ps.grad[i] - grad_fd).max()))
+            errors.append(float(np.abs(ps.grad[i] - grad_fd[int(ps.pair[i])]).max()))
             checked[int(ps.kind[i])] += 1
     assert all(v > 5 for v in checked.values()), checked
     errors = np.array(errors)
