@@ -24,6 +24,10 @@ BOX = str(DATA / "box.json")
 U_TRAP = str(ROOT / "scenes" / "u_trap.toml")
 METHODS = ["full", "constraints", "apf", "rrtconnect"]
 KEY = ("family", "index", "method", "valid", "success")
+# The local and the cluster runs must end the same way on any machine load: an iteration budget decides the
+# stepper's plans (box/2 full reaches at 1,642 iterations, about 4 s here: a 5 s clock once cut it off in one
+# run only), the clock only bounds them.
+SAME_EVERYWHERE = ["--time-limit", "30", "--set", "max_iterations=600"]
 
 COLLIDING_TOML = colliding_start_toml(goal=[0.3, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 
@@ -151,7 +155,7 @@ def test_progress_line() -> None:
 @pytest.fixture(scope="module")
 def local_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[dict]]:
     out = tmp_path_factory.mktemp("bench-local")
-    rc = _bench([BOX, U_TRAP, "--limit", "2", "--methods", ",".join(METHODS), "--time-limit", "5",
+    rc = _bench([BOX, U_TRAP, "--limit", "2", "--methods", ",".join(METHODS), *SAME_EVERYWHERE,
                  "--workers", "2", "--out", str(out)])
     assert rc == 0
     return out, R.read_results_csv(out / "results.csv")
@@ -214,7 +218,7 @@ def test_dask_cluster_gives_the_same_rows(local_run: tuple[Path, list[dict]], tm
     out = tmp_path / "dask"
     with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
                                   dashboard_address=None) as cluster:
-        rc = _bench([BOX, U_TRAP, "--limit", "2", "--methods", ",".join(METHODS), "--time-limit", "5",
+        rc = _bench([BOX, U_TRAP, "--limit", "2", "--methods", ",".join(METHODS), *SAME_EVERYWHERE,
                      "--cluster", cluster.scheduler_address, "--out", str(out)])
     assert rc == 0
     rows = R.read_results_csv(out / "results.csv")
