@@ -240,17 +240,20 @@ class LocalGraph:
         return self._postures
 
     @staticmethod
-    def _is_tabu(position: np.ndarray, tabu: np.ndarray, params: PlannerParams) -> bool:
+    def _tabu(positions: np.ndarray, tabu: np.ndarray, params: PlannerParams) -> list[bool]:
+        """Per end-effector position (rows, m): closer than ``graph_tabu_radius_m`` to a tabu position."""
         r_tabu = params.graph_tabu_radius_m
-        return r_tabu > 0 and len(tabu) > 0 and bool(
-            np.min(np.einsum("ti,ti->t", tabu - position, tabu - position)) < r_tabu * r_tabu)
+        if not (r_tabu > 0 and len(tabu)):
+            return [False] * len(positions)
+        gap = positions[:, None, :] - tabu[None, :, :]
+        return (np.einsum("cti,cti->ct", gap, gap).min(axis=1) < r_tabu * r_tabu).tolist()
 
     def _cell(self, offset, position, parent: Cell, params: PlannerParams, tabu: np.ndarray,
               zeta: float) -> Cell:
         """One cell evaluated through Python, pinocchio and coal: the reference of ``_cells_compiled``."""
         robot = self.world.robot
         seed_q = parent.q
-        is_tabu = self._is_tabu(position, tabu, params)
+        is_tabu = self._tabu(np.asarray(position)[None, :], tabu, params)[0]
         # Position-only IK whose redundancy is pulled toward the goal configuration (the cell's q then also
         # lowers h); if that posture collides on the way or at the cell, the least-motion posture (pulled toward
         # the parent's) is tried. A target the IK cannot reach in IK_ITERATIONS is unreachable.
@@ -329,12 +332,7 @@ class LocalGraph:
             STALL_ITERATIONS, MAX_IK_JUMP_RAD, fractions, float(params.d_i_m), d_s, ids, n_ids, chain, broad, narrow)
         e = self.q_goal - qs
         h_raw = (np.sqrt(np.einsum("ci,ci->c", e, e)) / self.norm0).tolist()  # eq. 11 before the cap
-        r_tabu = params.graph_tabu_radius_m
-        if r_tabu > 0 and len(tabu):
-            gap = positions[:, None, :] - tabu[None, :, :]
-            tabu_cell = (np.einsum("cti,cti->ct", gap, gap).min(axis=1) < r_tabu * r_tabu).tolist()
-        else:
-            tabu_cell = [False] * len(offsets)
+        tabu_cell = self._tabu(positions, tabu, params)
         ks_l, d_l = ks.tolist(), dmins.tolist()
         out = []
         for i, (off, st) in enumerate(zip(offsets, status.tolist())):

@@ -80,11 +80,6 @@ def max_abs_velocity_all(c: np.ndarray, T: np.ndarray) -> np.ndarray:
     return vals.max(axis=1).reshape(K, n)
 
 
-def max_abs_velocity(c: np.ndarray, T: float) -> np.ndarray:
-    """Per joint, max over [0, T] of |dq/dt| (rad/s), exact (``max_abs_velocity_all`` of one interval)."""
-    return max_abs_velocity_all(c[:, None, :], np.array([float(T)]))[0]
-
-
 def position_range_all(c: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(K, n) each, per interval and joint, the exact (min, max) of q over [0, T_k] (rad): endpoints and the real
     roots of dq/dt (a quartic) inside; ``c`` (6, K, n), ``T`` (K,) s."""
@@ -96,12 +91,6 @@ def position_range_all(c: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.nda
     taus = np.concatenate([np.zeros((K * n, 1)), Tr[:, None], roots], axis=1)
     vals = _polyval(np.nan_to_num(taus, nan=0.0), rows)
     return vals.min(axis=1).reshape(K, n), vals.max(axis=1).reshape(K, n)
-
-
-def position_range(c: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per joint, the exact (min, max) of q over [0, T] (rad) (``position_range_all`` of one interval)."""
-    lo, hi = position_range_all(c[:, None, :], np.array([float(T)]))
-    return lo[0], hi[0]
 
 
 def segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -151,21 +140,6 @@ def deviation_per_interval(q: np.ndarray, v: np.ndarray, a: np.ndarray, t: np.nd
     s = np.clip(np.sum(rel * d, axis=2) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0) * (L2 > 0)
     dev = np.linalg.norm(rel - s[:, :, None] * d, axis=2).max(axis=1)
     return np.where(T > 0, dev, np.inf)
-
-
-def position_range(c: np.ndarray, T: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per joint, the exact (min, max) of q over [0, T] (rad): endpoints and the real roots of dq/dt (a quartic)."""
-    n = c.shape[1]
-    lo, hi = np.zeros(n), np.zeros(n)
-    for j in range(n):
-        d1 = np.array([c[1, j], 2 * c[2, j], 3 * c[3, j], 4 * c[4, j], 5 * c[5, j]])
-        taus = [0.0, T]
-        if np.any(d1[1:] != 0):
-            roots = np.polynomial.polynomial.polyroots(d1)
-            taus += [float(r.real) for r in np.atleast_1d(roots) if abs(r.imag) < 1e-9 and 0.0 < r.real < T]
-        vals = np.polynomial.polynomial.polyval(np.array(taus), c[:, j])
-        lo[j], hi[j] = float(vals.min()), float(vals.max())
-    return lo, hi
 
 
 def limit_excess_per_interval(q: np.ndarray, v: np.ndarray, a: np.ndarray, t: np.ndarray, lower: np.ndarray,
