@@ -159,8 +159,7 @@ class StepQP:
         self.nv = lb.shape[0]
         self._key = ("step", self.nv, m)
         self._daqp_bounds = _daqp_bounds(h, lb, ub) if solver == "daqp" and m else None
-        if solver == "active_set" and _project is None:
-            _load_projection()
+        prepare(solver)
 
     def solve(self, dq_des: np.ndarray, *, feasibility_tol: float = 1e-6) -> StepSolution:
         G, h, lb, ub, solver, m, nv = self.G, self.h, self.lb, self.ub, self.solver, self.m, self.nv
