@@ -356,7 +356,7 @@ def test_non_finite_step_ends_the_plan(monkeypatch, u_trap):
 
     class NaNQP(StepQP):
         def solve(self, dq_des, **_):
-            return StepSolution(np.full(dq_des.shape, np.nan), False, "fake", 0.0)
+            return StepSolution(np.full(dq_des.shape, np.nan), False, "fake", 0.0, np.zeros(self.m))
 
     monkeypatch.setattr(displacement_mod, "StepQP", NaNQP)
     problem = u_trap[0]

@@ -44,7 +44,31 @@ def test_reused_workspace_survives_an_infeasible_problem(solver):
 def test_no_rows_and_non_finite_inputs():
     lb, ub = np.full(3, -0.1), np.full(3, 0.1)
     sol = solve_step(np.array([0.5, -0.05, np.nan]), np.zeros((0, 3)), np.zeros(0), lb, ub)
-    assert sol.solver == "none" and np.allclose(sol.dq, [0.1, -0.05, 0.0])
+    assert sol.solver == "none" and np.allclose(sol.dq, [0.1, -0.05, 0.0]) and sol.residual.shape == (0,)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+def test_non_finite_desired_step_is_zeroed_and_clipped_with_rows(solver):
+    """A desired step with a NaN or an infinity: those entries count as 0, the rest is clipped to the bounds, then
+    projected (the compiled solver does the same as the Python path of the others)."""
+    lb, ub = np.full(3, -0.1), np.full(3, 0.1)
+    G = np.array([[0.0, 1.0, 0.0]])
+    sol = solve_step(np.array([0.5, np.inf, np.nan]), G, np.array([0.02]), lb, ub, solver=solver)
+    assert not sol.relaxed and np.allclose(sol.dq, [0.1, 0.0, 0.0], atol=1e-4 if solver == "piqp" else 1e-9)
+    assert np.allclose(sol.residual, G @ sol.dq - 0.02, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("solver", SOLVERS)
+@pytest.mark.parametrize("where", ["G", "h"])
+def test_a_non_finite_row_raises_for_every_solver(solver, where):
+    """A NaN row must never be dropped silently: every solver refuses it with ``NoSolutionFound``."""
+    from workbench.errors import NoSolutionFound
+
+    lb, ub = np.full(3, -0.1), np.full(3, 0.1)
+    G, h = np.eye(3)[:2].copy(), np.array([0.05, 0.05])
+    (G if where == "G" else h)[(1, 2) if where == "G" else 1] = np.nan
+    with pytest.raises(NoSolutionFound, match="non-finite constraint row"):
+        solve_step(np.full(3, 0.01), G, h, lb, ub, solver=solver)
 
 
 def test_projection_kernel_matches_daqp_and_reports_infeasibility():
@@ -112,6 +136,7 @@ def test_step_qp_meets_its_rows_or_says_it_relaxed():
             assert sol.max_violation == pytest.approx(max(0.0, worst), abs=1e-12)
         else:
             assert worst <= 1e-6, trial
+        assert np.allclose(sol.residual, G @ sol.dq - h, rtol=0, atol=1e-12), trial  # what binds, from the QP
     assert relaxed > 50
 
 

@@ -183,3 +183,35 @@ def project(G, h, lb, ub, d, max_iterations):
                     N[i, c] = N[i + 1, c]
             n_act -= 1
     return x, -1
+
+
+@njit("Tuple((float64[:], int64, float64[:]))(float64[:, :], float64[:], float64[:], float64[:], float64[:], int64)",
+      cache=True, error_model="numpy")
+def solve_step(G, h, lb, ub, d, max_iterations):
+    """``StepQP.solve`` of the ``active_set`` solver in one call: a desired step with a non-finite entry is zeroed
+    there and clipped to the bounds (as ``StepQP.solve`` does), the rows are checked, then ``project``.
+
+    Returns (x, status, residual): status as ``project``'s, or -2 for a non-finite row (a numerical fault
+    upstream: the caller raises); residual (m,) = G x - h of the returned x (m or rad), which tells the caller
+    which rows bind without another product."""
+    m, nv = G.shape
+    dc = np.empty(nv)
+    for c in range(nv):
+        v = d[c] if math.isfinite(d[c]) else 0.0
+        dc[c] = min(max(v, lb[c]), ub[c])
+    residual = np.empty(m)
+    for i in range(m):
+        if not math.isfinite(h[i]):
+            return dc, -2, residual
+        for c in range(nv):
+            if not math.isfinite(G[i, c]):
+                return dc, -2, residual
+    if m == 0:
+        return dc, 1, residual
+    x, status = project(G, h, lb, ub, dc, max_iterations)
+    for i in range(m):
+        s = -h[i]
+        for c in range(nv):
+            s += G[i, c] * x[c]
+        residual[i] = s
+    return x, status, residual

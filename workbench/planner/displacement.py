@@ -26,7 +26,8 @@ from workbench.planner.qp import StepQP, StepSolution
 from workbench.proximity import PairSet
 from workbench.world import World
 
-BINDING_TOL_M = 1e-5  # a damper row within this of its bound at the solution is binding
+BINDING_TOL_M = 1e-5  # a damper row within this of its bound at the solution is binding, m
+_NO_PAIRS = np.zeros(0, bool)  # never written
 
 
 @dataclass
@@ -57,9 +58,10 @@ class StepOutput:
     timings_ms: dict = field(default_factory=dict)
 
 
-def _binding(x: StepInput, dq: np.ndarray) -> np.ndarray:
+def _binding(x: StepInput, sol: StepSolution) -> np.ndarray:
+    """Which pairs' damper rows (the first rows of G) bind at the solution: G dq - h within BINDING_TOL_M of 0."""
     n = len(x.pairs)
-    return (x.G[:n] @ dq - x.h[:n]) > -BINDING_TOL_M if n else np.zeros(0, bool)
+    return sol.residual[:n] > -BINDING_TOL_M if n else _NO_PAIRS
 
 
 class GoalDisplacement:
@@ -70,7 +72,7 @@ class GoalDisplacement:
     def __call__(self, x: StepInput) -> StepOutput:
         t = time.perf_counter()
         sol = StepQP(x.G, x.h, x.lb, x.ub, solver=x.params.qp_solver).solve(x.dq_goal)
-        return StepOutput(sol.dq, sol.relaxed, sol.max_violation, binding=_binding(x, sol.dq),
+        return StepOutput(sol.dq, sol.relaxed, sol.max_violation, binding=_binding(x, sol),
                           switched=np.zeros(len(x.pairs), bool), timings_ms={"qp": (time.perf_counter() - t) * 1e3})
 
 
@@ -87,7 +89,7 @@ class FacetSwitchDisplacement:
         sol: StepSolution | None = None
         if p.facet_reading == "binding" or n == 0:
             sol = qp.solve(x.dq_goal)
-            candidates = _binding(x, sol.dq)
+            candidates = _binding(x, sol)
         else:  # "active": every pair within d_i (section 2.2)
             candidates = np.ones(n, bool)
         t_qp = (time.perf_counter() - tq) * 1e3
@@ -96,7 +98,7 @@ class FacetSwitchDisplacement:
             if sol is None:
                 sol = qp.solve(x.dq_goal)
                 t_qp = (time.perf_counter() - tq) * 1e3
-            return StepOutput(sol.dq, sol.relaxed, sol.max_violation, binding=_binding(x, sol.dq),
+            return StepOutput(sol.dq, sol.relaxed, sol.max_violation, binding=_binding(x, sol),
                               switched=np.zeros(n, bool), timings_ms={"qp": t_qp})
         tf = time.perf_counter()
         vectors, dq_des, switched, vec_weight = facet_displacement(  # eq. 7 and 8
@@ -108,7 +110,7 @@ class FacetSwitchDisplacement:
         t_qp += (time.perf_counter() - tq) * 1e3
         if sol is not None and sol2.relaxed and not sol.relaxed:
             sol2 = sol  # the blend made the problem infeasible: keep the goal step
-        return StepOutput(sol2.dq, sol2.relaxed, sol2.max_violation, vectors=vectors, binding=_binding(x, sol2.dq),
+        return StepOutput(sol2.dq, sol2.relaxed, sol2.max_violation, vectors=vectors, binding=_binding(x, sol2),
                           switched=switched, vec_weight=vec_weight,
                           timings_ms={"qp": t_qp, "facet": t_facet})
 

@@ -35,11 +35,11 @@ class JointLimitDamper:
 
     def rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nv = q.shape[0]
-        if float((q - self.lower).min()) >= self.d_i_rad and float((self.upper - q).min()) >= self.d_i_rad:
-            return _NO_ROWS.get(nv) or _NO_ROWS.setdefault(nv, (np.zeros((0, nv)), np.zeros(0)))
         d_s = self._d_s
-        if _limit_kernel is not None:
+        if _limit_kernel is not None:  # one call, no rows when no joint is near a limit
             return _limit_kernel.limit_rows(q, self.lower, self.upper, float(self.xi_rad), float(self.d_i_rad), d_s)
+        if min((q - self.lower).tolist()) >= self.d_i_rad and min((self.upper - q).tolist()) >= self.d_i_rad:
+            return _NO_ROWS.get(nv) or _NO_ROWS.setdefault(nv, (np.zeros((0, nv)), np.zeros(0)))
         dist = np.concatenate([q - self.lower, self.upper - q])  # to the lower limits, then to the upper ones
         near = np.flatnonzero(dist < self.d_i_rad)
         if near.size == 0:

@@ -34,6 +34,8 @@ from workbench._arrays import writable as _writable
 from workbench.errors import NoSolutionFound
 
 RELAX_WEIGHT = 1e4
+_NON_FINITE = "non-finite constraint row (numerical fault upstream)"
+_NO_RESIDUAL = np.zeros(0)  # the residual of a problem without rows (never written)
 SOLVERS = ("active_set", "daqp", "piqp")
 _PROJECTION_ITERATIONS = 200  # active-set changes; a 7-variable step QP needs a handful
 _INF = 1e30  # DAQP's infinity
@@ -46,6 +48,7 @@ class StepSolution(NamedTuple):  # a tuple: built twice per iteration, a frozen 
     relaxed: bool
     solver: str
     max_violation: float  # largest row violation of the returned step (0 unless relaxed), m or rad
+    residual: np.ndarray  # (m,) G dq - h of the returned step, m or rad (<= 0 where a row is met; ~0 binds)
 
 
 def _piqp_cache() -> dict:
@@ -87,7 +90,7 @@ def _solve_daqp(P, qv, G, bupper, blower) -> np.ndarray | None:
 
 
 _daqp_solve = None  # daqp.solve, imported at the first solve
-_project = None  # _projection_kernel.project, imported with the first StepQP of that solver
+_project = None  # _projection_kernel.solve_step, imported with the first StepQP of that solver
 
 
 @functools.lru_cache(maxsize=None)
@@ -126,7 +129,7 @@ def _load_projection() -> None:
     _project = False
     if not os.environ.get("WORKBENCH_NO_NUMBA"):
         try:
-            from workbench.planner._projection_kernel import project as _project
+            from workbench.planner._projection_kernel import solve_step as _project
         except ImportError:  # pragma: no cover
             _project = False
 
@@ -147,42 +150,46 @@ class StepQP:
 
     def __init__(self, G: np.ndarray, h: np.ndarray, lb: np.ndarray, ub: np.ndarray, *, solver: str = "piqp"):
         m = G.shape[0]
-        # A solver may silently drop a NaN row; a constraint must never vanish that way (one sum tests every
-        # entry: a NaN or an infinity anywhere makes it non-finite).
-        if m and not math.isfinite(float(G.sum()) + float(h.sum())):
-            raise NoSolutionFound("non-finite constraint row (numerical fault upstream)")
-        if m and (not G.flags.c_contiguous or G.dtype != np.float64):
-            G = np.ascontiguousarray(G, dtype=float)
-        if m and (not h.flags.c_contiguous or h.dtype != np.float64):
-            h = np.ascontiguousarray(h, dtype=float)
+        prepare(solver)
+        if m and (not G.flags.c_contiguous or G.dtype != np.float64 or not G.flags.writeable):
+            G = np.ascontiguousarray(G, dtype=float) if G.flags.writeable else np.array(G, dtype=float)
+        if m and (not h.flags.c_contiguous or h.dtype != np.float64 or not h.flags.writeable):
+            h = np.ascontiguousarray(h, dtype=float) if h.flags.writeable else np.array(h, dtype=float)
+        # A solver may silently drop a NaN row; a constraint must never vanish that way. The compiled
+        # projection checks every entry itself at each solve; for the others, one sum here (a NaN or an
+        # infinity anywhere makes it non-finite).
+        if m and not (solver == "active_set" and _project) and not math.isfinite(float(G.sum()) + float(h.sum())):
+            raise NoSolutionFound(_NON_FINITE)
         self.G, self.h, self.lb, self.ub, self.solver, self.m = G, h, lb, ub, solver, m
         self.nv = lb.shape[0]
         self._key = ("step", self.nv, m)
         self._daqp_bounds = _daqp_bounds(h, lb, ub) if solver == "daqp" and m else None
-        prepare(solver)
 
     def solve(self, dq_des: np.ndarray, *, feasibility_tol: float = 1e-6) -> StepSolution:
         G, h, lb, ub, solver, m, nv = self.G, self.h, self.lb, self.ub, self.solver, self.m, self.nv
+        if solver == "active_set" and _project and m:
+            try:  # the clip of dq_des, the check of the rows and the projection in one compiled call
+                x, status, residual = _project(G, h, _writable(lb), _writable(ub), _writable(dq_des),
+                                               _PROJECTION_ITERATIONS)
+            except Exception:  # noqa: BLE001  (whatever went wrong, DAQP below decides)
+                status = -1
+            if status == 1:  # every row rechecked to 1e-9 and inside the bounds
+                return StepSolution(x, False, solver, 0.0, residual)
+            if status == -2 or not math.isfinite(float(G.sum()) + float(h.sum())):  # (checked before DAQP)
+                raise NoSolutionFound(_NON_FINITE)
         if not math.isfinite(float(dq_des.sum())):
             dq_des = np.nan_to_num(dq_des, nan=0.0, posinf=0.0, neginf=0.0)
         dq_des = np.minimum(np.maximum(dq_des, lb), ub)
         if m == 0:
-            return StepSolution(dq_des, False, "none", 0.0)
-        if solver == "active_set":
-            if _project:
-                try:
-                    x, status = _project(_writable(G), _writable(h), _writable(lb), _writable(ub),
-                                         _writable(dq_des), _PROJECTION_ITERATIONS)
-                except Exception:  # noqa: BLE001  (whatever went wrong, DAQP below decides)
-                    status = -1
-                if status == 1:  # every row rechecked to 1e-9 and inside the bounds
-                    return StepSolution(x, False, solver, 0.0)
-            solver = "daqp"  # infeasible, undecided or not compiled: DAQP decides, and relaxes if it must
+            return StepSolution(dq_des, False, "none", 0.0, _NO_RESIDUAL)
+        if solver == "active_set":  # infeasible, undecided or not compiled: DAQP decides, and relaxes if it must
+            solver = "daqp"
             if self._daqp_bounds is None:  # kept for this iteration's other solve
                 self._daqp_bounds = _daqp_bounds(h, lb, ub)
         x = _solve(_eye(nv), -dq_des, G, h, lb, ub, solver, self._key, self._daqp_bounds)
         if x is not None and float((G @ x - h).max()) <= feasibility_tol:
-            return StepSolution(np.minimum(np.maximum(x, lb), ub), False, solver, 0.0)
+            x = np.minimum(np.maximum(x, lb), ub)
+            return StepSolution(x, False, solver, 0.0, G @ x - h)
         # Relaxation: variables [dq, s].
         P2 = np.zeros((nv + m, nv + m))
         P2[:nv, :nv] = np.eye(nv)
@@ -195,7 +202,8 @@ class StepQP:
         if x2 is None:
             raise NoSolutionFound(f"QP ({solver}) found no step even after relaxation ({m} rows)")
         dq = np.clip(x2[:nv], lb, ub)
-        return StepSolution(dq, True, solver, float(max(0.0, np.max(G @ dq - h))))
+        residual = G @ dq - h
+        return StepSolution(dq, True, solver, float(max(0.0, np.max(residual))), residual)
 
 
 def solve_step(dq_des: np.ndarray, G: np.ndarray, h: np.ndarray, lb: np.ndarray, ub: np.ndarray,

@@ -24,6 +24,7 @@ import time
 
 import numpy as np
 
+from workbench._arrays import all_finite, max_abs, norm
 from workbench.planner._surface import ParamsInbox, checked_configurations
 from workbench.planner import snapshot as S
 from workbench.planner.constraints import stack
@@ -161,7 +162,7 @@ class Stepper:
             self.relaxed_steps += 1
             events.append(S.Event(self.iteration, "qp_relaxed",
                                   f"QP infeasible, relaxed (largest row violation {out.max_violation:.2e})"))
-        if not math.isfinite(float(out.dq.sum())):  # one sum: a NaN or an infinity anywhere makes it non-finite
+        if not all_finite(out.dq):
             out.dq = np.zeros_like(out.dq)  # the step is not taken: the snapshot shows none
             return self._finish(S.FAILED, "numerical fault: non-finite step", events, t0, pairs, out)
         if self.displacement.constrained:  # no point may jump a pair the dampers do not see yet
@@ -172,16 +173,15 @@ class Stepper:
         self.path.append(self.q.copy())
         self.min_clearance_m = min(self.min_clearance_m, pairs.min_distance)
         mode = S.SUBGOAL if self.subgoal is not None else S.MOVING
-        if float(np.abs(self.q - self.q_goal).max()) < p.goal_tolerance_rad:
+        if max_abs(self.q - self.q_goal) < p.goal_tolerance_rad:
             return self._finish(S.REACHED, "goal reached", events, t0, pairs, out)
-        if self.subgoal is not None and float(np.abs(self.q - self.subgoal).max()) < p.subgoal_tolerance_rad:
+        if self.subgoal is not None and max_abs(self.q - self.subgoal) < p.subgoal_tolerance_rad:
             self._next_subgoal(events)
             mode = S.SUBGOAL if self.subgoal is not None else S.MOVING
 
         # 4. Dead-lock detection (section 3.1), then the unblocking.
         active = constraint_keys(self.world, pairs.pair) if p.same_constraints_window else None
-        e = self.q - self.target
-        verdict = self.detector.update(self.q, math.sqrt(float(e @ e)), active)
+        verdict = self.detector.update(self.q, norm(self.q - self.target), active)
         self._detector_view = self.detector.view()  # the figures that fired, before a sub-goal resets them
         if (verdict is None and self.subgoal is not None and p.subgoal_max_iterations
                 and self.iteration - self._subgoal_since > p.subgoal_max_iterations):
@@ -286,7 +286,7 @@ class Stepper:
             vec_pair=sa(vectors.pair, np.int64), vec_origin=sa(vectors.origin), vec_v=sa(vectors.v),
             vec_score=sa(vectors.score), vec_chosen=sa(vectors.chosen, bool),
             graph=graph_view, events=tuple(events), min_distance_m=pairs.min_distance,
-            step_rad=math.sqrt(float(out.dq @ out.dq)), timings_ms=dict(timings), reason=reason,
+            step_rad=norm(out.dq), timings_ms=dict(timings), reason=reason,
             pair_binding=sa(binding, bool), pair_switched=sa(switched, bool), vec_weight=sa(weight),
             detector=self._detector_view if self._detector_view is not None else self.detector.view(),
             graph_iteration=graph_view.iteration if graph_view is not None else 0,

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from workbench._arrays import max_abs
+
 
 def goal_step(q: np.ndarray, q_target: np.ndarray, step_rad: float) -> np.ndarray:
     """The displacement along the straight line from ``q`` to ``q_target`` (eq. 6).
@@ -13,7 +15,7 @@ def goal_step(q: np.ndarray, q_target: np.ndarray, step_rad: float) -> np.ndarra
     (rad), and never past the target.
     """
     tau = q - q_target  # eq. 2
-    largest = float(np.abs(tau).max()) if tau.size else 0.0
+    largest = max_abs(tau)
     if largest < 1e-12:
         return np.zeros_like(q)
     return -tau / largest * min(step_rad, largest)  # eq. 3 / 6

@@ -19,6 +19,7 @@ from collections import deque
 
 import numpy as np
 
+from workbench._arrays import norm
 from workbench.planner.snapshot import DetectorView
 
 
@@ -61,8 +62,7 @@ class ZigZagDetector:
 
     def _update(self, q: np.ndarray, dist: float, active: frozenset | None) -> str | None:
         if self._qs:
-            d = q - self._qs[-1]
-            self._steps.append(math.sqrt(float(d @ d)))
+            self._steps.append(norm(q - self._qs[-1]))
         self._qs.append(q)
         if dist < self._best - 1e-9:
             self._best, self._since_best = dist, 0
@@ -81,14 +81,13 @@ class ZigZagDetector:
             if len(self._dist) == self._dist.maxlen:
                 self._best_before = min(self._best_before, self._dist[0])
             self._dist.append(dist)
-            if (len(self._dist) == self._dist.maxlen and np.isfinite(self._best_before)
+            if (len(self._dist) == self._dist.maxlen and math.isfinite(self._best_before)
                     and min(self._dist) > self._best_before - self.progress_min_rad and not final_approach):
                 return "no progress"
         if len(self._qs) <= self.window:
             return None
         path = math.fsum(self._steps)  # the window's steps, summed exactly
-        e = self._qs[-1] - self._qs[0]
-        net = math.sqrt(float(e @ e))
+        net = norm(self._qs[-1] - self._qs[0])
         self._figures = (path, net, path / self.window)
         stall_ratio = FROZEN_RATIO if final_approach else self.stall_step_ratio  # small steps expected there
         if path < stall_ratio * self.step_rad * self.window:
