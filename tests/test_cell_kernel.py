@@ -129,18 +129,20 @@ def test_a_base_touching_an_obstacle_keeps_the_reference_path(panda):
     assert LocalGraph(clear, q, q + 0.5)._kernel_inputs(params) is not None
 
 
-def test_a_changed_dependency_empties_the_kernels_disk_cache(monkeypatch, tmp_path):
+@pytest.mark.parametrize("module", ["workbench.planner._cell_kernel", "workbench._proximity_kernel"])
+def test_a_changed_dependency_empties_the_kernels_disk_cache(monkeypatch, tmp_path, module):
     """numba keys a function's disk cache on its own file: the digest of the kernels it calls is kept beside
     it, and a different digest empties the cache before first use (else an updated GJK would not run)."""
-    from workbench.planner import _cell_kernel as CK
+    import importlib
 
+    mod = importlib.import_module(module)
     flushed = []
-    for fn in (CK._contact, CK._cell_test, CK.neighbour_cells):
+    for fn in mod.CACHED:
         monkeypatch.setattr(fn._cache, "flush", lambda fn=fn: flushed.append(fn))
         monkeypatch.setattr(fn._cache, "_cache_path", str(tmp_path))
-    stamp = tmp_path / "_cell_kernel.dependencies"
+    stamp = tmp_path / f"{module.rsplit('.', 1)[1]}.dependencies"
     stamp.write_text("an older digest")
-    CK._flush_if_dependencies_changed()
-    assert len(flushed) == 3 and stamp.read_text() != "an older digest"
-    CK._flush_if_dependencies_changed()  # the same sources: nothing to empty
-    assert len(flushed) == 3
+    mod._flush_if_dependencies_changed()
+    assert len(flushed) == len(mod.CACHED) >= 1 and stamp.read_text() != "an older digest"
+    mod._flush_if_dependencies_changed()  # the same sources: nothing to empty
+    assert len(flushed) == len(mod.CACHED)

@@ -39,7 +39,7 @@ def test_the_compiled_kernels_are_in_use(world):
     if os.environ.get("WORKBENCH_NO_NUMBA"):
         assert world.chain is None and frame_ik(world.robot) is None  # pinocchio's calls instead
         return
-    assert prox._broad_kernel is not None and prox._gjk_kernel is not None
+    assert prox._broad_kernel is not None and prox._gjk_kernel is not None and prox._proximity_kernel is not None
     assert limits._kernel is not None and limits._limit_kernel is not None
     assert _ik_kernel.COMPILED and world.chain is not None and frame_ik(world.robot) is not None
     sol = qp.StepQP(np.eye(7)[:1], np.array([0.01]), np.full(7, -0.05), np.full(7, 0.05),
@@ -64,12 +64,56 @@ def test_active_pairs_kernel_matches_the_numpy_form(world, monkeypatch):
         fast = prox.active_pairs(world, q, 0.15, features=True)
         with monkeypatch.context() as m:
             m.setattr(prox, "_broad_kernel", None)
+            m.setattr(prox, "_proximity_kernel", None)  # it embeds the broad phase: off too
             ref = prox.active_pairs(world, q, 0.15, features=True)
         assert np.array_equal(fast.pair, ref.pair) and fast.names == ref.names and fast.features == ref.features
         for field in ("d", "p1", "p2", "n", "J1", "J2", "grad"):
             np.testing.assert_allclose(getattr(fast, field), getattr(ref, field), atol=1e-12, err_msg=field)
         checked += len(fast)
     assert checked > 50  # robot/obstacle and robot/robot pairs alike
+
+
+@pytest.mark.parametrize("problem", ["boxes", "tests/data/mbm/box.json#box/1", "scenes/paper_insertion.toml"])
+def test_one_call_proximity_is_the_four_kernel_form(world, monkeypatch, problem):
+    """``_proximity_kernel.active_rows`` (kinematics, broad phase, GJK and rows in one call) gives the pairs of
+    the four separate kernel calls exactly; where GJK leaves pairs to coal (contact, penetration) the merge is
+    the same too. Boxes, and MotionBenchMaker's cylinders and the paper's pillar."""
+    from workbench import _proximity_kernel
+    from workbench.problem import load_problem
+
+    if os.environ.get("WORKBENCH_NO_NUMBA"):
+        assert prox._proximity_kernel is None
+        return
+    w = world if problem == "boxes" else load_problem(problem).world
+    calls, left_to_coal = [], []
+    real = _proximity_kernel.active_rows
+
+    def spy(*args):
+        out = real(*args)
+        calls.append(1)
+        left_to_coal.append(out[5].shape[0] > 0)
+        return out
+
+    monkeypatch.setattr(_proximity_kernel, "active_rows", spy)
+    rng = np.random.default_rng(5)
+    compared = 0
+    for trial in range(120):
+        q = rng.uniform(w.robot.q_lower, w.robot.q_upper)
+        fast = prox.active_pairs(w, q, 0.15, features=True)
+        with monkeypatch.context() as m:
+            m.setattr(prox, "_proximity_kernel", None)
+            ref = prox.active_pairs(w, q, 0.15, features=True)
+        assert np.array_equal(fast.pair, ref.pair) and fast.names == ref.names, trial
+        assert np.array_equal(fast.kind, ref.kind) and np.array_equal(fast.obstacle, ref.obstacle)
+        np.testing.assert_array_equal(fast.placements, ref.placements)
+        sep = fast.d > 0.002  # coal's penetration witnesses are not repeatable between calls
+        np.testing.assert_allclose(fast.d, ref.d, atol=1e-6)
+        for field in ("d", "p1", "p2", "n", "J1", "J2", "grad"):
+            np.testing.assert_array_equal(getattr(fast, field)[sep], getattr(ref, field)[sep], err_msg=field)
+        assert fast.features == ref.features or not sep.all()
+        compared += int(sep.sum())
+    assert len(calls) == 120 and compared > 100
+    assert any(left_to_coal)  # random configurations penetrate: coal's branch ran too
 
 
 def test_near_pairs_are_the_active_pairs_distances(world):

@@ -67,6 +67,11 @@ class ChainKinematics:
                    idx_v=np.array([max(model.idx_vs[j], 0) for j in range(nj)], dtype=np.int64), nv=int(model.nv),
                    support_mask=mask)
 
+    @property
+    def kernel_args(self) -> tuple:
+        """The arrays of ``K.forward`` after q, as the kernels that embed it take them."""
+        return (self.parent, self.placement, self.kind, self.axis, self.idx_q)
+
     def placements(self, q: np.ndarray) -> np.ndarray:
         """(njoints, 4, 4) world placement of every joint at ``q`` (row 0: the world), pinocchio's ``oMi``."""
         return K.forward(_writable(q), self.parent, self.placement, self.kind, self.axis, self.idx_q)

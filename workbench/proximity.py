@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from workbench._arrays import writable
 from workbench.geometry.polytope import Feature
 from workbench.world import PAYLOAD_OBSTACLE, ROBOT_OBSTACLE, World
 
@@ -20,11 +21,12 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 _broad_kernel = None
 _gjk_kernel = None
+_proximity_kernel = None
 if not os.environ.get("WORKBENCH_NO_NUMBA"):  # set it to run (or measure) the numpy form and coal alone
     try:
-        from workbench import _broad_kernel, _gjk_kernel
+        from workbench import _broad_kernel, _gjk_kernel, _proximity_kernel
     except ImportError:  # pragma: no cover
-        _broad_kernel = _gjk_kernel = None
+        _broad_kernel = _gjk_kernel = _proximity_kernel = None
 
 
 @dataclass(frozen=True)
@@ -129,16 +131,23 @@ def near_witnesses(world: World, d_i: float, H: np.ndarray | None = None
     cand = broad_phase(world, d_i, H)
     if _gjk_kernel is not None and H is not None:
         keep, d, p1, n, left = _gjk_kernel.candidates_distances(H, cand, *world.narrow.kernel_args, float(d_i))
-        if not left.shape[0]:
-            return keep.tolist(), d, p1, n
-        k2, d2, p12, n2 = _coal_witnesses(world, left.tolist(), d_i)
-        if not k2:
-            return keep.tolist(), d, p1, n
-        pairs = np.concatenate([keep, np.array(k2, dtype=np.int64)])
-        order = np.argsort(pairs, kind="stable")
-        return (pairs[order].tolist(), np.concatenate([d, d2])[order], np.concatenate([p1, p12])[order],
-                np.concatenate([n, n2])[order])
+        return _with_coal(world, keep, d, p1, n, left, d_i)
     return _coal_witnesses(world, cand.tolist(), d_i)
+
+
+def _with_coal(world: World, keep: np.ndarray, d: np.ndarray, p1: np.ndarray, n: np.ndarray, left: np.ndarray,
+               d_i: float) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray]:
+    """GJK's kept pairs merged in pair order with coal's answer for the pairs it ``left`` (pinocchio's geometry
+    placements must be those of the configuration)."""
+    if not left.shape[0]:
+        return keep.tolist(), d, p1, n
+    k2, d2, p12, n2 = _coal_witnesses(world, left.tolist(), d_i)
+    if not k2:
+        return keep.tolist(), d, p1, n
+    pairs = np.concatenate([keep, np.array(k2, dtype=np.int64)])
+    order = np.argsort(pairs, kind="stable")
+    return (pairs[order].tolist(), np.concatenate([d, d2])[order], np.concatenate([p1, p12])[order],
+            np.concatenate([n, n2])[order])
 
 
 def _coal_witnesses(world: World, cand: list[int], d_i: float) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray]:
@@ -184,8 +193,21 @@ def unit_normals(world: World, keep: list[int], d: np.ndarray, p1: np.ndarray,
 def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = True) -> PairSet:
     """Every pair with signed distance below ``d_i`` (m) at configuration ``q``."""
     model, data = world.model, world.data
-    H = world.update_placements(q, jacobians=True)
-    keep, d, p1, n = near_witnesses(world, d_i, H)
+    if _proximity_kernel is not None and world.chain is not None:  # one compiled call (``_proximity_kernel``)
+        world.update_pinocchio(q, jacobians=True)  # data.J for the rows; coal's placements for what GJK leaves
+        H, keep_a, d, p1, n, left, n_u, p2, J1, J2, grad, ok = _proximity_kernel.active_rows(
+            writable(np.ascontiguousarray(q, dtype=float)), world.chain.kernel_args, world.broad.kernel_args,
+            world.narrow.kernel_args, float(d_i), data.J, world.pair_joint1, world.pair_joint2, world.support_mask)
+        if ok:
+            names = world.pair_names
+            feats = (_features(world, world.pair_obstacle[keep_a], p2) if features and keep_a.shape[0]
+                     else (None,) * keep_a.shape[0])
+            return PairSet(keep_a, world.pair_kind[keep_a], world.pair_obstacle[keep_a], d, p1, p2, n_u, J1, J2,
+                           grad, feats, tuple([names[k] for k in keep_a.tolist()]), H)
+        keep, d, p1, n = _with_coal(world, keep_a, d, p1, n, left, d_i)
+    else:
+        H = world.update_placements(q, jacobians=True)
+        keep, d, p1, n = near_witnesses(world, d_i, H)
     nv = model.nv
     if not keep:
         e3 = np.zeros((0, 3))

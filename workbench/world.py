@@ -196,12 +196,16 @@ class World:
         """Forward kinematics at ``q``: pinocchio's joint and geometry placements (coal's distance calls read
         them; with ``jacobians``, every joint's world Jacobian ``data.J`` too), and returned, the (njoints, 4, 4)
         world placement of every joint (row 0: the world), computed by the compiled chain kinematics."""
+        self.update_pinocchio(q, jacobians=jacobians)
+        return self.chain.placements(q) if self.chain is not None else self.joint_placements()
+
+    def update_pinocchio(self, q: np.ndarray, *, jacobians: bool = False) -> None:
+        """Pinocchio's joint and geometry placements at ``q`` (with ``jacobians``, ``data.J`` too)."""
         if jacobians:
             pin.computeJointJacobians(self.model, self.data, q)  # runs forward kinematics too
         else:
             pin.forwardKinematics(self.model, self.data, q)
         pin.updateGeometryPlacements(self.model, self.data, self.geometry_model, self.geometry_data)
-        return self.chain.placements(q) if self.chain is not None else self.joint_placements()
 
     def distances(self, q: np.ndarray) -> np.ndarray:
         """Signed distance (m) of every pair (the planner's pairs, then the static ones), no broad phase."""

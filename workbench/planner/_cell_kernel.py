@@ -25,6 +25,7 @@ from numba import njit
 from workbench import _broad_kernel as BK
 from workbench import _gjk_kernel as GK
 from workbench import _kinematics_kernel as KK
+from workbench._kernel_cache import flush_if_changed
 
 FREE, COLLISION, UNREACHABLE, UNDECIDED = 0, 1, 2, 3
 CLEAR_M = 1e-6  # the segment test: a pair whose broad-phase bound is above this is not in contact
@@ -155,30 +156,11 @@ def neighbour_cells(seed_q, targets, postures, lower, upper, ik_tol_m, ik_iterat
     return status, q_out, k_out, d_out
 
 
-def _flush_if_dependencies_changed() -> None:
-    """numba's disk cache of a function is keyed on its own file only, but these functions carry compiled
-    copies of the kernels they call, from three other files: after any of those changes (an update of the
-    project), the cached machine code would still run the old kernels. A digest of the four sources is kept
-    beside the cache; when it differs, the cache of this module's functions is emptied before first use."""
-    import hashlib
-    from pathlib import Path
+CACHED = (_contact, _cell_test, neighbour_cells)  # the functions that embed kernels of other files
 
-    digest = hashlib.sha256()
-    for mod in (BK, GK, KK):
-        digest.update(Path(mod.__file__).read_bytes())
-    digest.update(Path(__file__).read_bytes())
-    stamp = Path(neighbour_cells._cache._cache_path) / "_cell_kernel.dependencies"
-    try:
-        if stamp.read_text() == digest.hexdigest():
-            return
-    except OSError:
-        pass
-    for fn in (_contact, _cell_test, neighbour_cells):
-        fn._cache.flush()
-    try:
-        stamp.write_text(digest.hexdigest())
-    except OSError:  # a read-only cache directory: numba then caches elsewhere or not at all
-        pass
+
+def _flush_if_dependencies_changed() -> None:
+    flush_if_changed(CACHED, (BK, GK, KK, __file__), "_cell_kernel.dependencies")
 
 
 _flush_if_dependencies_changed()
