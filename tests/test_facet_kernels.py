@@ -70,12 +70,46 @@ def test_the_one_call_facet_displacement_matches_the_piecewise_one(panda, monkey
             ref = fs.facet_displacement(world, ps, rows, d_s, 0.15, dq_goal, **kw)
         assert np.array_equal(fast[0].pair, ref[0].pair) and np.array_equal(fast[0].chosen, ref[0].chosen)
         np.testing.assert_allclose(fast[0].v, ref[0].v, atol=1e-12)
+        np.testing.assert_array_equal(fast[0].origin, ref[0].origin)  # x2, the witness point on the obstacle
         np.testing.assert_allclose(fast[1], ref[1], atol=1e-9)  # the blended step, rad
         assert np.array_equal(fast[2], ref[2])
         np.testing.assert_allclose(fast[3], ref[3], atol=1e-12)
         checked += 1
         switched += int(fast[2].sum())
     assert checked > 50 and switched > 50
+
+
+def test_a_pair_on_another_shape_takes_the_piecewise_path(panda, monkeypatch):
+    """The one-call kernel handles boxes only and checks that itself: with a cylinder among the active
+    obstacles it declines, and the result is the piecewise path's (the cylinder's pairs get no V_i)."""
+    rng = np.random.default_rng(8)
+    cylinder = Obstacle("pillar", Shape("cylinder", radius=0.05, length=0.6), Pose((0.45, 0.0, 0.3)))
+    world = World(panda, random_boxes(rng)[:4] + (cylinder,))
+    declined = []
+    real = fs._kernels.facet_step if fs._kernels is not None else None
+
+    def spy(*args):
+        out = real(*args)
+        declined.append(not out[-1])
+        return out
+
+    if real is not None:
+        monkeypatch.setattr(fs._kernels, "facet_step", spy)
+    mixed = 0
+    for ps, rows in _obstacle_pairs(world, rng, n=300):
+        boxes = world.obs_is_box[ps.obstacle[rows]]
+        dq_goal = rng.normal(scale=0.03, size=7)
+        kw = dict(facet_step_m=0.03, damping=1e-4, step_rad=0.05)
+        fast = fs.facet_displacement(world, ps, rows, np.full(len(ps), 0.01), 0.15, dq_goal, **kw)
+        with monkeypatch.context() as m:
+            m.setattr(fs, "_kernels", None)
+            ref = fs.facet_displacement(world, ps, rows, np.full(len(ps), 0.01), 0.15, dq_goal, **kw)
+        assert np.array_equal(fast[0].pair, ref[0].pair)
+        np.testing.assert_allclose(fast[1], ref[1], atol=1e-9)
+        if real is not None:
+            assert declined[-1] == (not boxes.all())
+        mixed += int(not boxes.all())
+    assert mixed > 5
 
 
 def test_facet_displacement_without_active_obstacle_pairs_is_the_goal_step(panda):

@@ -6,7 +6,6 @@ for robot/robot pairs), then coal's exact signed distance on the surviving pairs
 
 from __future__ import annotations
 
-import functools
 import os
 from dataclasses import dataclass
 
@@ -50,7 +49,7 @@ class PairSet:
     def __len__(self) -> int:
         return int(self.d.shape[0])
 
-    @functools.cached_property
+    @property  # (not functools.cached_property, whose lock costs more than this on Python 3.11)
     def min_distance(self) -> float:
         return min(self.d.tolist()) if self.d.shape[0] else float("inf")
 

@@ -183,26 +183,31 @@ def switch_steps(v, J, facet_step_m, damping, step_rad, dq_goal, null_space_weig
     return out, ok
 
 
-_SIG_STEP = ("Tuple((int64[:], int64[:], float64[:, :], float64[:, :], float64[:], boolean[:], float64[:], "
-             "boolean[:], float64[:], boolean))(int64[:], int64, float64[:], float64[:], float64, float64[:, :], "
-             "float64[:, :], float64[:, :, :], int64[:], float64[:, :, :], float64[:, :], float64[:, :], float64, "
-             "float64, float64, float64, float64, float64[:], float64, boolean)")
+_SIG_STEP = ("Tuple((int64[:], int64[:], float64[:, :], float64[:, :], float64[:, :], float64[:], boolean[:], "
+             "float64[:], boolean[:], float64[:], boolean))(int64[:], int64, float64[:], float64[:], float64, "
+             "float64[:, :], float64[:, :], float64[:, :, :], int64[:], float64[:, :, :], float64[:, :], "
+             "float64[:, :], boolean[:], float64, float64, float64, float64, float64, float64[:], float64, boolean)")
 
 
 @njit(_SIG_STEP, cache=True)
-def facet_step(rows, n_pairs, d, d_s, d_i, p2, n, J1, obstacle, obs_R, obs_t, obs_half, tol, min_norm,
+def facet_step(rows, n_pairs, d, d_s, d_i, p2, n, J1, obstacle, obs_R, obs_t, obs_half, obs_is_box, tol, min_norm,
                facet_step_m, damping, step_rad, dq_goal, null_space_weight, use_goal):
     """The whole facet-switch displacement of ``facet_switch.facet_displacement`` for pairs ``rows`` whose
     obstacles are all boxes, in one call: the V_i (``box_facets``, ``finish_vectors``), the eq. 8 steps of the
     chosen ones (``switch_steps``), the eq. 7 weights alpha = clip((d - d_s) / (d_i - d_s), 0, 1) and the
-    averaged blend. Returns the vectors (pair, facet, V, V', score, chosen), the blended step, which pairs
-    (of ``n_pairs``) have a facet step, each vector's eq. 7 weight, and False when a 3 x 3 system could not be
-    solved (the caller then takes the piecewise path)."""
+    averaged blend. Returns the vectors (pair, facet, origin x2, V, V', score, chosen), the blended step, which
+    pairs (of ``n_pairs``) have a facet step, each vector's eq. 7 weight, and False when an obstacle of ``rows``
+    is not a box (``obs_is_box``) or a 3 x 3 system could not be solved (the caller then takes the piecewise
+    path)."""
     K = rows.shape[0]
     nv = dq_goal.shape[0]
     obs = np.empty(K, np.int64)
     for i in range(K):
         obs[i] = obstacle[rows[i]]
+        if not obs_is_box[obs[i]]:
+            e3 = np.zeros((0, 3))
+            return (np.zeros(0, np.int64), np.zeros(0, np.int64), e3, e3, e3, np.zeros(0), np.zeros(0, np.bool_),
+                    np.zeros(nv), np.zeros(n_pairs, np.bool_), np.zeros(0), False)
     pair, facet, v = box_facets(rows, p2, obs, obs_R, obs_t, obs_half, tol)
     pair, facet, v, v_robot, score, chosen = finish_vectors(pair, facet, v, n, min_norm)
     switched = np.zeros(n_pairs, np.bool_)
@@ -252,6 +257,9 @@ def facet_step(rows, n_pairs, d, d_s, d_i, p2, n, J1, obstacle, obs_R, obs_t, ob
     for c in range(nv):
         dq[c] /= K
     vec_weight = np.empty(pair.shape[0])
+    origin = np.empty((pair.shape[0], 3))
     for r in range(pair.shape[0]):
         vec_weight[r] = weight_of_pair[pair[r]]
-    return pair, facet, v, v_robot, score, chosen, dq, switched, vec_weight, solved
+        for a in range(3):
+            origin[r, a] = p2[pair[r], a]
+    return pair, facet, origin, v, v_robot, score, chosen, dq, switched, vec_weight, solved

@@ -93,7 +93,7 @@ class FacetSwitchDisplacement:
         else:  # "active": every pair within d_i (section 2.2)
             candidates = np.ones(n, bool)
         t_qp = (time.perf_counter() - tq) * 1e3
-        rows = np.flatnonzero(candidates & (x.pairs.obstacle >= 0)) if n else np.zeros(0, int)
+        rows = (candidates & (x.pairs.obstacle >= 0)).nonzero()[0] if n else np.zeros(0, int)
         if rows.size == 0:
             if sol is None:
                 sol = qp.solve(x.dq_goal)

@@ -251,14 +251,14 @@ def facet_displacement(world: World, pairs: PairSet, rows: np.ndarray, d_s: np.n
     rows = np.asarray(rows, dtype=np.int64)
     if rows.size == 0:  # no active obstacle pair: eq. 7 is the goal step
         return NO_VECTORS, dq_goal, np.zeros(n, bool), np.zeros(0)
-    if _kernels is not None and bool(world.obs_is_box[pairs.obstacle[rows]].all()):
+    if _kernels is not None:  # every obstacle of ``rows`` a box (the kernel checks): one call
         use_goal = null_space_weight > 0
-        pair, facet, v, v_robot, score, chosen, dq, switched, vec_weight, solved = _kernels.facet_step(
+        pair, facet, origin, v, v_robot, score, chosen, dq, switched, vec_weight, solved = _kernels.facet_step(
             rows, n, pairs.d, d_s, float(d_i), pairs.p2, pairs.n, pairs.J1, pairs.obstacle, world.obs_rotation,
-            world.obs_translation, world.obs_half, _BOX_TOL_M, MIN_V_NORM_M, float(facet_step_m), float(damping),
-            float(step_rad), dq_goal, float(null_space_weight), use_goal)
+            world.obs_translation, world.obs_half, world.obs_is_box, _BOX_TOL_M, MIN_V_NORM_M, float(facet_step_m),
+            float(damping), float(step_rad), dq_goal, float(null_space_weight), use_goal)
         if solved:
-            return FacetVectors(pair, facet, pairs.p2[pair], v, v_robot, score, chosen), dq, switched, vec_weight
+            return FacetVectors(pair, facet, origin, v, v_robot, score, chosen), dq, switched, vec_weight
     alphas = alpha(pairs.d[rows], d_s[rows], d_i)
     vectors = facet_vectors(world, pairs, rows)
     switch = facet_switch_steps(vectors, pairs, rows, facet_step_m, damping, step_rad=step_rad, dq_goal=dq_goal,
