@@ -220,3 +220,22 @@ def test_joint_limit_rows_kernel_matches_the_numpy_form(monkeypatch):
                 m.setattr(limits, "_limit_kernel", None)
                 G_ref, h_ref = damper.rows(q)
             assert np.array_equal(G, G_ref) and np.array_equal(h, h_ref)
+
+
+def test_step_bounds_kernel_matches_the_numpy_form(monkeypatch):
+    """The per-iteration bounds, compiled and in numpy, bit for bit: inside the limits, near them and past them
+    (where 0 stays allowed so the configuration can come back)."""
+    lo, hi = np.full(7, -2.0), np.full(7, 2.0)
+    rng = np.random.default_rng(10)
+    outside = 0
+    for _ in range(300):
+        q = rng.uniform(-2.1, 2.1, 7)
+        step = float(rng.uniform(0.001, 0.2))
+        lb, ub = limits.step_bounds(q, lo, hi, step)
+        with monkeypatch.context() as m:
+            m.setattr(limits, "_limit_kernel", None)
+            lb_ref, ub_ref = limits.step_bounds(q, lo, hi, step)
+        assert np.array_equal(lb, lb_ref) and np.array_equal(ub, ub_ref)
+        assert np.all(lb <= 0.0) and np.all(ub >= 0.0) and np.all(lb >= -step) and np.all(ub <= step)
+        outside += int(np.any((q < lo) | (q > hi)))
+    assert outside > 50

@@ -1,4 +1,5 @@
-"""The joint-limit damper rows of ``limits.JointLimitDamper.rows`` in one compiled loop (numba, cached on disk).
+"""The joint-limit damper rows of ``limits.JointLimitDamper.rows`` in one compiled loop (numba, cached on disk),
+and the per-iteration step bounds of ``limits.step_bounds``.
 
 The numpy form builds them with a dozen array operations (about 12 µs when a joint is near a limit, which on
 the bookshelf problems is most iterations); this loop writes the same rows in about 1 µs. Same arithmetic,
@@ -32,3 +33,15 @@ def limit_rows(q, lower, upper, xi_rad, d_i_rad, d_s_rad):
                 h[r] = xi_rad * (dist - d_s_rad[j]) / (d_i_rad - d_s_rad[j])
                 r += 1
     return G, h
+
+
+@njit("Tuple((float64[:], float64[:]))(float64[:], float64[:], float64[:], float64)", cache=True)
+def step_bounds(q, lower, upper, step_rad):
+    """``limits.step_bounds``: |dq_j| <= step_rad within the position limits, 0 always allowed (rad)."""
+    nv = q.shape[0]
+    lb = np.empty(nv)
+    ub = np.empty(nv)
+    for j in range(nv):
+        lb[j] = min(max(-step_rad, lower[j] - q[j]), 0.0)
+        ub[j] = max(min(step_rad, upper[j] - q[j]), 0.0)
+    return lb, ub

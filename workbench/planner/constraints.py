@@ -29,4 +29,4 @@ def stack(sources: list[ConstraintSource], q: np.ndarray, nv: int) -> tuple[np.n
         return np.zeros((0, nv)), np.zeros(0), []
     if len(Gs) == 1:
         return Gs[0], hs[0], labels
-    return np.vstack(Gs), np.concatenate(hs), labels
+    return np.concatenate(Gs), np.concatenate(hs), labels  # (every G is (m, nv): np.vstack's checks not needed)

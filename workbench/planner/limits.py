@@ -56,6 +56,8 @@ _NO_ROWS: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # shared empty rows (ne
 
 def step_bounds(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, step_rad: float) -> tuple[np.ndarray, np.ndarray]:
     """Velocity limit of one iteration (|dq_j| <= step_rad) intersected with the hard position limits."""
+    if _limit_kernel is not None:  # one compiled call instead of six numpy operations (the same arithmetic)
+        return _limit_kernel.step_bounds(q, lower, upper, float(step_rad))
     lb = np.maximum(-step_rad, lower - q)
     ub = np.minimum(step_rad, upper - q)
     # A configuration already outside a limit must be allowed back in, never pushed further out.

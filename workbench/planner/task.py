@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from workbench._arrays import max_abs
-
 
 def goal_step(q: np.ndarray, q_target: np.ndarray, step_rad: float) -> np.ndarray:
     """The displacement along the straight line from ``q`` to ``q_target`` (eq. 6).
@@ -14,8 +12,9 @@ def goal_step(q: np.ndarray, q_target: np.ndarray, step_rad: float) -> np.ndarra
     goal: we take the descent direction -tau / max_i |tau^i|, scaled so the largest joint moves ``step_rad``
     (rad), and never past the target.
     """
-    tau = q - q_target  # eq. 2
-    largest = max_abs(tau)
+    tau = (q - q_target).tolist()  # eq. 2 (a 7-vector: as a list, without numpy's per-operation dispatch)
+    largest = max(map(abs, tau)) if tau else 0.0
     if largest < 1e-12:
         return np.zeros_like(q)
-    return -tau / largest * min(step_rad, largest)  # eq. 3 / 6
+    scale = min(step_rad, largest)
+    return np.array([-t / largest * scale for t in tau])  # eq. 3 / 6
