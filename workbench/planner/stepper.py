@@ -18,7 +18,6 @@ lookahead). ``step()`` is the paper's loop:
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 
@@ -182,11 +181,11 @@ class Stepper:
         # 4. Dead-lock detection (section 3.1), then the unblocking.
         active = constraint_keys(self.world, pairs.pair) if p.same_constraints_window else None
         verdict = self.detector.update(self.q, norm(self.q - self.target), active)
-        self._detector_view = self.detector.view()  # the figures that fired, before a sub-goal resets them
+        self._detector_view = self.detector.figures()  # the figures that fired, before a sub-goal resets them
         if (verdict is None and self.subgoal is not None and p.subgoal_max_iterations
                 and self.iteration - self._subgoal_since > p.subgoal_max_iterations):
             verdict = "sub-goal not reached"
-            self._detector_view = dataclasses.replace(self._detector_view, verdict=verdict)
+            self._detector_view = self._detector_view[:-1] + (verdict,)
             events.append(S.Event(self.iteration, "subgoal_abandoned",
                                   f"sub-goal not reached in {p.subgoal_max_iterations} iterations", self._ee()))
         graph_view = None
@@ -288,6 +287,6 @@ class Stepper:
             graph=graph_view, events=tuple(events), min_distance_m=pairs.min_distance,
             step_rad=norm(out.dq), timings_ms=dict(timings), reason=reason,
             pair_binding=sa(binding, bool), pair_switched=sa(switched, bool), vec_weight=sa(weight),
-            detector=self._detector_view if self._detector_view is not None else self.detector.view(),
+            detector=S.DetectorView(*self._detector_view) if self._detector_view is not None else self.detector.view(),
             graph_iteration=graph_view.iteration if graph_view is not None else 0,
             method=self.method)

@@ -57,7 +57,8 @@ class ZigZagDetector:
     def update(self, q: np.ndarray, distance_to_target_rad: float, active: frozenset | None = None) -> str | None:
         """Add a configuration (and the set of active constraints there); returns the verdict or None:
         "stall", "zigzag", "same constraints" or "no progress"."""
-        self.verdict = self._update(np.array(q, dtype=float), float(distance_to_target_rad), active)
+        q = q.copy() if type(q) is np.ndarray and q.dtype == np.float64 else np.array(q, dtype=float)
+        self.verdict = self._update(q, float(distance_to_target_rad), active)
         return self.verdict
 
     def _update(self, q: np.ndarray, dist: float, active: frozenset | None) -> str | None:
@@ -96,8 +97,11 @@ class ZigZagDetector:
             return "zigzag"
         return None
 
-    def view(self) -> DetectorView:
+    def figures(self) -> tuple:
+        """The fields of ``view()`` in order, as a plain tuple (what the stepper keeps every iteration: a
+        ``DetectorView`` is built from it only for the snapshot)."""
         path, net, mean = self._figures
-        return DetectorView(window=self.window, path_rad=path, net_rad=net, mean_step_rad=mean,
-                            no_progress_iterations=self._since_best, same_constraints_iterations=self._same_since,
-                            verdict=self.verdict)
+        return (self.window, path, net, mean, self._since_best, self._same_since, self.verdict)
+
+    def view(self) -> DetectorView:
+        return DetectorView(*self.figures())
