@@ -233,10 +233,12 @@ def test_floor_and_proximity_microbenchmark(tmp_path: Path) -> None:
     floor = json.loads((out / "floor.json").read_text())
     (scene,) = floor["scenes"]
     assert scene["name"] == "u_trap" and scene["iterations"] > 0 and scene["iteration_ms_median"] > 0
-    assert set(scene["per_iteration_ms_mean"]) == {"proximity", "facet", "qp", "graph"}
+    assert set(scene["per_iteration_ms_mean"]) == {"proximity", "facet", "qp", "displacement", "graph"}
     bd = scene["breakdown"]
     assert bd["runs"] == 2 and bd["iterations_measured"] > 0
-    assert set(bd["part_us_mean"]) == {"proximity", "facet", "qp", "other"}
+    assert set(bd["part_us_mean"]) == {"proximity", "facet", "qp", "displacement", "other"}
+    # with the compiled kernels the facet switch and its QPs run as one call on u_trap's boxes
+    assert os.environ.get("WORKBENCH_NO_NUMBA") or bd["part_us_median"]["displacement"] > 0
     fl = scene["floor"]
     assert fl["compute_distances_all_pairs_us_median"] > 0 and fl["qp_direct_us_median"] > 0
     assert fl["qp_qpsolvers_piqp_us_median"] > 0 and fl["qp_solver"] == PlannerParams().qp_solver == "active_set"

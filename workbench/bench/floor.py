@@ -53,7 +53,8 @@ N_SAMPLES = 200  # configurations per problem for the floor
 REPEATS = 5  # timings per configuration (the minimum is kept: the cost without interference)
 PLAN_REPEATS = 5  # plans per problem for the per-iteration breakdown (the minimum per iteration is kept)
 GRAPH_REPEATS = 20
-PARTS = ("proximity", "facet", "qp", "graph")
+PARTS = ("proximity", "facet", "qp", "displacement", "graph")  # displacement: the facet switch and its QPs in one call
+_STEP_PARTS = ("proximity", "facet", "qp", "displacement")  # the parts of an iteration outside graph search
 
 
 def _median_us(samples: Sequence[float]) -> float | None:
@@ -140,13 +141,13 @@ def _breakdown(runs: list[list[dict]]) -> dict[str, Any]:
     if sel.size == 0:
         return out
     tot = mins["total"][sel]
-    other = tot - sum(mins[k][sel] for k in ("proximity", "facet", "qp"))
+    other = tot - sum(mins[k][sel] for k in _STEP_PARTS)
     out["iteration_us_median"] = float(np.median(tot) * 1e3)
     out["iteration_us_mean"] = float(np.mean(tot) * 1e3)
     out["iteration_us_p90"] = float(np.percentile(tot, 90) * 1e3)
-    out["part_us_median"] = {k: float(np.median(mins[k][sel]) * 1e3) for k in ("proximity", "facet", "qp")}
+    out["part_us_median"] = {k: float(np.median(mins[k][sel]) * 1e3) for k in _STEP_PARTS}
     out["part_us_median"]["other"] = float(np.median(other) * 1e3)
-    out["part_us_mean"] = {k: float(np.mean(mins[k][sel]) * 1e3) for k in ("proximity", "facet", "qp")}
+    out["part_us_mean"] = {k: float(np.mean(mins[k][sel]) * 1e3) for k in _STEP_PARTS}
     out["part_us_mean"]["other"] = float(np.mean(other) * 1e3)
     with_facet = mins["facet"][sel] > 0
     out["facet_iterations"] = int(np.sum(with_facet))
@@ -379,17 +380,19 @@ def floor_markdown(floor: dict[str, Any]) -> str:
              f"{floor.get('processor', '')}, {floor.get('cpus', '?')} CPUs; pinocchio {floor.get('pinocchio', '?')}). "
              f"`full` planned {floor.get('plan_repeats', PLAN_REPEATS)} times per problem, each part of each "
              "iteration its minimum over the runs; iteration and parts: medians over the iterations outside graph "
-             "search (other = rows, bounds, detector, bookkeeping; means in floor.json). Floor: "
+             "search (facet + QPs: the iterations where one compiled call ran the facet switch and both QPs, "
+             "which it does not split; facet and QP: the others; other = rows, bounds, detector, bookkeeping; "
+             "means in floor.json). Floor: "
              "`pin.computeDistances` over all pairs plus one QP of the same rows by the planner's solver called "
              "directly (medians over configurations along the plan's path, best of 5 each); the last column "
              "takes the QP through qpsolvers instead, as earlier tables did.", "",
-             "| problem | result | iterations | iteration median | proximity | facet | QP | other | "
+             "| problem | result | iterations | iteration median | proximity | facet | QP | facet + QPs (one call) | other | "
              "floor: distances (all pairs) | floor: QP (rows) | floor total | iteration / floor | "
              "level-1 graph (median) | load | iteration / floor (qpsolvers QP) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for s in floor.get("scenes", []):
         if "skipped" in s:
-            lines.append(f"| {s['name']} | skipped: {s['skipped']} |" + " |" * 13)
+            lines.append(f"| {s['name']} | skipped: {s['skipped']} |" + " |" * 14)
             continue
         bd, fl = s.get("breakdown", {}), s["floor"]
         pm = bd.get("part_us_median", {})
@@ -401,7 +404,7 @@ def floor_markdown(floor: dict[str, Any]) -> str:
         lines.append(
             f"| {s['name']} | {res} | {s['iterations']} | {_f(bd.get('iteration_us_median'), '.0f')} µs | "
             f"{_f(pm.get('proximity'), '.0f')} µs | {_f(pm.get('facet'), '.0f')} µs | {_f(pm.get('qp'), '.0f')} µs | "
-            f"{_f(pm.get('other'), '.0f')} µs | {_f(fl['compute_distances_all_pairs_us_median'], '.0f')} µs "
+            f"{_f(pm.get('displacement'), '.0f')} µs | {_f(pm.get('other'), '.0f')} µs | {_f(fl['compute_distances_all_pairs_us_median'], '.0f')} µs "
             f"({s['pairs_total']} pairs) | {_f(fl['qp_direct_us_median'], '.0f')} µs ({fl['qp_rows_median']:.0f}, "
             f"{fl['qp_solver']}) | {fl['floor_us']:.0f} µs | {_f(s['iteration_over_floor'], '.2f')}× | {g1s} | "
             f"{load[0] if load else '–'} | {_f(s.get('iteration_over_floor_qpsolvers'), '.2f')}× |")

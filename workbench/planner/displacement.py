@@ -14,17 +14,27 @@
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from workbench.planner import facet_switch as _facet
+from workbench.planner import qp as _qp
 from workbench.planner.apf import apf_step
-from workbench.planner.facet_switch import FacetVectors, facet_displacement
+from workbench.planner.facet_switch import NO_VECTORS, FacetVectors, facet_displacement
 from workbench.planner.params import PlannerParams
 from workbench.planner.qp import StepQP, StepSolution
 from workbench.proximity import PairSet
 from workbench.world import World
+
+_two = None  # _displacement_kernel.two_displacement: the whole facet-switch displacement in one compiled call
+if not os.environ.get("WORKBENCH_NO_NUMBA"):  # set it to run (or measure) the Python path alone
+    try:
+        from workbench.planner._displacement_kernel import two_displacement as _two
+    except ImportError:  # pragma: no cover
+        _two = None
 
 BINDING_TOL_M = 1e-5  # a damper row within this of its bound at the solution is binding, m
 _NO_PAIRS = np.zeros(0, bool)  # never written
@@ -84,10 +94,16 @@ class FacetSwitchDisplacement:
     def __call__(self, x: StepInput) -> StepOutput:
         p = x.params
         n = len(x.pairs)
+        sol: StepSolution | None = None
+        if _two is not None and p.qp_solver == "active_set" and _facet._kernels is not None:
+            out, sol = self._one_call(x, n)
+            if out is not None:
+                return out
         tq = time.perf_counter()
         qp = StepQP(x.G, x.h, x.lb, x.ub, solver=p.qp_solver)  # the rows shared by both solves
-        sol: StepSolution | None = None
-        if p.facet_reading == "binding" or n == 0:
+        if sol is not None:  # the goal-step QP solved by the one-call path, which stopped later
+            candidates = _binding(x, sol)
+        elif p.facet_reading == "binding" or n == 0:
             sol = qp.solve(x.dq_goal)
             candidates = _binding(x, sol)
         else:  # "active": every pair within d_i (section 2.2)
@@ -113,6 +129,30 @@ class FacetSwitchDisplacement:
         return StepOutput(sol2.dq, sol2.relaxed, sol2.max_violation, vectors=vectors, binding=_binding(x, sol2),
                           switched=switched, vec_weight=vec_weight,
                           timings_ms={"qp": t_qp, "facet": t_facet})
+
+    @staticmethod
+    def _one_call(x: StepInput, n: int) -> tuple[StepOutput | None, StepSolution | None]:
+        """The displacement above in one compiled call (``_displacement_kernel``, the same kernels): (its output,
+        None), or (None, the goal-step solution if it got that far) when the Python path must finish: a QP the
+        projection does not solve, an obstacle that is not a box, a singular eq. 8 system, an argument of
+        another type. Timed as one part, "displacement" (the facet switch and its two QPs)."""
+        p, pairs, world = x.params, x.pairs, x.world
+        t = time.perf_counter()
+        try:
+            (status, dq, binding, pair, facet, origin, v, v_robot, score, chosen, switched, vec_weight, goal_solved,
+             x1, r1) = _two(x.G, x.h, x.lb, x.ub, x.dq_goal, n, BINDING_TOL_M, p.facet_reading == "binding",
+                            pairs.obstacle, pairs.d, x.d_s, float(p.d_i_m), pairs.p2, pairs.n, pairs.J1,
+                            world.obs_rotation, world.obs_translation, world.obs_half, world.obs_is_box,
+                            _facet._BOX_TOL_M, _facet.MIN_V_NORM_M, float(p.facet_step_m), float(p.jacobian_damping),
+                            float(p.step_rad), float(p.facet_null_space_goal),
+                            p.facet_null_space_goal > 0, _qp._PROJECTION_ITERATIONS)
+        except Exception:  # noqa: BLE001  (a type the signature refuses, a fault: the Python path decides)
+            return None, None
+        if status != 1:
+            return None, StepSolution(x1, False, "active_set", 0.0, r1) if goal_solved else None
+        vectors = FacetVectors(pair, facet, origin, v, v_robot, score, chosen) if pair.shape[0] else NO_VECTORS
+        return StepOutput(dq, binding=binding, vectors=vectors, switched=switched, vec_weight=vec_weight,
+                          timings_ms={"displacement": (time.perf_counter() - t) * 1e3}), None
 
 
 class PotentialFieldDisplacement:

@@ -66,7 +66,8 @@ class Stepper:
         self._t_start: float | None = None
         self.plan_time_s = 0.0
         self.iteration_times_ms: list[float] = []
-        self.timing_totals_ms = {"proximity": 0.0, "facet": 0.0, "qp": 0.0, "graph": 0.0}
+        # "displacement": the facet switch and its QPs when one compiled call runs them (not split by part)
+        self.timing_totals_ms = {"proximity": 0.0, "facet": 0.0, "qp": 0.0, "displacement": 0.0, "graph": 0.0}
         self.graph_searches_ms: list[float] = []
         self.min_clearance_m = float("inf")
         self.relaxed_steps = 0
@@ -245,7 +246,7 @@ class Stepper:
         elapsed = (time.perf_counter() - t0) * 1e3
         timings["total"] = elapsed
         self.iteration_times_ms.append(elapsed)
-        for k in ("proximity", "facet", "qp", "graph"):
+        for k in self.timing_totals_ms:
             self.timing_totals_ms[k] += timings.get(k, 0.0)
         self.plan_time_s = time.perf_counter() - (self._t_start or t0)
         self.events += events
