@@ -76,17 +76,18 @@ def candidates(H, moving_joint, local_h, obs_R, obs_t, obs_half, obs_pairs, obs_
 
 @njit("float64(float64[:, :, :], int64[:], float64[:, :], int64[:], float64[:], boolean[:, :], boolean[:], "
       "float64[:])", cache=True)
-def sweep_m(H, parent_joint, centre_h, v_joint, radius, carries, prismatic, abs_dq):
+def sweep_m(H, parent_joint, centre_h, v_joint, radius, carries, prismatic, dq):
     """sum_j |dq_j| r_j of ``limits.SweepLimit``: r_j the largest distance from joint j's origin to a bounding
     sphere it carries (plus the radius), 1 for a prismatic joint."""
     g_n = parent_joint.shape[0]
     c = _centres(H, parent_joint, centre_h)
     total = 0.0
-    for j in range(abs_dq.shape[0]):
-        if abs_dq[j] == 0.0:
+    for j in range(dq.shape[0]):
+        a_j = abs(dq[j])
+        if a_j == 0.0:
             continue
         if prismatic[j]:
-            total += abs_dq[j]
+            total += a_j
             continue
         Ho = H[v_joint[j]]
         r = 0.0
@@ -97,7 +98,7 @@ def sweep_m(H, parent_joint, centre_h, v_joint, radius, carries, prismatic, abs_
                     x = c[g, a] - Ho[a, 3]
                     s2 += x * x
                 r = max(r, np.sqrt(s2) + radius[g])
-        total += abs_dq[j] * r
+        total += a_j * r
     return total
 
 

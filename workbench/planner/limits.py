@@ -117,7 +117,7 @@ class SweepLimit:
             return float(np.abs(dq) @ self.reach_m(H))
         H = self.world.joint_placements() if H is None else H
         return _kernel.sweep_m(H, self.parent, self.centre_h, self.joint_of_v, self.radius, self.carries,
-                               self.prismatic, np.abs(dq))
+                               self.prismatic, dq if dq.flags.writeable else dq.copy())
 
     def scale(self, dq: np.ndarray, limit_m: float, H: np.ndarray | None = None) -> float:
         """The factor in (0, 1] that keeps the largest point motion of ``dq`` below ``limit_m`` (``H``: as

@@ -166,7 +166,9 @@ class Stepper:
             out.dq = np.zeros_like(out.dq)  # the step is not taken: the snapshot shows none
             return self._finish(S.FAILED, "numerical fault: non-finite step", events, t0, pairs, out)
         if self.displacement.constrained:  # no point may jump a pair the dampers do not see yet
-            out.dq = out.dq * self.sweep.scale(out.dq, p.d_i_m - p.d_s_m, pairs.placements)
+            scale = self.sweep.scale(out.dq, p.d_i_m - p.d_s_m, pairs.placements)
+            if scale != 1.0:
+                out.dq = out.dq * scale
 
         # 3. Move; the goal or the sub-goal reached?
         self.q = self.q + out.dq
