@@ -135,7 +135,7 @@ class FacetSwitchDisplacement:
         """The displacement above in one compiled call (``_displacement_kernel``, the same kernels): (its output,
         None), or (None, the goal-step solution if it got that far) when the Python path must finish: a QP the
         projection does not solve, an obstacle that is not a box, a singular eq. 8 system, an argument of
-        another type. Timed as one part, "displacement" (the facet switch and its two QPs)."""
+        another type (tests/test_displacement_kernel.py checks that this path is the one that runs). Timed as one part, "displacement" (the facet switch and its two QPs)."""
         p, pairs, world = x.params, x.pairs, x.world
         t = time.perf_counter()
         try:
@@ -146,7 +146,7 @@ class FacetSwitchDisplacement:
                             _facet._BOX_TOL_M, _facet.MIN_V_NORM_M, float(p.facet_step_m), float(p.jacobian_damping),
                             float(p.step_rad), float(p.facet_null_space_goal),
                             p.facet_null_space_goal > 0, _qp._PROJECTION_ITERATIONS)
-        except Exception:  # noqa: BLE001  (a type the signature refuses, a fault: the Python path decides)
+        except TypeError:  # an argument of a type the signature refuses (a read-only array): the Python path
             return None, None
         if status != 1:
             return None, StepSolution(x1, False, "active_set", 0.0, r1) if goal_solved else None
