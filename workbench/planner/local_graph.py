@@ -185,6 +185,7 @@ class LocalGraph:
         self.d_s_pair = d_s_pair
         self._data = world.model.createData()
         self._fractions: dict[int, list[float]] = {}
+        self._fraction_arrays: dict[int, np.ndarray] = {}
         self._seed_key: tuple[int, int, int] | None = None
         self._postures: tuple[np.ndarray, ...] = ()
         self._inputs: tuple | None = None  # the world's arrays of the compiled cells (``_kernel_inputs``)
@@ -297,7 +298,10 @@ class LocalGraph:
         d_s = (np.ascontiguousarray(self.d_s_pair, dtype=float) if self.d_s_pair is not None
                else np.full(world.n_pairs, float(params.d_s_m)))
         checks = params.graph_segment_checks
-        fractions = np.ascontiguousarray(np.linspace(0.0, 1.0, checks + 2)[-2:0:-1] if checks else np.zeros(0))
+        fractions = self._fraction_arrays.get(checks)
+        if fractions is None:  # the interior points of a segment, from the cell's end (never written)
+            fractions = self._fraction_arrays[checks] = np.ascontiguousarray(
+                np.linspace(0.0, 1.0, checks + 2)[-2:0:-1] if checks else np.zeros(0))
         # read per search: moving an obstacle replaces the broad phase's arrays
         return (chain, ids, n_ids, d_s, fractions, _contiguous(world.broad.kernel_args),
                 _contiguous(world.narrow.kernel_args))
