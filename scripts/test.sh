@@ -9,6 +9,7 @@ if [ $# -gt 0 ]; then
   exec .venv/bin/python -m pytest -q "$@"
 fi
 rc=0
-.venv/bin/python -m pytest -q -n "${WORKBENCH_TEST_WORKERS:-auto}" -m "not browser" || rc=$?
-.venv/bin/python -m pytest -q -m browser || rc=$?
+# --durations: the slowest tests, printed at the end of each run (where CI's time goes)
+.venv/bin/python -m pytest -q --durations=10 -n "${WORKBENCH_TEST_WORKERS:-auto}" -m "not browser" || rc=$?
+.venv/bin/python -m pytest -q --durations=25 -m browser || rc=$?
 exit "$rc"

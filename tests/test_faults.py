@@ -350,7 +350,10 @@ def test_infeasible_and_non_finite_qp_inputs():
 
 
 @pytest.mark.slow
-def test_non_finite_step_ends_the_plan(monkeypatch, u_trap):
+@pytest.mark.parametrize("path", ["python", "one-call"])
+def test_non_finite_step_ends_the_plan(monkeypatch, u_trap, path):
+    """A NaN step from the QP ends the plan, whether the Python path (StepQP) or the one-call displacement
+    kernel returned it."""
     import workbench.planner.displacement as displacement_mod  # the displacement parts call the QP
     from workbench.planner.qp import StepQP, StepSolution
 
@@ -359,6 +362,16 @@ def test_non_finite_step_ends_the_plan(monkeypatch, u_trap):
             return StepSolution(np.full(dq_des.shape, np.nan), False, "fake", 0.0, np.zeros(self.m))
 
     monkeypatch.setattr(displacement_mod, "StepQP", NaNQP)
+    if path == "python" or displacement_mod._two is None:
+        monkeypatch.setattr(displacement_mod, "_two", None)
+    else:
+        real = displacement_mod._two
+
+        def nan_step(*args):
+            out = real(*args)
+            return (out[0], np.full(out[1].shape, np.nan)) + out[2:]
+
+        monkeypatch.setattr(displacement_mod, "_two", nan_step)
     problem = u_trap[0]
     stepper = Stepper(problem.world, problem.q_start, problem.q_goal, params=problem.params, method="full")
     snap, n = _run_checked(stepper)
@@ -462,34 +475,25 @@ def _no_false_success_specs() -> list[str]:
 
 
 @pytest.mark.slow
-def test_no_false_success_at_5mm():
-    counts = {"problems": 0, "plans": 0, "successes": 0, "false successes": 0, "invalid problems": 0,
-              "checks at 5 mm": 0}
-    per_method = {"full": 0, "constraints": 0}
-    false = []
+@pytest.mark.parametrize("spec", _no_false_success_specs())  # one test per problem: xdist spreads them on the cores
+def test_no_false_success_at_5mm(spec):
+    """Every success of full and constraints on this problem is confirmed at 5 mm along the executed motion
+    (most of the time goes to plans that fail on their clock). test_scenes checks that the scenes' plans do
+    succeed, so these tests are not vacuous as a whole."""
+    problem = load_problem(spec)
+    assert problem.valid, f"{spec}: the shipped problems all have a valid start and goal"
     t0 = time.perf_counter()
-    for spec in _no_false_success_specs():
-        problem = load_problem(spec)
-        counts["problems"] += 1
-        if not problem.valid:
-            counts["invalid problems"] += 1
+    checks, successes, false = 0, [], []
+    for method in ("full", "constraints"):
+        result = plan(problem, method=method)
+        if not result.success:
             continue
-        for method in ("full", "constraints"):
-            result = plan(problem, method=method)
-            counts["plans"] += 1
-            if not result.success:
-                continue
-            counts["successes"] += 1
-            per_method[method] += 1
-            assert result.document is not None
-            v = verify_document(result.document, resolution_m=0.005)
-            counts["checks at 5 mm"] += v.checks
-            if v.collisions or not v.ok:
-                counts["false successes"] += 1
-                false.append(f"{spec} {method}: {v.summary()}")
-    elapsed = time.perf_counter() - t0
-    print(f"\n[faults] no false success: {counts}, successes per method {per_method}, {elapsed:.1f} s")
-    for line in false:
-        print(f"[faults] FALSE SUCCESS: {line}")
+        successes.append(method)
+        assert result.document is not None
+        v = verify_document(result.document, resolution_m=0.005)
+        checks += v.checks
+        if v.collisions or not v.ok:
+            false.append(f"{spec} {method}: {v.summary()}")
+    print(f"\n[faults] no false success on {spec}: successes {successes}, {checks} checks at 5 mm, "
+          f"{time.perf_counter() - t0:.1f} s")
     assert not false, false
-    assert counts["successes"] > 0

@@ -192,7 +192,8 @@ def unit_normals(world: World, keep: list[int], d: np.ndarray, p1: np.ndarray,
 def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = True) -> PairSet:
     """Every pair with signed distance below ``d_i`` (m) at configuration ``q``."""
     model, data = world.model, world.data
-    if _proximity_kernel is not None and world.chain is not None:  # one compiled call (``_proximity_kernel``)
+    if (_proximity_kernel is not None and _gjk_kernel is not None and _broad_kernel is not None
+            and world.chain is not None):  # one compiled call (``_proximity_kernel``, which embeds both)
         world.update_pinocchio(q, jacobians=True)  # data.J for the rows; coal's placements for what GJK leaves
         H, keep_a, d, p1, n, left, n_u, p2, J1, J2, grad, ok = _proximity_kernel.active_rows(
             writable(np.ascontiguousarray(q, dtype=float)), world.chain.kernel_args, world.broad.kernel_args,
