@@ -129,7 +129,8 @@ def test_a_base_touching_an_obstacle_keeps_the_reference_path(panda):
     assert LocalGraph(clear, q, q + 0.5)._kernel_inputs(params) is not None
 
 
-@pytest.mark.parametrize("module", ["workbench.planner._cell_kernel", "workbench._proximity_kernel"])
+@pytest.mark.parametrize("module", ["workbench.planner._cell_kernel", "workbench._proximity_kernel",
+                                    "workbench.planner._displacement_kernel"])
 def test_a_changed_dependency_empties_the_kernels_disk_cache(monkeypatch, tmp_path, module):
     """numba keys a function's disk cache on its own file: the digest of the kernels it calls is kept beside
     it, and a different digest empties the cache before first use (else an updated GJK would not run)."""
