@@ -30,6 +30,7 @@ from browser_support import SCENE, browser, wait_settled, workbench  # noqa: F40
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 TIMEOUT_MS = 30_000
+OPEN_TIMEOUT_MS = 4 * TIMEOUT_MS  # a page's first load and first answers
 N_CLIENTS = 2  # the first renders, the second has a hidden canvas
 MIN_EVENTS = 360
 MIN_PAGE_EVENTS = 120
@@ -40,7 +41,7 @@ RENDER_CLIENT_EVERY = 8  # seconds per event; it sends one every eighth round
 API_PER_PAGE_EVENT = 1.5  # API events sent after each page event
 MAX_SCENE_SWITCHES = 5  # each one rebuilds the obstacles on every client
 MAX_COMPARES = 2  # each one runs every method on the problem
-EVENT_PHASE_LIMIT_S = 60.0
+EVENT_PHASE_LIMIT_S = 180.0  # a backstop: the phase ends on its event counts (a slow VM sent 107 page events in 60 s)
 MAX_RSS_GROWTH_MB = 300.0
 METHODS = ("full", "constraints", "apf")
 SLIDERS = {"xi": ("xi_m", 0.001, 0.10, 0.001), "d_i": ("d_i_m", 0.02, 0.40, 0.005),
@@ -199,9 +200,11 @@ class Client:
             self.context.add_init_script(HIDE_CANVAS_JS)
         self.page = self.context.new_page()
         self.page.set_default_timeout(TIMEOUT_MS)
-        self.page.goto(url)
-        self.page.wait_for_selector("canvas", state="attached")
-        self.page.get_by_text("Mode:").first.wait_for()
+        # Opening a page is not what this test measures: on a slow VM a rendering page took over 30 s to answer
+        # its first selector (seen in a fresh-clone CI run, with the canvas already attached).
+        self.page.goto(url, timeout=OPEN_TIMEOUT_MS)
+        self.page.wait_for_selector("canvas", state="attached", timeout=OPEN_TIMEOUT_MS)
+        self.page.get_by_text("Mode:").first.wait_for(timeout=OPEN_TIMEOUT_MS)
         self.numbers = {lab: row_of(self.page, lab).locator("input.mantine-NumberInput-input") for lab in SLIDERS}
         self.buttons = {name: self.page.get_by_role("button", name=name, exact=True)
                         for name in ("Plan", "Pause", "Step", "Reset")}
