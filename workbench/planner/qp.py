@@ -112,6 +112,11 @@ def _solve(P, qv, G, h, lb, ub, solver: str, key, daqp_bounds=None) -> np.ndarra
     return x
 
 
+def _rows_finite(G: np.ndarray, h: np.ndarray) -> bool:
+    """No NaN nor infinity in the rows (one sum each: a NaN or an infinity anywhere makes it non-finite)."""
+    return math.isfinite(float(G.sum()) + float(h.sum()))
+
+
 @functools.lru_cache(maxsize=None)
 def _eye(n: int) -> np.ndarray:
     return np.eye(n)  # never written (DAQP wants a writable buffer)
@@ -156,9 +161,8 @@ class StepQP:
         if m and (not h.flags.c_contiguous or h.dtype != np.float64 or not h.flags.writeable):
             h = np.ascontiguousarray(h, dtype=float) if h.flags.writeable else np.array(h, dtype=float)
         # A solver may silently drop a NaN row; a constraint must never vanish that way. The compiled
-        # projection checks every entry itself at each solve; for the others, one sum here (a NaN or an
-        # infinity anywhere makes it non-finite).
-        if m and not (solver == "active_set" and _project) and not math.isfinite(float(G.sum()) + float(h.sum())):
+        # projection checks every entry itself at each solve; the others are checked here.
+        if m and not (solver == "active_set" and _project) and not _rows_finite(G, h):
             raise NoSolutionFound(_NON_FINITE)
         self.G, self.h, self.lb, self.ub, self.solver, self.m = G, h, lb, ub, solver, m
         self.nv = lb.shape[0]
@@ -175,7 +179,7 @@ class StepQP:
                 status = -1
             if status == 1:  # every row rechecked to 1e-9 and inside the bounds
                 return StepSolution(x, False, solver, 0.0, residual)
-            if status == -2 or not math.isfinite(float(G.sum()) + float(h.sum())):  # (checked before DAQP)
+            if status == -2 or not _rows_finite(G, h):  # (checked before DAQP)
                 raise NoSolutionFound(_NON_FINITE)
         if not math.isfinite(float(dq_des.sum())):
             dq_des = np.nan_to_num(dq_des, nan=0.0, posinf=0.0, neginf=0.0)
