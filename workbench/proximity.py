@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -254,6 +255,15 @@ def near_pairs(world: World, q: np.ndarray, d_i: float) -> tuple[np.ndarray, np.
             keep.append(k)
             d_list.append(d)
     return np.array(keep, dtype=int), np.array(d_list, dtype=float)
+
+
+def coal_distances(world: World, q: np.ndarray, pairs: Sequence[int]) -> list[float]:
+    """Signed distances (m) of the world pairs ``pairs`` at ``q``, by coal (its EPA inside a penetration): what
+    the compiled GJK certifies in contact without measuring it."""
+    world.update_pinocchio(q)
+    gm, gd = world.geometry_model, world.geometry_data
+    compute = pin.computeDistance
+    return [compute(gm, gd, int(k)).min_distance for k in pairs]
 
 
 def _features(world: World, obstacle: np.ndarray, p2: np.ndarray) -> tuple[Feature | None, ...]:

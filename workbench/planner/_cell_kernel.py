@@ -12,8 +12,9 @@ compiled parts (the IK attempt of ``_kinematics_kernel``, the broad phase of ``_
 What GJK cannot certify (a shape it does not know, no convergence; a pair in contact where its own security
 distance is not above 1 nm) makes the cell ``UNDECIDED``: the caller evaluates that cell the reference way,
 with coal. A pair GJK certifies in contact (closer than 1 nm, or intersecting) is a collision, for the segment
-test as for the cell's; the cell's smallest distance is then unknown (NaN, coal's EPA gives it) and the
-caller asks coal for it. ``world.in_collision`` (coal) reports contact at zero distance, this test within
+test as for the cell's; its signed distance needs coal's EPA: the kernel returns those pairs (at most
+``MAX_CONTACTS`` per cell) and the caller asks coal for their distances alone, the smallest distance of the
+cell being the smaller of theirs and of the pairs GJK measured. ``world.in_collision`` (coal) reports contact at zero distance, this test within
 1 nm: it rejects a segment that grazes an obstacle by less than a nanometre, the conservative side.
 """
 
@@ -29,6 +30,7 @@ from workbench._kernel_cache import flush_if_changed
 
 FREE, COLLISION, UNREACHABLE, UNDECIDED = 0, 1, 2, 3
 CLEAR_M = 1e-6  # the segment test: a pair whose broad-phase bound is above this is not in contact
+MAX_CONTACTS = 8  # pairs in contact a cell reports for coal; a cell with more is evaluated the reference way
 _UNKNOWN, _CLEAR, _BLOCKED = 0, 1, 2
 
 
@@ -51,8 +53,9 @@ def _contact(q, chain, broad, narrow):
 
 @njit(cache=True)
 def _cell_test(q, d_i, d_s_pair, constraint_id, mark, chain, broad, narrow):
-    """The cell's own test at q: (UNDECIDED or not, in collision, k active constraints, smallest distance m or
-    NaN when a pair is in contact). ``mark`` is scratch, one slot per constraint id, left zeroed."""
+    """The cell's own test at q: (UNDECIDED or not, in collision, k active constraints, smallest distance m
+    over the pairs GJK measured (inf when none), the pairs GJK certified in contact, whose signed distances
+    need coal). ``mark`` is scratch, one slot per constraint id, left zeroed."""
     H = KK.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
     cand = BK.candidates(H, *broad, d_i)
     keep, dist, _, _, left, left_hit = GK.pair_distances(H, cand, *narrow, d_i)
@@ -60,9 +63,8 @@ def _cell_test(q, d_i, d_s_pair, constraint_id, mark, chain, broad, narrow):
     dmin = np.inf
     for j in range(left.shape[0]):
         if not left_hit[j] or d_s_pair[left[j]] <= GK.CONTACT_M:
-            return True, False, 0, np.nan
+            return True, False, 0, np.nan, left
         colliding = True
-        dmin = np.nan
     k = 0
     for j in range(keep.shape[0]):
         c = constraint_id[keep[j]]
@@ -71,7 +73,7 @@ def _cell_test(q, d_i, d_s_pair, constraint_id, mark, chain, broad, narrow):
             k += 1
         if dist[j] < d_s_pair[keep[j]]:
             colliding = True
-        if dist[j] < dmin:  # NaN (a pair in contact) stays NaN
+        if dist[j] < dmin:
             dmin = dist[j]
     for j in range(left.shape[0]):
         c = constraint_id[left[j]]
@@ -82,7 +84,7 @@ def _cell_test(q, d_i, d_s_pair, constraint_id, mark, chain, broad, narrow):
         mark[constraint_id[keep[j]]] = 0
     for j in range(left.shape[0]):
         mark[constraint_id[left[j]]] = 0
-    return False, colliding, k, dmin
+    return False, colliding, k, dmin, left
 
 
 cell_test = _cell_test  # the test alone, for the centre of a graph
@@ -93,7 +95,8 @@ def neighbour_cells(seed_q, targets, postures, lower, upper, ik_tol_m, ik_iterat
                     step_limit_rad, stall_ratio, stall_iterations, max_jump_rad, fractions, d_i, d_s_pair,
                     constraint_id, n_constraints, chain, broad, narrow):
     """The cells at ``targets`` (m, 3; end-effector positions, m) reached from the parent at ``seed_q``: per
-    cell (status, q, k, smallest distance m), in the order of ``LocalGraph._cell``: for each posture of
+    cell (status, q, k, smallest distance m over the pairs GJK measured, the number of pairs in contact and
+    the first ``MAX_CONTACTS`` of them (-1 padded): their distances are coal's to ask), in the order of ``LocalGraph._cell``: for each posture of
     ``postures`` (rows), the IK from ``seed_q`` pulled toward it, the jump and the segment test at
     ``fractions`` of the way from the cell back to the parent, the cell's test; the first free posture is
     the cell (FREE), else the first colliding one (COLLISION), else UNREACHABLE. ``chain`` is the arm's
@@ -105,6 +108,8 @@ def neighbour_cells(seed_q, targets, postures, lower, upper, ik_tol_m, ik_iterat
     q_out = np.zeros((m, nv))
     k_out = np.zeros(m, np.int64)
     d_out = np.full(m, np.nan)
+    n_contact = np.zeros(m, np.int64)
+    contacts = np.full((m, MAX_CONTACTS), -1, np.int64)
     mark = np.zeros(n_constraints, np.int64)
     q0 = np.empty(nv)
     for j in range(nv):
@@ -136,7 +141,8 @@ def neighbour_cells(seed_q, targets, postures, lower, upper, ik_tol_m, ik_iterat
                 break
             if seg == _BLOCKED:
                 continue
-            undecided, colliding, k, dmin = _cell_test(q, d_i, d_s_pair, constraint_id, mark, chain, broad, narrow)
+            undecided, colliding, k, dmin, touching = _cell_test(q, d_i, d_s_pair, constraint_id, mark, chain,
+                                                                 broad, narrow)
             if undecided:
                 status[c] = UNDECIDED
                 break
@@ -147,13 +153,16 @@ def neighbour_cells(seed_q, targets, postures, lower, upper, ik_tol_m, ik_iterat
                     q_out[c] = q
                     k_out[c] = k
                     d_out[c] = dmin
+                    n_contact[c] = touching.shape[0]
+                    for j in range(min(touching.shape[0], MAX_CONTACTS)):
+                        contacts[c, j] = touching[j]
                 continue
             status[c] = FREE
             q_out[c] = q
             k_out[c] = k
             d_out[c] = dmin
             break
-    return status, q_out, k_out, d_out
+    return status, q_out, k_out, d_out, n_contact, contacts
 
 
 CACHED = (_contact, _cell_test, neighbour_cells)  # the functions that embed kernels of other files

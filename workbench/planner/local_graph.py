@@ -201,10 +201,11 @@ class LocalGraph:
         zeta = params.zeta if zeta is None else zeta
         if inputs is not None:
             chain, ids, n_ids, d_s, _, broad, narrow = inputs
-            undecided, colliding, k, dmin = _cell_kernel.cell_test(
+            undecided, colliding, k, dmin, touching = _cell_kernel.cell_test(
                 np.ascontiguousarray(q, dtype=float), float(params.d_i_m), d_s, ids, np.zeros(n_ids, np.int64),
                 chain, broad, narrow)
-            if not undecided and not math.isnan(dmin):
+            if not undecided:
+                dmin = self._with_contacts(q, dmin, touching)
                 return (k, dmin, colliding) + cost(k, self.h_ratio(q), zeta)
         pair, d = near_pairs(self.world, q, params.d_i_m)
         k = count_constraints(self.world, pair)
@@ -216,6 +217,13 @@ class LocalGraph:
             colliding, dmin = False, math.inf
         g, h, F = cost(k, self.h_ratio(q), zeta)
         return k, dmin, colliding, g, h, F
+
+    def _with_contacts(self, q: np.ndarray, dmin_m: float, contacts) -> float:
+        """The cell's smallest distance (m): ``dmin_m`` over the pairs the compiled GJK measured, and coal's signed
+        distances of the pairs it certified in contact (``contacts``), as ``near_pairs`` would give them."""
+        if len(contacts) == 0:
+            return dmin_m
+        return min([dmin_m] + _prox.coal_distances(self.world, q, contacts))
 
     def _segment_free(self, q_a: np.ndarray, q_b: np.ndarray, checks: int) -> bool:
         """The straight C-space segment between a cell and its parent is collision-free (checked at ``checks``
@@ -324,12 +332,13 @@ class LocalGraph:
     def _cells_compiled(self, offsets: list[tuple[int, int, int]], positions: np.ndarray, parent: Cell,
                         params: PlannerParams, tabu: np.ndarray, zeta: float, inputs: tuple) -> list[Cell]:
         """``_cell`` for every offset in one compiled call (``_cell_kernel``); a cell the kernel cannot decide
-        goes through ``_cell``, a collision cell with a pair in contact asks coal for its smallest distance."""
+        goes through ``_cell``; a collision cell with pairs in contact asks coal for their distances alone
+        (for all its pairs when it has more than ``_cell_kernel.MAX_CONTACTS`` of them)."""
         chain, ids, n_ids, d_s, fractions, broad, narrow = inputs
         world = self.world
         robot = world.robot
         postures = np.ascontiguousarray(np.stack(self._postures_of(parent, params)))
-        status, qs, ks, dmins = _cell_kernel.neighbour_cells(
+        status, qs, ks, dmins, n_contact, contacts = _cell_kernel.neighbour_cells(
             np.ascontiguousarray(parent.q, dtype=float), positions, postures,
             np.ascontiguousarray(robot.q_lower, dtype=float), np.ascontiguousarray(robot.q_upper, dtype=float),
             IK_TOL_M, IK_ITERATIONS, IK_POSTURE_WEIGHT, IK_DAMPING, IK_STEP_LIMIT_RAD, STALL_RATIO,
@@ -347,10 +356,11 @@ class LocalGraph:
                                 parent.offset))
             elif st == _cell_kernel.COLLISION:
                 q = qs[i]
-                if math.isnan(d_l[i]):
+                n_touch = int(n_contact[i])
+                if n_touch > _cell_kernel.MAX_CONTACTS:
                     k, dmin, _, g, h, _ = self.evaluate(q, params, zeta)
                 else:
-                    k, dmin = ks_l[i], d_l[i]
+                    k, dmin = ks_l[i], self._with_contacts(q, d_l[i], contacts[i, :n_touch].tolist())
                     g, h, _ = cost(k, h_raw[i], zeta)
                 out.append(Cell(off, position, q, COLLISION, k, g, h, math.inf, dmin, parent.offset))
             elif st == _cell_kernel.UNREACHABLE:
