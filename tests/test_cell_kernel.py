@@ -113,6 +113,29 @@ def test_what_gjk_cannot_decide_goes_to_the_reference(trap_deadlock):
     _same(compiled, ref)
 
 
+@pytest.mark.parametrize("spec", [SCENES / "u_trap.toml", f"{ROOT / 'tests/data/mbm/box.json'}#box/1"],
+                         ids=["u_trap", "box_1"])
+def test_the_segment_contact_test_is_coals_collision_test(spec):
+    """``_contact`` (the segment test: its candidates deepest first, its GJK stopping at the first pair in
+    contact) says BLOCKED exactly where ``world.in_collision`` (coal) reports a collision, over configurations
+    around the dead-lock, many of them in contact; what it cannot decide it says UNKNOWN."""
+    from workbench.planner import _cell_kernel as CK
+
+    problem, st = _deadlock(spec)
+    graph = LocalGraph(problem.world, problem.q_start, problem.q_goal, d_s_pair=st.d_s_pair)
+    chain, _, _, _, _, broad, narrow = graph._kernel_inputs(problem.params)
+    rng = np.random.default_rng(7)
+    robot = problem.world.robot
+    outcomes = {CK._CLEAR: 0, CK._BLOCKED: 0, CK._UNKNOWN: 0}
+    for _ in range(300):
+        q = np.clip(st.q + rng.normal(0.0, 0.25, st.q.shape), robot.q_lower, robot.q_upper)
+        got = CK._contact(np.ascontiguousarray(q), chain, broad, narrow)
+        outcomes[got] += 1
+        if got != CK._UNKNOWN:
+            assert (got == CK._BLOCKED) == problem.world.in_collision(q), q
+    assert outcomes[CK._BLOCKED] >= 30 and outcomes[CK._CLEAR] >= 30, outcomes
+
+
 def test_a_base_touching_an_obstacle_keeps_the_reference_path(panda):
     """The fixed base in contact with an obstacle is a collision at every configuration (``world.in_collision``);
     the kernel checks moving pairs only, so the graph then keeps the reference cells."""

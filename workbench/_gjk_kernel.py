@@ -49,17 +49,19 @@ CONTACT_M2 = CONTACT_M * CONTACT_M
 # no plan's clock runs while the GJK compiles (tens of seconds from scratch).
 _ARGS = ("float64[:, :, :], int64[:], int64[:], int64[:], int64[:], float64[:, :, :], int64[:], float64[:, :], "
          "float64[:, :], int64[:], int64[:], int64[:], int64[:], float64")
-_SIG_PAIRS = "Tuple((int64[:], float64[:], float64[:, :], float64[:, :], int64[:], boolean[:]))(" + _ARGS + ")"
+_SIG_PAIRS = ("Tuple((int64[:], float64[:], float64[:, :], float64[:, :], int64[:], boolean[:]))(" + _ARGS
+              + ", boolean)")
 _SIG_CANDIDATES = "Tuple((int64[:], float64[:], float64[:, :], float64[:, :], int64[:]))(" + _ARGS + ")"
 
 
 @njit(_SIG_PAIRS, cache=True)
 def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geom_half, verts, nb_off, nbrs,
-                   vert_off, vert_cnt, d_i):
+                   vert_off, vert_cnt, d_i, first_contact):
     """``candidates_distances`` and, aligned with the pairs left to coal, whether GJK certified each one in
     contact (``left_hit``: the origin inside a simplex of A - B, or within ``CONTACT_M`` of one: the two
     shapes are closer than 1 nm or intersect). A boolean collision test (``_cell_kernel``) needs no more;
-    the signed distance of such a pair still needs coal's EPA.
+    the signed distance of such a pair still needs coal's EPA. With ``first_contact`` the loop ends at the
+    first pair certified in contact (the last one left): a collision test needs no other pair.
 
     One function on purpose: numba maintains a reference count for every array passed to another compiled
     function, two atomic operations per array per call, which cost more than GJK's arithmetic. The helpers
@@ -326,6 +328,8 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
             left[nl] = k
             left_hit[nl] = hit
             nl += 1
+            if hit and first_contact:
+                break
             continue
         d = np.sqrt(vv)
         if d < d_i:
@@ -350,5 +354,5 @@ def candidates_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kin
     points, unit normals from side 1 to side 2) of the pairs closer than ``d_i``, and the pairs left to coal
     (another shape, contact, penetration, no convergence), each list in the order of ``cand``."""
     keep, dist, p1, normal, left, _ = pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind,
-                                                     geom_half, verts, nb_off, nbrs, vert_off, vert_cnt, d_i)
+                                                     geom_half, verts, nb_off, nbrs, vert_off, vert_cnt, d_i, False)
     return keep, dist, p1, normal, left

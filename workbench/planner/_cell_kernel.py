@@ -39,10 +39,14 @@ def _contact(q, chain, broad, narrow):
     """At configuration q (rad): _CLEAR (every pair certified more than 1 nm apart), _BLOCKED (a pair in
     contact or intersecting) or _UNKNOWN (a pair GJK cannot decide)."""
     H = KK.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
-    cand = BK.candidates(H, *broad, CLEAR_M)
+    lower = BK.lower_bounds(H, *broad)
+    cand = np.nonzero(lower < CLEAR_M)[0]
     if cand.shape[0] == 0:
         return _CLEAR
-    _, _, _, _, left, left_hit = GK.pair_distances(H, cand, *narrow, CLEAR_M)
+    # the deepest bounds first, and the GJK loop ends at the first pair in contact: the answer is the same
+    # for any order (BLOCKED when any pair is in contact), a blocked point costs one or two pairs
+    cand = cand[np.argsort(lower[cand], kind="mergesort")]
+    _, _, _, _, left, left_hit = GK.pair_distances(H, cand, *narrow, CLEAR_M, True)
     out = _CLEAR
     for j in range(left.shape[0]):
         if left_hit[j]:
@@ -58,7 +62,7 @@ def _cell_test(q, d_i, d_s_pair, constraint_id, mark, chain, broad, narrow):
     need coal). ``mark`` is scratch, one slot per constraint id, left zeroed."""
     H = KK.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
     cand = BK.candidates(H, *broad, d_i)
-    keep, dist, _, _, left, left_hit = GK.pair_distances(H, cand, *narrow, d_i)
+    keep, dist, _, _, left, left_hit = GK.pair_distances(H, cand, *narrow, d_i, False)
     colliding = False
     dmin = np.inf
     for j in range(left.shape[0]):
