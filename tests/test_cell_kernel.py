@@ -90,6 +90,33 @@ def trap_deadlock():
     return _deadlock(SCENES / "u_trap.toml")
 
 
+def test_a_moved_obstacle_is_seen_by_the_next_search_of_the_same_graph(trap_deadlock):
+    """The graph keeps the world's kernel arguments between searches; moving an obstacle replaces them, and
+    the next search of the same LocalGraph is the reference's on the moved world."""
+    problem, st = trap_deadlock
+    world = problem.world
+    params = problem.params.replace(graph_max_level=1)
+    graph = LocalGraph(world, problem.q_start, problem.q_goal, d_s_pair=st.d_s_pair)
+    before = graph.search(st.q, params)
+    ee = world.ee_position(st.q)
+    info = max(world.obstacle_info, key=lambda o: float(np.linalg.norm(o.translation - ee)))  # far from the arm
+    saved = Pose(tuple(info.translation.tolist()), (0.0, 0.0, 0.0, 1.0))
+    assert np.allclose(info.rotation, np.eye(3))  # u_trap's walls are axis-aligned: the saved pose restores it
+    try:
+        # onto the cells above the dead-lock: a search on the old arrays would miss it
+        world.set_obstacle_pose(info.name, Pose(tuple((ee + [0.0, 0.0, 0.06 + info.half[2]]).tolist()),
+                                                (0.0, 0.0, 0.0, 1.0)))
+        after = graph.search(st.q, params)
+        reference = LocalGraph(world, problem.q_start, problem.q_goal, d_s_pair=st.d_s_pair)
+        reference._kernel_inputs = lambda params: None
+        _same(after, reference.search(st.q, params))
+        assert [c.status for c in after.cells] != [c.status for c in before.cells] or \
+            [c.k for c in after.cells] != [c.k for c in before.cells]  # the move changed the search
+    finally:
+        world.set_obstacle_pose(info.name, saved)
+    _same(graph.search(st.q, params), before)
+
+
 def test_what_gjk_cannot_decide_goes_to_the_reference(trap_deadlock):
     """Every obstacle marked a shape the kernel does not know: every cell whose test meets one is evaluated by
     the reference, and the search is the reference's."""

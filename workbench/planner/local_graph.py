@@ -41,7 +41,7 @@ import itertools
 import math
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -66,8 +66,10 @@ FREE, COLLISION, UNREACHABLE, TABU, CENTRE = "free", "collision", "unreachable",
 _NEIGHBOURS = tuple(d for d in itertools.product((-1, 0, 1), repeat=3) if d != (0, 0, 0))
 
 
-@dataclass(frozen=True)
-class Cell:
+class Cell(NamedTuple):
+    """One evaluated cell (immutable; a named tuple: a search builds hundreds, and a frozen dataclass costs three
+    times as much to construct)."""
+
     offset: tuple[int, int, int]
     position: np.ndarray  # end-effector target, world, m
     q: np.ndarray | None
@@ -91,7 +93,8 @@ class Cell:
 
     @property
     def level(self) -> int:
-        return max(abs(c) for c in self.offset)
+        o = self.offset
+        return max(abs(o[0]), abs(o[1]), abs(o[2]))
 
 
 @dataclass(frozen=True)
@@ -189,6 +192,7 @@ class LocalGraph:
         self._seed_key: tuple[int, int, int] | None = None
         self._postures: tuple[np.ndarray, ...] = ()
         self._inputs: tuple | None = None  # the world's arrays of the compiled cells (``_kernel_inputs``)
+        self._world_args: tuple | None = None  # (broad, narrow kernel arguments, their contiguous forms)
 
     def h_ratio(self, q: np.ndarray) -> float:
         e = self.q_goal - q
@@ -310,9 +314,17 @@ class LocalGraph:
         if fractions is None:  # the interior points of a segment, from the cell's end (never written)
             fractions = self._fraction_arrays[checks] = np.ascontiguousarray(
                 np.linspace(0.0, 1.0, checks + 2)[-2:0:-1] if checks else np.zeros(0))
-        # read per search: moving an obstacle replaces the broad phase's arrays
-        return (chain, ids, n_ids, d_s, fractions, _contiguous(world.broad.kernel_args),
-                _contiguous(world.narrow.kernel_args))
+        # read per search: moving an obstacle replaces the broad phase's arrays (a new tuple)
+        # and are kept while the same tuples come back, when they needed no copy (a copy could miss an in-place
+        # update of its original)
+        src = (world.broad.kernel_args, world.narrow.kernel_args)
+        cached = self._world_args
+        if cached is not None and cached[0] is src[0] and cached[1] is src[1]:
+            return (chain, ids, n_ids, d_s, fractions) + cached[2:]
+        broad, narrow = _contiguous(src[0]), _contiguous(src[1])
+        if all(a is b for a, b in zip(src[0] + src[1], broad + narrow)):
+            self._world_args = src + (broad, narrow)
+        return chain, ids, n_ids, d_s, fractions, broad, narrow
 
     def warm_up(self, params: PlannerParams) -> None:
         """Run the compiled cells once on this world (one cell at the end-effector of ``q_init``), so that
@@ -421,11 +433,15 @@ class LocalGraph:
             cell budget exactly: the batch stops at it; the clock may run over by one batch, about a ms)."""
             new, pruned = [], False
             todo = []
-            for d in _NEIGHBOURS:
-                off = (parent.offset[0] + d[0], parent.offset[1] + d[1], parent.offset[2] + d[2])
+            o0, o1, o2 = parent.offset
+            if len(cells) == (2 * level + 1) ** 3 - 1:  # every cell within the level evaluated: nothing new; a
+                # neighbour lies beyond the level exactly when the parent is on the level's boundary
+                return new, max(abs(o0), abs(o1), abs(o2)) == level
+            for d0, d1, d2 in _NEIGHBOURS:
+                off = (o0 + d0, o1 + d1, o2 + d2)
                 if off in cells or off == (0, 0, 0):
                     continue
-                if max(abs(c) for c in off) > level:
+                if abs(off[0]) > level or abs(off[1]) > level or abs(off[2]) > level:
                     pruned = True
                     continue
                 if inputs is None:
