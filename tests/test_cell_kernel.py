@@ -35,6 +35,7 @@ def _search(problem, st, params, *, reference: bool):
         graph._kernel_inputs = lambda params: None
     else:
         assert graph._kernel_inputs(params) is not None  # the compiled path is the one under test
+        graph.warm_up(params)  # a cold disk cache compiles here, not inside the search's time budget
     return graph.search(st.q, params)
 
 
@@ -42,9 +43,9 @@ def _same(a, b):
     """Two searches found the same cells, chosen cell and reason."""
     assert a.reason == b.reason
     assert (a.chosen and a.chosen.offset) == (b.chosen and b.chosen.offset)
+    assert [c.offset for c in a.cells] == [c.offset for c in b.cells]  # the same cells in the same order
     cells_a = {c.offset: c for c in a.cells}
     cells_b = {c.offset: c for c in b.cells}
-    assert cells_a.keys() == cells_b.keys()
     for off, x in cells_a.items():
         y = cells_b[off]
         assert (x.status, x.k, x.parent) == (y.status, y.k, y.parent), off
@@ -97,6 +98,7 @@ def test_a_moved_obstacle_is_seen_by_the_next_search_of_the_same_graph(trap_dead
     world = problem.world
     params = problem.params.replace(graph_max_level=1)
     graph = LocalGraph(world, problem.q_start, problem.q_goal, d_s_pair=st.d_s_pair)
+    graph.warm_up(params)
     before = graph.search(st.q, params)
     ee = world.ee_position(st.q)
     info = max(world.obstacle_info, key=lambda o: float(np.linalg.norm(o.translation - ee)))  # far from the arm
@@ -115,6 +117,26 @@ def test_a_moved_obstacle_is_seen_by_the_next_search_of_the_same_graph(trap_dead
     finally:
         world.set_obstacle_pose(info.name, saved)
     _same(graph.search(st.q, params), before)
+
+
+def test_a_cell_with_more_contacts_than_the_kernel_reports_is_evaluated_whole(monkeypatch):
+    """A collision cell with more pairs in contact than ``MAX_CONTACTS`` is evaluated the reference way (coal
+    over the whole cell). The compiled kernel's own limit is fixed at compile time; lowering the limit the
+    caller reads to 0 sends every contact cell there, and the search is still the reference's."""
+    from workbench.planner import _cell_kernel as CK
+
+    problem, st = _deadlock(SCENES / "paper_insertion.toml")  # its level-1 graph has a cell in contact
+    params = problem.params.replace(graph_max_level=1)
+    whole = []
+    original = LocalGraph.evaluate
+    monkeypatch.setattr(CK, "MAX_CONTACTS", 0)
+    monkeypatch.setattr(LocalGraph, "evaluate",
+                        lambda self, q, params, zeta=None, **kw: whole.append(kw.get("inputs") is None)
+                        or original(self, q, params, zeta, **kw))
+    compiled = _search(problem, st, params, reference=False)
+    assert whole.count(True) >= 1  # a contact cell went to the whole evaluation (the centre's has inputs)
+    monkeypatch.setattr(LocalGraph, "evaluate", original)
+    _same(compiled, _search(problem, st, params, reference=True))
 
 
 def test_what_gjk_cannot_decide_goes_to_the_reference(trap_deadlock):
@@ -145,7 +167,8 @@ def test_what_gjk_cannot_decide_goes_to_the_reference(trap_deadlock):
 def test_the_segment_contact_test_is_coals_collision_test(spec):
     """``_contact`` (the segment test: its candidates deepest first, its GJK stopping at the first pair in
     contact) says BLOCKED exactly where ``world.in_collision`` (coal) reports a collision, over configurations
-    around the dead-lock, many of them in contact; what it cannot decide it says UNKNOWN."""
+    around the dead-lock, many of them in contact. Among boxes and the Panda's hulls GJK decides every pair:
+    nothing is UNKNOWN."""
     from workbench.planner import _cell_kernel as CK
 
     problem, st = _deadlock(spec)
@@ -158,8 +181,7 @@ def test_the_segment_contact_test_is_coals_collision_test(spec):
         q = np.clip(st.q + rng.normal(0.0, 0.25, st.q.shape), robot.q_lower, robot.q_upper)
         got = CK._contact(np.ascontiguousarray(q), chain, broad, narrow)
         outcomes[got] += 1
-        if got != CK._UNKNOWN:
-            assert (got == CK._BLOCKED) == problem.world.in_collision(q), q
+        assert got != CK._UNKNOWN and (got == CK._BLOCKED) == problem.world.in_collision(q), q
     assert outcomes[CK._BLOCKED] >= 30 and outcomes[CK._CLEAR] >= 30, outcomes
 
 

@@ -25,6 +25,9 @@ def trap():
     st = Stepper(problem.world, problem.q_start, problem.q_goal, params=problem.params, method="constraints")
     st.run()  # stalls against the U
     assert st.snapshot.mode == S.FAILED
+    # the compiled cells compiled (or loaded) here, not inside a search's time budget: after an edit of a kernel
+    # the disk cache is cold, and compiling takes tens of seconds (the stepper of ``full`` does the same)
+    LocalGraph(problem.world, problem.q_start, problem.q_goal, d_s_pair=st.d_s_pair).warm_up(problem.params)
     return problem, st
 
 

@@ -142,6 +142,7 @@ def neighbour_cells(seed_q, targets, postures, lower, upper, ik_tol_m, ik_iterat
                     break
             if seg == _UNKNOWN:
                 status[c] = UNDECIDED
+                n_contact[c] = 0
                 break
             if seg == _BLOCKED:
                 continue
@@ -149,6 +150,7 @@ def neighbour_cells(seed_q, targets, postures, lower, upper, ik_tol_m, ik_iterat
                                                                  broad, narrow)
             if undecided:
                 status[c] = UNDECIDED
+                n_contact[c] = 0
                 break
             if colliding:
                 if not have_fallback:
@@ -165,6 +167,7 @@ def neighbour_cells(seed_q, targets, postures, lower, upper, ik_tol_m, ik_iterat
             q_out[c] = q
             k_out[c] = k
             d_out[c] = dmin
+            n_contact[c] = 0  # a colliding posture before may have set them
             break
     return status, q_out, k_out, d_out, n_contact, contacts
 
