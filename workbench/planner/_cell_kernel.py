@@ -14,8 +14,9 @@ distance is not above 1 nm) makes the cell ``UNDECIDED``: the caller evaluates t
 with coal. A pair GJK certifies in contact (closer than 1 nm, or intersecting) is a collision, for the segment
 test as for the cell's; its signed distance needs coal's EPA: the kernel returns those pairs (at most
 ``MAX_CONTACTS`` per cell) and the caller asks coal for their distances alone, the smallest distance of the
-cell being the smaller of theirs and of the pairs GJK measured. ``world.in_collision`` (coal) reports contact at zero distance, this test within
-1 nm: it rejects a segment that grazes an obstacle by less than a nanometre, the conservative side.
+cell being the smaller of theirs and of the pairs GJK measured. ``world.in_collision`` (coal) reports contact
+at zero distance, this test within 1 nm: it rejects a segment that grazes an obstacle by less than a
+nanometre, the conservative side.
 """
 
 from __future__ import annotations
@@ -100,10 +101,11 @@ def neighbour_cells(seed_q, targets, postures, lower, upper, ik_tol_m, ik_iterat
                     constraint_id, n_constraints, chain, broad, narrow):
     """The cells at ``targets`` (m, 3; end-effector positions, m) reached from the parent at ``seed_q``: per
     cell (status, q, k, smallest distance m over the pairs GJK measured, the number of pairs in contact and
-    the first ``MAX_CONTACTS`` of them (-1 padded): their distances are coal's to ask), in the order of ``LocalGraph._cell``: for each posture of
-    ``postures`` (rows), the IK from ``seed_q`` pulled toward it, the jump and the segment test at
-    ``fractions`` of the way from the cell back to the parent, the cell's test; the first free posture is
-    the cell (FREE), else the first colliding one (COLLISION), else UNREACHABLE. ``chain`` is the arm's
+    the first ``MAX_CONTACTS`` of them (-1 padded; set for a COLLISION cell only): their distances are coal's
+    to ask), in the order of ``LocalGraph._cell``: for each posture of ``postures`` (rows), the IK from
+    ``seed_q`` pulled toward it, the jump and the segment test at ``fractions`` of the way from the cell back
+    to the parent, the cell's test; the first free posture is the cell (FREE), else the first colliding one
+    (COLLISION), else UNREACHABLE. ``chain`` is the arm's
     kinematics (parent, placement, kind, axis, idx_q, idx_v, the frame's joint, placement, support mask),
     ``broad`` and ``narrow`` the world's kernel arguments."""
     m = targets.shape[0]

@@ -314,9 +314,9 @@ class LocalGraph:
         if fractions is None:  # the interior points of a segment, from the cell's end (never written)
             fractions = self._fraction_arrays[checks] = np.ascontiguousarray(
                 np.linspace(0.0, 1.0, checks + 2)[-2:0:-1] if checks else np.zeros(0))
-        # read per search: moving an obstacle replaces the broad phase's arrays (a new tuple)
-        # and are kept while the same tuples come back, when they needed no copy (a copy could miss an in-place
-        # update of its original)
+        # The world's arguments: moving an obstacle makes a new broad-phase tuple, so they are kept only while
+        # the same tuples come back, and only when they needed no copy (a copy would miss an in-place update of
+        # its original, such as the narrow phase's obstacle placements).
         src = (world.broad.kernel_args, world.narrow.kernel_args)
         cached = self._world_args
         if cached is not None and cached[0] is src[0] and cached[1] is src[1]:
