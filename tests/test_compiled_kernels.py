@@ -213,13 +213,18 @@ def test_joint_limit_rows_kernel_matches_the_numpy_form(monkeypatch):
     rng = np.random.default_rng(9)
     for d_s in (0.01, rng.uniform(0.0, 0.02, 7)):
         damper = limits.JointLimitDamper(lo, hi, 0.02, 0.1, d_s)
+        sizes = []
         for _ in range(200):
             q = rng.uniform(-2.05, 2.05, 7)  # near the limits, and past them
             G, h = damper.rows(q)
             with monkeypatch.context() as m:
                 m.setattr(limits, "_limit_kernel", None)
                 G_ref, h_ref = damper.rows(q)
+            assert G.shape == (h.shape[0], 7)
             assert np.array_equal(G, G_ref) and np.array_equal(h, h_ref)
+            sizes.append(h.shape[0])
+        # both sides of the Python test before the kernel's call: no joint near a limit, and some
+        assert sizes.count(0) >= 40 and sum(1 for k in sizes if k) >= 40
 
 
 def test_step_bounds_kernel_matches_the_numpy_form(monkeypatch):

@@ -199,6 +199,39 @@ def test_zigzag_detector_sees_slow_cycles_as_no_progress():
     assert "no progress" in verdicts
 
 
+def test_zigzag_detector_no_progress_test_is_the_one_with_min_over_the_window():
+    """The detector keeps the window's smallest distance as it slides; its verdicts are those of the test
+    written with min() over the remembered distances, on random walks with ties, resets and plateaus."""
+
+    class Reference(ZigZagDetector):  # the "no progress" test as written before the sliding minimum
+        def _update(self, q, dist, active):
+            if len(self._dist) == self._dist.maxlen:
+                self._best_before = min(self._best_before, self._dist[0])
+            self._dist.append(dist)
+            if (len(self._dist) == self._dist.maxlen and math.isfinite(self._best_before)
+                    and min(self._dist) > self._best_before - self.progress_min_rad):
+                return "no progress"
+            return None
+
+    rng = np.random.default_rng(4)
+    fired = 0
+    for trial in range(30):
+        kw = dict(window=1000, net_ratio=0.0, stall_step_ratio=0.0, step_rad=0.05,
+                  progress_window=int(rng.integers(1, 40)), progress_min_rad=float(rng.choice([0.0, 0.01])))
+        det, ref = ZigZagDetector(**kw), Reference(**kw)
+        dist = 1.0
+        for i in range(300):
+            dist = round(dist + float(rng.normal(0.0, 0.02)), 2)  # rounded: equal distances come back often
+            q = np.array([0.05 * i, 0.0, 0.0])  # moving, never stalled, no zig-zag
+            got, want = det.update(q, dist + 1.0), ref.update(q, dist + 1.0)
+            assert got == want
+            fired += want == "no progress"
+            if rng.random() < 0.02:
+                det.reset()
+                ref.reset()
+    assert fired >= 100
+
+
 def test_constraints_are_counted_per_body_not_per_geometry(u_trap):
     from workbench.planner.local_graph import count_constraints
     from workbench.proximity import active_pairs

@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from workbench._arrays import writable
+from workbench._records import fast_frozen
 from workbench.geometry.polytope import Feature
 from workbench.world import PAYLOAD_OBSTACLE, ROBOT_OBSTACLE, World
 
@@ -29,6 +30,7 @@ if not os.environ.get("WORKBENCH_NO_NUMBA"):  # set it to run (or measure) the n
         _broad_kernel = _gjk_kernel = _proximity_kernel = None
 
 
+@fast_frozen
 @dataclass(frozen=True)
 class PairSet:
     """Active pairs at one configuration (all arrays have one row per pair)."""

@@ -34,6 +34,8 @@ class ParamsInbox:
             self._pending = params
 
     def take(self, current):
+        if self._pending is None:  # nothing posted (a plain read; a post racing it is taken at the next step)
+            return None
         with self._lock:
             pending, self._pending = self._pending, None
         return pending if pending is not None and pending != current else None

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from workbench._records import fast_frozen
 from workbench.planner.damper import alpha
 from workbench.proximity import PairSet
 from workbench.world import World
@@ -35,6 +36,7 @@ if not os.environ.get("WORKBENCH_NO_NUMBA"):  # set it to measure (or run) the n
 MIN_V_NORM_M = 1e-6
 
 
+@fast_frozen
 @dataclass(frozen=True)
 class FacetVectors:
     """All V_i of one iteration, one row per (pair, adjacent facet)."""

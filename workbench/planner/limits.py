@@ -32,12 +32,17 @@ class JointLimitDamper:
 
     def __post_init__(self) -> None:
         self._d_s = np.broadcast_to(np.asarray(self.d_s_rad, dtype=float), np.shape(self.lower)).copy()  # rad
+        self._bounds = tuple(zip(np.asarray(self.lower, float).tolist(), np.asarray(self.upper, float).tolist()))
 
     def rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nv = q.shape[0]
         d_s = self._d_s
-        if _limit_kernel is not None:  # one call, no rows when no joint is near a limit
-            return _limit_kernel.limit_rows(q, self.lower, self.upper, float(self.xi_rad), float(self.d_i_rad), d_s)
+        if _limit_kernel is not None:  # one call when a joint is near a limit
+            d_i = self.d_i_rad
+            for qj, (lo, hi) in zip(q.tolist(), self._bounds):  # the kernel's test, without its call when none is
+                if qj - lo < d_i or hi - qj < d_i:
+                    return _limit_kernel.limit_rows(q, self.lower, self.upper, float(self.xi_rad), float(d_i), d_s)
+            return _NO_ROWS.get(nv) or _NO_ROWS.setdefault(nv, (np.zeros((0, nv)), np.zeros(0)))
         if min((q - self.lower).tolist()) >= self.d_i_rad and min((self.upper - q).tolist()) >= self.d_i_rad:
             return _NO_ROWS.get(nv) or _NO_ROWS.setdefault(nv, (np.zeros((0, nv)), np.zeros(0)))
         dist = np.concatenate([q - self.lower, self.upper - q])  # to the lower limits, then to the upper ones

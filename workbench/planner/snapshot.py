@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from workbench._records import fast_frozen
+
 MOVING, DEADLOCK, GRAPH_SEARCH, SUBGOAL, REACHED, FAILED = (
     "moving", "dead-lock", "graph search", "sub-goal", "reached", "failed")
 MODES = (MOVING, DEADLOCK, GRAPH_SEARCH, SUBGOAL, REACHED, FAILED)
@@ -51,6 +53,7 @@ class VectorView:
     chosen: bool
 
 
+@fast_frozen
 @dataclass(frozen=True)
 class CellView:
     offset: tuple[int, int, int]  # integer grid offset from the dead-lock cell, in units of ``spacing_m``
@@ -66,6 +69,7 @@ class CellView:
     q: np.ndarray | None = None  # the cell's configuration (IK), rad; None when unreachable or tabu
 
 
+@fast_frozen
 @dataclass(frozen=True)
 class GraphView:
     """One local-graph search (section 3.2-3.4). ``cells`` holds the centre and every cell evaluated, over all
@@ -88,6 +92,7 @@ class GraphView:
         return tuple(c for c in self.cells if c.level == 1 and c.status != "centre")
 
 
+@fast_frozen
 @dataclass(frozen=True)
 class DetectorView:
     """The dead-lock detector's figures at one iteration (section 3.1 and its additions)."""
@@ -114,6 +119,7 @@ class EscapeView:
     stage: str = ""  # what the method is doing now
 
 
+@fast_frozen
 @dataclass(frozen=True)
 class Event:
     iteration: int
@@ -122,6 +128,7 @@ class Event:
     position: tuple[float, float, float] | None = None  # end-effector, m
 
 
+@fast_frozen
 @dataclass(frozen=True)
 class Snapshot:
     """One iteration. Pair and vector data are read-only arrays (one row each); ``pairs`` and ``vectors`` give

@@ -39,12 +39,17 @@ class ZigZagDetector:
         self._qs: deque[np.ndarray] = deque(maxlen=window + 1)
         self._steps: deque[float] = deque(maxlen=window)  # |q_k - q_k-1| of the remembered configurations, rad
         self._dist: deque[float] = deque(maxlen=max(progress_window, 1) + 1)
+        # min(self._dist) kept as it slides (a deque of (index, distance), distances increasing): the same
+        # value as min() over the window, without its pass over 80 values each iteration (3 µs)
+        self._dist_min: deque[tuple[int, float]] = deque()
         self.reset()
 
     def reset(self) -> None:
         self._qs.clear()
         self._steps.clear()
         self._dist.clear()
+        self._dist_min.clear()
+        self._n_dist = 0
         self._best_before = float("inf")
         self._best = float("inf")
         self._since_best = 0
@@ -82,8 +87,15 @@ class ZigZagDetector:
             if len(self._dist) == self._dist.maxlen:
                 self._best_before = min(self._best_before, self._dist[0])
             self._dist.append(dist)
+            window_min = self._dist_min
+            while window_min and window_min[-1][1] >= dist:
+                window_min.pop()
+            window_min.append((self._n_dist, dist))
+            if window_min[0][0] <= self._n_dist - self._dist.maxlen:  # it left the window with this append
+                window_min.popleft()
+            self._n_dist += 1
             if (len(self._dist) == self._dist.maxlen and math.isfinite(self._best_before)
-                    and min(self._dist) > self._best_before - self.progress_min_rad and not final_approach):
+                    and window_min[0][1] > self._best_before - self.progress_min_rad and not final_approach):
                 return "no progress"
         if len(self._qs) <= self.window:
             return None
