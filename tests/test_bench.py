@@ -254,6 +254,35 @@ def test_floor_and_proximity_microbenchmark(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
+def test_the_floor_is_timed_between_the_plans(monkeypatch) -> None:
+    """The plans and the floor alternate, so a drift of the machine during a run reaches both sides of the ratio:
+    a slice of the floor's configurations after each plan, every configuration timed once (in a row)."""
+    from workbench.bench import floor as F
+
+    order: list[str] = []
+    plan_once, time_call = F._plan_once, F._time_call
+
+    def counted_plan(*a, **k):
+        order.append("plan")
+        return plan_once(*a, **k)
+
+    def counted_time(fn, repeats=F.REPEATS):
+        order.append("time")
+        return time_call(fn, repeats)
+
+    monkeypatch.setattr(F, "_plan_once", counted_plan)
+    monkeypatch.setattr(F, "_time_call", counted_time)
+    row = F.scene_floor(U_TRAP, plan_repeats=3, graph=False)
+    plans = [k for k, e in enumerate(order) if e == "plan"]
+    assert len(plans) == 3 and plans[0] == 0 and row["breakdown"]["runs"] == 3
+    slices = [order[a + 1:b].count("time") for a, b in zip(plans, plans[1:] + [len(order)])]
+    n_configs = row["floor"]["configurations"]
+    assert all(n >= 2 * (n_configs // 3) for n in slices)  # a third of the configurations after each plan
+    assert order.count("time") == 4 * row["floor"]["qp_configurations"] + 2 * (n_configs - row["floor"][
+        "qp_configurations"])  # distances and proximity at each; both QPs where there are rows
+
+
+@pytest.mark.slow
 def test_floor_only_with_a_motionbenchmaker_sample(tmp_path: Path) -> None:
     out = tmp_path / "floor_only"
     assert _bench([U_TRAP, BOX, "--floor-only", "--floor-sample", "1", "--floor-repeats", "1", "--time-limit", "5",

@@ -8,7 +8,9 @@ interference from other processes, as the floor's best-of-``REPEATS`` does. An i
 search" is one that did not run the local graph; the figures are medians over those iterations (and means by
 part), "other" being the rest of the iteration (rows stacking, bounds, dead-lock detector, bookkeeping).
 
-The floor, measured on the same machine in the same run at configurations along that plan's own path:
+The floor, measured on the same machine in the same run at configurations along that plan's own path, in
+slices between the plans (the first plan, a fifth of the configurations, the second plan, the next fifth...):
+a drift of the machine's speed during the run then reaches both sides of the ratio.
 
   distances  ``pin.computeDistances`` over all pairs of the world (one call: narrow phase of every pair, no
              broad phase, no Jacobians), median over the configurations;
@@ -110,20 +112,14 @@ class _DirectQP:
         return run
 
 
-def _plan_timings(problem, params, repeats: int):
-    """(first PlanResult, per-iteration timing dicts of each run) for ``repeats`` runs of ``full``."""
+def _plan_once(problem, params, *, verify: bool):
+    """(PlanResult, per-iteration timing dicts) of one run of ``full``."""
     from workbench.planner.run import plan
 
-    runs: list[list[dict]] = []
-    first = None
-    for r in range(repeats):
-        rows: list[dict] = []
-        res = plan(problem, method="full", params=params, callback=lambda snap, rows=rows: rows.append(
-            dict(snap.timings_ms)), verify=(r == 0))
-        if first is None:
-            first = res
-        runs.append(rows)
-    return first, runs
+    rows: list[dict] = []
+    res = plan(problem, method="full", params=params, callback=lambda snap: rows.append(dict(snap.timings_ms)),
+               verify=verify)
+    return res, rows
 
 
 def _breakdown(runs: list[list[dict]]) -> dict[str, Any]:
@@ -208,18 +204,15 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
         return out
     params = problem.params.with_strings(list(assignments)) if assignments else problem.params
     params = params.replace(time_budget_s=float(time_limit_s))
-    result, runs = _plan_timings(problem, params, max(1, int(plan_repeats)))
+    # The plans and the floor alternate: the first plan, then a slice of the floor's configurations, the next
+    # plan, the next slice... A drift of the machine's speed (seen here: 2x within a minute) then reaches both
+    # sides of the ratio alike. Each configuration is still timed REPEATS times in a row, its minimum kept.
+    repeats = max(1, int(plan_repeats))
+    result, rows = _plan_once(problem, params, verify=True)
+    runs = [rows]
     st = result.stats
     stepper = result.stepper
     world = problem.world
-    bd = _breakdown(runs)
-    out.update(success=bool(result.success), reason=result.reason, iterations=int(st["iterations"]),
-               qp_solver=params.qp_solver, breakdown=bd,
-               iteration_ms_median=bd.get("iteration_us_median", 0.0) / 1e3,
-               iteration_ms_median_single_run=float(st["iteration_time_ms_median"]),
-               per_iteration_ms_mean={k: float(v) for k, v in st["time_per_iteration_ms"].items()},
-               pairs_total=int(len(world.geometry_model.collisionPairs)), obstacles=len(world.obstacles))
-
     path = np.array(stepper.path)
     idx = np.unique(np.linspace(0, len(path) - 1, min(N_SAMPLES, len(path))).round().astype(int))
     model, data, gm, gd = world.model, world.data, world.geometry_model, world.geometry_data
@@ -228,7 +221,8 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
     lower, upper = world.robot.q_lower, world.robot.q_upper
     direct = _DirectQP(params.qp_solver)
     t_dist, t_qp, t_qp_qpsolvers, t_prox, rows_n, active_n = [], [], [], [], [], []
-    for i in idx:
+
+    def floor_at(i: int) -> None:
         q = path[i]
         t_dist.append(_time_call(lambda: pin.computeDistances(model, data, gm, gd, q)))
         t_prox.append(_time_call(lambda: active_pairs(world, q, params.d_i_m, features=False)))
@@ -237,13 +231,26 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
         d_s = stepper.d_s_pair[pairs.pair] if len(pairs) else np.zeros(0)
         G, h, _ = stack([VelocityDamper(pairs, params.xi_m, params.d_i_m, d_s), stepper.limit_damper], q, nv)
         if G.shape[0] == 0:
-            continue
+            return
         lb, ub = step_bounds(q, lower, upper, params.step_rad)
         qv = -np.clip(goal_step(q, problem.q_goal, params.step_rad), lb, ub)
         rows_n.append(int(G.shape[0]))
         solve_once = direct.prepare(P, qv, G, h, lb, ub)
         t_qp.append(_time_call(solve_once))
         t_qp_qpsolvers.append(_time_call(lambda: qpsolvers.solve_qp(P, qv, G, h, lb=lb, ub=ub, solver="piqp")))
+
+    for r, part in enumerate(np.array_split(idx, repeats)):
+        if r:
+            runs.append(_plan_once(problem, params, verify=False)[1])
+        for i in part.tolist():
+            floor_at(i)
+    bd = _breakdown(runs)
+    out.update(success=bool(result.success), reason=result.reason, iterations=int(st["iterations"]),
+               qp_solver=params.qp_solver, breakdown=bd,
+               iteration_ms_median=bd.get("iteration_us_median", 0.0) / 1e3,
+               iteration_ms_median_single_run=float(st["iteration_time_ms_median"]),
+               per_iteration_ms_mean={k: float(v) for k, v in st["time_per_iteration_ms"].items()},
+               pairs_total=int(len(world.geometry_model.collisionPairs)), obstacles=len(world.obstacles))
     dist_us, qp_us = _median_us(t_dist), _median_us(t_qp)
     floor_us = (dist_us or 0.0) + (qp_us or 0.0)
     qps_us = _median_us(t_qp_qpsolvers)
