@@ -262,8 +262,11 @@ def test_the_floor_is_timed_between_the_plans(monkeypatch) -> None:
     order: list[str] = []
     plan_once, time_call = F._plan_once, F._time_call
 
+    verified: list[bool] = []
+
     def counted_plan(*a, **k):
         order.append("plan")
+        verified.append(k["verify"])
         return plan_once(*a, **k)
 
     def counted_time(fn, repeats=F.REPEATS):
@@ -275,6 +278,7 @@ def test_the_floor_is_timed_between_the_plans(monkeypatch) -> None:
     row = F.scene_floor(U_TRAP, plan_repeats=3, graph=False)
     plans = [k for k, e in enumerate(order) if e == "plan"]
     assert len(plans) == 3 and plans[0] == 0 and row["breakdown"]["runs"] == 3
+    assert verified == [True, False, False]  # the first plan's path is the one verified and sampled
     slices = [order[a + 1:b].count("time") for a, b in zip(plans, plans[1:] + [len(order)])]
     n_configs = row["floor"]["configurations"]
     assert all(n >= 2 * (n_configs // 3) for n in slices)  # a third of the configurations after each plan

@@ -225,6 +225,13 @@ def test_joint_limit_rows_kernel_matches_the_numpy_form(monkeypatch):
             sizes.append(h.shape[0])
         # both sides of the Python test before the kernel's call: no joint near a limit, and some
         assert sizes.count(0) >= 40 and sum(1 for k in sizes if k) >= 40
+    # exactly at d_i from a limit (0.125 and -1.875 are exact in binary): no row there, as the kernel says
+    damper = limits.JointLimitDamper(lo, hi, 0.02, 0.125, 0.01)
+    for q_edge in (np.full(7, -1.875), np.full(7, 1.875), np.array([-1.875, 0, 0, 0, 0, 0, 1.875])):
+        G, h = damper.rows(q_edge)
+        assert G.shape == (0, 7) and h.shape == (0,)
+        G, h = damper.rows(np.nextafter(q_edge, np.copysign(np.inf, q_edge)))  # one ulp toward the limits
+        assert G.shape[0] >= 1
 
 
 def test_step_bounds_kernel_matches_the_numpy_form(monkeypatch):

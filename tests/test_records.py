@@ -40,7 +40,9 @@ def test_a_fast_frozen_dataclass_behaves_as_the_dataclass():
     with pytest.raises(dataclasses.FrozenInstanceError):
         fast.a = 3
     assert dataclasses.replace(fast, c="z").c == "z"
-    assert pickle.loads(pickle.dumps(fast)).__dict__.keys() == fast.__dict__.keys()
+    assert list(fast.__dict__) == ["a", "b", "c", "d"]  # the fields' order
+    again = pickle.loads(pickle.dumps(Fast(1, "b", "c", {"k": [1]})))
+    assert again == Fast(1, "b", "c", {"k": [1]}) and list(again.__dict__) == ["a", "b", "c", "d"]
     with pytest.raises(TypeError):
         Fast(1)  # a field without default is required
     with pytest.raises(TypeError):
@@ -64,13 +66,43 @@ def test_classes_the_fast_init_would_break_are_refused():
         a: int
         b: int = dataclasses.field(default=0, init=False)
 
-    for cls in (Mutable, WithPost, NotInit):
+    @dataclasses.dataclass(frozen=True)
+    class WithInitVar:
+        a: int
+        scale: dataclasses.InitVar[float] = 1.0
+
+    @dataclasses.dataclass(frozen=True)
+    class KeywordOnly:
+        a: int
+        b: int = dataclasses.field(default=0, kw_only=True)
+
+    @dataclasses.dataclass(frozen=True, slots=True)
+    class Slotted:
+        a: int
+
+    for cls in (Mutable, WithPost, NotInit, WithInitVar, KeywordOnly, Slotted):
         with pytest.raises(TypeError, match="fast_frozen"):
             fast_frozen(cls)
 
 
+def test_field_names_cannot_collide_with_the_generated_code():
+    @fast_frozen
+    @dataclasses.dataclass(frozen=True)
+    class Odd:
+        self: int
+        MISSING: list = dataclasses.field(default_factory=list)
+        _default_self: int = 3
+
+    odd = Odd(1, [2])
+    assert (odd.self, odd.MISSING, odd._default_self) == (1, [2], 3)
+    assert Odd(self=5).MISSING == [] and Odd(5)._default_self == 3
+
+
 def test_the_per_iteration_records_use_it():
-    for cls in (PairSet, Snapshot, Event):
+    from workbench.planner.facet_switch import FacetVectors
+    from workbench.planner.snapshot import CellView, DetectorView, GraphView
+
+    for cls in (PairSet, FacetVectors, Snapshot, CellView, GraphView, DetectorView, Event):
         names = cls.__init__.__code__.co_names  # the dataclass's own __init__ goes through object.__setattr__
         assert "update" in names and "__setattr__" not in names
         with pytest.raises(dataclasses.FrozenInstanceError):

@@ -18,7 +18,8 @@ def writable(a: np.ndarray) -> np.ndarray:
 
 
 def max_abs(a: np.ndarray) -> float:
-    """max_i |a_i| (0 for an empty vector; a finite vector: a NaN's place decides whether it shows)."""
+    """max_i |a_i| (0 for an empty vector). For finite values (the stepper's): with a NaN, as with
+    max(map(abs, ...)), the result depends on where the NaN is."""
     if not a.shape[0]:
         return 0.0
     values = a.tolist()

@@ -9,8 +9,8 @@ search" is one that did not run the local graph; the figures are medians over th
 part), "other" being the rest of the iteration (rows stacking, bounds, dead-lock detector, bookkeeping).
 
 The floor, measured on the same machine in the same run at configurations along that plan's own path, in
-slices between the plans (the first plan, a fifth of the configurations, the second plan, the next fifth...):
-a drift of the machine's speed during the run then reaches both sides of the ratio.
+slices between the plans (the first plan, every fifth configuration along the path, the second plan, the next
+fifth...): a drift of the machine's speed during the run then reaches both sides of the ratio.
 
   distances  ``pin.computeDistances`` over all pairs of the world (one call: narrow phase of every pair, no
              broad phase, no Jacobians), median over the configurations;
@@ -204,9 +204,10 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
         return out
     params = problem.params.with_strings(list(assignments)) if assignments else problem.params
     params = params.replace(time_budget_s=float(time_limit_s))
-    # The plans and the floor alternate: the first plan, then a slice of the floor's configurations, the next
-    # plan, the next slice... A drift of the machine's speed (seen here: 2x within a minute) then reaches both
-    # sides of the ratio alike. Each configuration is still timed REPEATS times in a row, its minimum kept.
+    # The plans and the floor alternate: the first plan, then a slice of the floor's configurations (every
+    # repeats-th along the path, so each slice samples the whole path), the next plan, the next slice... A drift
+    # of the machine's speed (seen here: 2x within a minute) then reaches both sides of the ratio alike. Each
+    # configuration is still timed REPEATS times in a row, its minimum kept.
     repeats = max(1, int(plan_repeats))
     result, rows = _plan_once(problem, params, verify=True)
     runs = [rows]
@@ -222,28 +223,38 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
     direct = _DirectQP(params.qp_solver)
     t_dist, t_qp, t_qp_qpsolvers, t_prox, rows_n, active_n = [], [], [], [], [], []
 
-    def floor_at(i: int) -> None:
+    def floor_at(i: int):
+        """(distances s, proximity s, active pairs, (QP rows, direct QP s, qpsolvers QP s) or None) at path[i]."""
         q = path[i]
-        t_dist.append(_time_call(lambda: pin.computeDistances(model, data, gm, gd, q)))
-        t_prox.append(_time_call(lambda: active_pairs(world, q, params.d_i_m, features=False)))
+        dist = _time_call(lambda: pin.computeDistances(model, data, gm, gd, q))
+        prox = _time_call(lambda: active_pairs(world, q, params.d_i_m, features=False))
         pairs = active_pairs(world, q, params.d_i_m, features=False)
-        active_n.append(len(pairs))
         d_s = stepper.d_s_pair[pairs.pair] if len(pairs) else np.zeros(0)
         G, h, _ = stack([VelocityDamper(pairs, params.xi_m, params.d_i_m, d_s), stepper.limit_damper], q, nv)
         if G.shape[0] == 0:
-            return
+            return dist, prox, len(pairs), None
         lb, ub = step_bounds(q, lower, upper, params.step_rad)
         qv = -np.clip(goal_step(q, problem.q_goal, params.step_rad), lb, ub)
-        rows_n.append(int(G.shape[0]))
         solve_once = direct.prepare(P, qv, G, h, lb, ub)
-        t_qp.append(_time_call(solve_once))
-        t_qp_qpsolvers.append(_time_call(lambda: qpsolvers.solve_qp(P, qv, G, h, lb=lb, ub=ub, solver="piqp")))
+        t_direct = _time_call(solve_once)
+        t_qpsolvers = _time_call(lambda: qpsolvers.solve_qp(P, qv, G, h, lb=lb, ub=ub, solver="piqp"))
+        return dist, prox, len(pairs), (int(G.shape[0]), t_direct, t_qpsolvers)
 
-    for r, part in enumerate(np.array_split(idx, repeats)):
+    floor_of = {}  # (the configurations are timed out of order, every repeats-th along the path in each slice)
+    for r in range(repeats):
         if r:
             runs.append(_plan_once(problem, params, verify=False)[1])
-        for i in part.tolist():
-            floor_at(i)
+        for i in idx[r::repeats].tolist():
+            floor_of[i] = floor_at(i)
+    for i in idx.tolist():  # the figures in path order, as one pass over idx would give them
+        dist, prox, n_active, qp = floor_of[i]
+        t_dist.append(dist)
+        t_prox.append(prox)
+        active_n.append(n_active)
+        if qp is not None:
+            rows_n.append(qp[0])
+            t_qp.append(qp[1])
+            t_qp_qpsolvers.append(qp[2])
     bd = _breakdown(runs)
     out.update(success=bool(result.success), reason=result.reason, iterations=int(st["iterations"]),
                qp_solver=params.qp_solver, breakdown=bd,
