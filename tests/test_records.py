@@ -11,21 +11,22 @@ from workbench.planner.snapshot import Event, Snapshot
 from workbench.proximity import PairSet
 
 
-@dataclasses.dataclass(frozen=True)
-class Plain:
-    a: int
-    b: np.ndarray
-    c: str = "c"
-    d: dict = dataclasses.field(default_factory=dict)
+def _record(name: str) -> type:
+    """A fresh frozen dataclass (fast_frozen changes the class it decorates: the two below are separate)."""
+
+    @dataclasses.dataclass(frozen=True)
+    class Record:
+        a: int
+        b: np.ndarray
+        c: str = "c"
+        d: dict = dataclasses.field(default_factory=dict)
+
+    Record.__name__ = Record.__qualname__ = name  # pickle finds it under this module-level name
+    return Record
 
 
-@fast_frozen
-@dataclasses.dataclass(frozen=True)
-class Fast:
-    a: int
-    b: np.ndarray
-    c: str = "c"
-    d: dict = dataclasses.field(default_factory=dict)
+Plain = _record("Plain")
+Fast = fast_frozen(_record("Fast"))
 
 
 def test_a_fast_frozen_dataclass_behaves_as_the_dataclass():

@@ -20,10 +20,12 @@ def writable(a: np.ndarray) -> np.ndarray:
 def max_abs(a: np.ndarray) -> float:
     """max_i |a_i| (0 for an empty vector). For finite values (the stepper's): with a NaN, as with
     max(map(abs, ...)), the result depends on where the NaN is."""
-    if not a.shape[0]:
-        return 0.0
-    values = a.tolist()
-    return max(max(values), -min(values))  # the same value as max(map(abs, values)), in a third of its time
+    return max_abs_of(a.tolist()) if a.shape[0] else 0.0
+
+
+def max_abs_of(values: list[float]) -> float:
+    """max_i |v_i| of a non-empty list: the value of max(map(abs, values)), in a third of its time."""
+    return max(max(values), -min(values))
 
 
 def norm(a: np.ndarray) -> float:

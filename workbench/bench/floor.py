@@ -221,7 +221,6 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
     P = np.eye(nv)
     lower, upper = world.robot.q_lower, world.robot.q_upper
     direct = _DirectQP(params.qp_solver)
-    t_dist, t_qp, t_qp_qpsolvers, t_prox, rows_n, active_n = [], [], [], [], [], []
 
     def floor_at(i: int):
         """(distances s, proximity s, active pairs, (QP rows, direct QP s, qpsolvers QP s) or None) at path[i]."""
@@ -246,6 +245,7 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
             runs.append(_plan_once(problem, params, verify=False)[1])
         for i in idx[r::repeats].tolist():
             floor_of[i] = floor_at(i)
+    t_dist, t_qp, t_qp_qpsolvers, t_prox, rows_n, active_n = [], [], [], [], [], []
     for i in idx.tolist():  # the figures in path order, as one pass over idx would give them
         dist, prox, n_active, qp = floor_of[i]
         t_dist.append(dist)

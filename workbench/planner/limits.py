@@ -34,21 +34,23 @@ class JointLimitDamper:
         self._d_s = np.broadcast_to(np.asarray(self.d_s_rad, dtype=float), np.shape(self.lower)).copy()  # rad
         self._bounds = tuple(zip(np.asarray(self.lower, float).tolist(), np.asarray(self.upper, float).tolist()))
 
+    def near_a_limit(self, q: np.ndarray) -> bool:
+        """Some joint closer than d_i to a limit: q_j - lower_j < d_i or upper_j - q_j < d_i (the kernel's test)."""
+        d_i = self.d_i_rad
+        for qj, (lo, hi) in zip(q.tolist(), self._bounds):
+            if qj - lo < d_i or hi - qj < d_i:
+                return True
+        return False
+
     def rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nv = q.shape[0]
+        if not self.near_a_limit(q):  # most iterations: no rows, without the kernel's call or numpy's operations
+            return _no_rows(nv)
         d_s = self._d_s
-        if _limit_kernel is not None:  # one call when a joint is near a limit
-            d_i = self.d_i_rad
-            for qj, (lo, hi) in zip(q.tolist(), self._bounds):  # the kernel's test, without its call when none is
-                if qj - lo < d_i or hi - qj < d_i:
-                    return _limit_kernel.limit_rows(q, self.lower, self.upper, float(self.xi_rad), float(d_i), d_s)
-            return _NO_ROWS.get(nv) or _NO_ROWS.setdefault(nv, (np.zeros((0, nv)), np.zeros(0)))
-        if min((q - self.lower).tolist()) >= self.d_i_rad and min((self.upper - q).tolist()) >= self.d_i_rad:
-            return _NO_ROWS.get(nv) or _NO_ROWS.setdefault(nv, (np.zeros((0, nv)), np.zeros(0)))
+        if _limit_kernel is not None:
+            return _limit_kernel.limit_rows(q, self.lower, self.upper, float(self.xi_rad), float(self.d_i_rad), d_s)
         dist = np.concatenate([q - self.lower, self.upper - q])  # to the lower limits, then to the upper ones
-        near = np.flatnonzero(dist < self.d_i_rad)
-        if near.size == 0:
-            return np.zeros((0, nv)), np.zeros(0)
+        near = np.flatnonzero(dist < self.d_i_rad)  # not empty: near_a_limit made the same comparisons
         j = near % nv
         G = np.zeros((near.size, nv))
         G[np.arange(near.size), j] = np.where(near < nv, -1.0, 1.0)  # -dq_j (toward lower), +dq_j (toward upper)
@@ -57,6 +59,10 @@ class JointLimitDamper:
 
 
 _NO_ROWS: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # shared empty rows (never written)
+
+
+def _no_rows(nv: int) -> tuple[np.ndarray, np.ndarray]:
+    return _NO_ROWS.get(nv) or _NO_ROWS.setdefault(nv, (np.zeros((0, nv)), np.zeros(0)))
 
 
 def step_bounds(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, step_rad: float) -> tuple[np.ndarray, np.ndarray]:

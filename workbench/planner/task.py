@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from workbench._arrays import max_abs_of
+
 
 def goal_step(q: np.ndarray, q_target: np.ndarray, step_rad: float) -> np.ndarray:
     """The displacement along the straight line from ``q`` to ``q_target`` (eq. 6).
@@ -13,7 +15,7 @@ def goal_step(q: np.ndarray, q_target: np.ndarray, step_rad: float) -> np.ndarra
     (rad), and never past the target.
     """
     tau = (q - q_target).tolist()  # eq. 2 (a 7-vector: as a list, without numpy's per-operation dispatch)
-    largest = max(max(tau), -min(tau)) if tau else 0.0  # max_i |tau^i| (two builtins: a third of map(abs))
+    largest = max_abs_of(tau) if tau else 0.0  # max_i |tau^i|
     if largest < 1e-12:
         return np.zeros_like(q)
     scale = min(step_rad, largest)
