@@ -75,9 +75,9 @@ def test_active_pairs_kernel_matches_the_numpy_form(world, monkeypatch):
 
 @pytest.mark.parametrize("problem", ["boxes", "tests/data/mbm/box.json#box/1", "scenes/paper_insertion.toml"])
 def test_one_call_proximity_is_the_four_kernel_form(world, monkeypatch, problem):
-    """``_proximity_kernel.active_rows`` (kinematics, broad phase, GJK and rows in one call) gives the pairs of
-    the four separate kernel calls exactly; where GJK leaves pairs to coal (contact, penetration) the merge is
-    the same too. Boxes, and MotionBenchMaker's cylinders and the paper's pillar."""
+    """``_proximity_kernel.active_rows_packed`` (kinematics, broad phase, GJK and rows in one call, on the world's
+    packed arrays) gives the pairs of the four separate kernel calls exactly; where GJK leaves pairs to coal
+    (contact, penetration) the merge is the same too. Boxes, and MotionBenchMaker's cylinders and the paper's pillar."""
     from workbench import _proximity_kernel
     from workbench.problem import load_problem
 
@@ -86,7 +86,7 @@ def test_one_call_proximity_is_the_four_kernel_form(world, monkeypatch, problem)
         return
     w = world if problem == "boxes" else load_problem(problem).world
     calls, left_to_coal = [], []
-    real = _proximity_kernel.active_rows
+    real = _proximity_kernel.active_rows_packed
 
     def spy(*args):
         out = real(*args)
@@ -94,7 +94,7 @@ def test_one_call_proximity_is_the_four_kernel_form(world, monkeypatch, problem)
         left_to_coal.append(out[5].shape[0] > 0)
         return out
 
-    monkeypatch.setattr(_proximity_kernel, "active_rows", spy)
+    monkeypatch.setattr(_proximity_kernel, "active_rows_packed", spy)
     rng = np.random.default_rng(5)
     compared = 0
     for trial in range(120):

@@ -161,7 +161,7 @@ def test_broad_phase_never_drops_a_pair(panda):
 
 
 def test_witness_points_and_jacobians_match_the_per_pair_bindings(panda):
-    """The batched layer (p2 = p1 + d n, Jacobians from data.J) equals coal's witness points (asked again here:
+    """The batched layer (p2 = p1 + d n, Jacobians from the joints' world Jacobians) equals coal's witness points (asked again here:
     the compiled narrow phase does not go through coal) and pinocchio's per-joint Jacobians
     (LOCAL_WORLD_ALIGNED, J_v - [p - o_j]x J_w) for every kind of pair."""
     world = _world(panda)
@@ -171,6 +171,7 @@ def test_witness_points_and_jacobians_match_the_per_pair_bindings(panda):
     for _ in range(60):
         q = rng.uniform(panda.q_lower, panda.q_upper)
         ps = active_pairs(world, q, 0.2)
+        world.update_pinocchio(q, jacobians=True)  # the compiled layer leaves pinocchio's data as it was
         for i in range(len(ps)):
             res = pin.computeDistance(world.geometry_model, world.geometry_data, int(ps.pair[i]))
             if res.min_distance > 1e-6:  # coal's penetration witnesses move between calls: separated pairs only
@@ -204,3 +205,27 @@ def test_in_collision_agrees_with_compute_collisions(panda):
         assert world.in_collision(q) == ref, trial
         hits += ref
     assert 20 < hits < 380, hits
+
+
+def test_pairs_do_not_depend_on_the_state_of_pinocchios_data(panda):
+    """The pairs at q are the same whether pinocchio's data was last updated at q, at another configuration, or
+    never: the compiled layer takes its kinematics and Jacobians from the chain, and updates pinocchio itself
+    when it hands pairs to coal (random configurations penetrate, so that branch runs too)."""
+    world = _world(panda)
+    rng = np.random.default_rng(17)
+    compared = 0
+    for _ in range(40):
+        q, q_other = rng.uniform(panda.q_lower, panda.q_upper, (2, panda.model.nq))
+        world.update_pinocchio(q_other, jacobians=True)
+        stale = active_pairs(world, q, 0.2)
+        world.update_pinocchio(q, jacobians=True)
+        fresh = active_pairs(world, q, 0.2)
+        assert np.array_equal(stale.pair, fresh.pair) and stale.features == fresh.features
+        sep = fresh.d > 1e-6  # coal's penetration witnesses move between calls: separated pairs exactly
+        np.testing.assert_allclose(stale.d, fresh.d, atol=1e-6)  # EPA inside a penetration: not repeatable
+        for field in ("d", "p1", "p2", "n", "J1", "J2", "grad", "placements"):
+            a, b = getattr(stale, field), getattr(fresh, field)
+            np.testing.assert_array_equal(a if field == "placements" else a[sep], b if field == "placements" else b[sep],
+                                          err_msg=field)
+        compared += len(fresh)
+    assert compared > 40

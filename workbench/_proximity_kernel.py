@@ -41,7 +41,61 @@ def active_rows(q, chain, broad, narrow, d_i, J, pair_joint1, pair_joint2, suppo
     return H, keep, d, p1, n_raw, left, n, p2, J1, J2, grad, ok
 
 
-CACHED = (active_rows,)  # the functions that embed kernels of other files
+# The layout of ``World.packed`` (``workbench._packed``): entry codes, "f"/"i" for float64/int64 and the number of
+# dimensions, in the order of the chain's kinematics (5), the broad phase (15 arrays and the pair count as a
+# 1-array), the narrow phase (11) and the rows (pair_joint1, pair_joint2, support_mask). ``World`` packs in
+# this order; a test checks the two agree.
+SIGNATURE = ("i1", "f3", "i1", "f2", "i1",
+             "i1", "f2", "f3", "f2", "f2", "i1", "i1", "i1", "f1", "f2", "i1", "i1", "i1", "i1", "f1", "i1",
+             "i1", "i1", "i1", "f3", "i1", "f2", "f2", "i1", "i1", "i1", "i1",
+             "i1", "i1", "f2")
+
+
+@njit(cache=True)
+def _f1(F, I, k):
+    o = I[5 * k]
+    return F[o: o + I[5 * k + 2]]
+
+
+@njit(cache=True)
+def _f2(F, I, k):
+    o, a, b = I[5 * k], I[5 * k + 2], I[5 * k + 3]
+    return F[o: o + a * b].reshape((a, b))
+
+
+@njit(cache=True)
+def _f3(F, I, k):
+    o, a, b, c = I[5 * k], I[5 * k + 2], I[5 * k + 3], I[5 * k + 4]
+    return F[o: o + a * b * c].reshape((a, b, c))
+
+
+@njit(cache=True)
+def _i1(I, k):
+    o = I[5 * k]
+    return I[o: o + I[5 * k + 2]]
+
+
+@njit(cache=True)
+def unpack(F, I):
+    """The views of ``World.packed`` by position (``SIGNATURE``): (chain, broad, narrow, pair_joint1,
+    pair_joint2, support_mask), as ``active_rows`` takes them."""
+    chain = (_i1(I, 0), _f3(F, I, 1), _i1(I, 2), _f2(F, I, 3), _i1(I, 4))
+    broad = (_i1(I, 5), _f2(F, I, 6), _f3(F, I, 7), _f2(F, I, 8), _f2(F, I, 9), _i1(I, 10), _i1(I, 11), _i1(I, 12),
+             _f1(F, I, 13), _f2(F, I, 14), _i1(I, 15), _i1(I, 16), _i1(I, 17), _i1(I, 18), _f1(F, I, 19),
+             _i1(I, 20)[0])
+    narrow = (_i1(I, 21), _i1(I, 22), _i1(I, 23), _f3(F, I, 24), _i1(I, 25), _f2(F, I, 26), _f2(F, I, 27),
+              _i1(I, 28), _i1(I, 29), _i1(I, 30), _i1(I, 31))
+    return chain, broad, narrow, _i1(I, 32), _i1(I, 33), _f2(F, I, 34)
+
+
+@njit(cache=True)
+def active_rows_packed(q, F, I, d_i, J):
+    """``active_rows`` on the world's arrays in two buffers (``World.packed``): four arguments to unbox, not 38."""
+    chain, broad, narrow, pair_joint1, pair_joint2, support_mask = unpack(F, I)
+    return active_rows(q, chain, broad, narrow, d_i, J, pair_joint1, pair_joint2, support_mask)
+
+
+CACHED = (active_rows, active_rows_packed)  # the functions that embed kernels of other files
 
 
 def _flush_if_dependencies_changed() -> None:

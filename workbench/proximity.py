@@ -197,16 +197,17 @@ def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = Tr
     model, data = world.model, world.data
     if (_proximity_kernel is not None and _gjk_kernel is not None and _broad_kernel is not None
             and world.chain is not None):  # one compiled call (``_proximity_kernel``, which embeds both)
-        world.update_pinocchio(q, jacobians=True)  # data.J for the rows; coal's placements for what GJK leaves
-        H, keep_a, d, p1, n, left, n_u, p2, J1, J2, grad, ok = _proximity_kernel.active_rows(
-            writable(np.ascontiguousarray(q, dtype=float)), world.chain.kernel_args, world.broad.kernel_args,
-            world.narrow.kernel_args, float(d_i), data.J, world.pair_joint1, world.pair_joint2, world.support_mask)
+        world.update_joint_jacobians(q)  # data.J for the rows (coal's geometry placements only if it is asked)
+        packed = world.packed  # the world's arrays in two buffers: four arguments to unbox instead of 38
+        H, keep_a, d, p1, n, left, n_u, p2, J1, J2, grad, ok = _proximity_kernel.active_rows_packed(
+            writable(np.ascontiguousarray(q, dtype=float)), packed.F, packed.I, float(d_i), data.J)
         if ok:
             names = world.pair_names
             feats = (_features(world, world.pair_obstacle[keep_a], p2) if features and keep_a.shape[0]
                      else (None,) * keep_a.shape[0])
             return PairSet(keep_a, world.pair_kind[keep_a], world.pair_obstacle[keep_a], d, p1, p2, n_u, J1, J2,
                            grad, feats, tuple([names[k] for k in keep_a.tolist()]), H)
+        world.update_geometry_placements()  # what GJK left goes to coal, which reads them
         keep, d, p1, n = _with_coal(world, keep_a, d, p1, n, left, d_i)
     else:
         H = world.update_placements(q, jacobians=True)

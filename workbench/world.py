@@ -12,6 +12,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from workbench._packed import Packed
 from workbench.geometry.polytope import Polytope
 from workbench.geometry.shapes import collision_geometry, local_aabb_half, polytope, se3
 from workbench.kinematics import ChainKinematics, FrameIK, kinematics_compiled
@@ -173,6 +174,24 @@ class World:
                           bp.obs_r, bp.centres, bp.moving, bp.rr_pairs, bp.rr_g1, bp.rr_g2, bp.rr_r, self.n_pairs)
         for info in self.obstacle_info:  # the narrow phase places obstacles from the world (joint 0) too
             self.narrow.placement[info.geom_id] = self.geometry_model.geometryObjects[info.geom_id].placement.homogeneous
+        self._pack()
+
+    def _pack(self) -> None:
+        """Lay the compiled proximity call's arrays in two buffers (``packed``, ``_proximity_kernel.SIGNATURE``'s
+        order), and hold their views in place of the arrays everywhere (the kernels' tuples, the broad and narrow
+        phases, this world): one copy, read and written by every form. Rebuilt with every obstacle move."""
+        self.packed: Packed | None = None
+        if self.chain is None:
+            return
+        bp, nw = self.broad, self.narrow
+        n_pairs = np.array([bp.kernel_args[-1]], dtype=np.int64)
+        arrays = (self.chain.kernel_args + bp.kernel_args[:-1] + (n_pairs,) + nw.kernel_args
+                  + (self.pair_joint1, self.pair_joint2, self.support_mask))
+        packed = Packed(arrays)
+        packed.rebind(self, bp, nw)
+        bp.kernel_args = packed.swap(bp.kernel_args)
+        nw.kernel_args = packed.swap(nw.kernel_args)
+        self.packed = packed
 
     def set_obstacle_pose(self, name: str, pose: Pose) -> None:
         """Move an obstacle in place (no structural change, the geometry data stays valid)."""
@@ -205,6 +224,15 @@ class World:
             pin.computeJointJacobians(self.model, self.data, q)  # runs forward kinematics too
         else:
             pin.forwardKinematics(self.model, self.data, q)
+        pin.updateGeometryPlacements(self.model, self.data, self.geometry_model, self.geometry_data)
+
+    def update_joint_jacobians(self, q: np.ndarray) -> None:
+        """Pinocchio's joint placements and ``data.J`` at ``q``, the geometry placements left as they were (coal
+        reads those: ``update_geometry_placements`` before asking it)."""
+        pin.computeJointJacobians(self.model, self.data, q)
+
+    def update_geometry_placements(self) -> None:
+        """The geometry placements at the joint placements of the last kinematics call."""
         pin.updateGeometryPlacements(self.model, self.data, self.geometry_model, self.geometry_data)
 
     def distances(self, q: np.ndarray) -> np.ndarray:
