@@ -6,6 +6,11 @@ them with a dozen numpy operations; on the reference VM those crossings cost abo
 query. ``active_rows`` runs the same four kernels in one call, so its pairs are those of the Python form to the
 last digit. What GJK leaves to coal (another shape, contact, penetration, no convergence) comes back in
 ``left``, and the rows are then built by the caller after coal, as in the Python form.
+
+``active_rows_packed`` is the form the proximity layer calls: the world's arrays come in the two buffers of
+``World.packed`` (``workbench._packed``) and ``unpack`` takes them back as views, by position (``SIGNATURE``), so
+numba unboxes four arrays per call instead of 38. (Returning the rows in one buffer as well was tried: the views
+Python then makes cost what the boxing saved.)
 """
 
 from __future__ import annotations
