@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 
 from workbench import proximity as prox
-from workbench._packed import Packed
+from workbench._packed import HEADER, Packed
 from workbench.scene.model import Obstacle, Pose, Shape
 from workbench.world import World
 
@@ -28,6 +28,7 @@ def test_views_hold_the_arrays_in_the_two_buffers():
     assert not np.shares_memory(p.views[0], a)  # a copy: the originals are replaced by the views, not shared
     p.views[2][1, 2, 3] = -1.0  # a write through a view is in the buffer
     assert -1.0 in p.F
+    assert HEADER == 5  # the kernel's unpack reads I[5 k: 5 k + 5]
     header = p.I[:20].reshape(4, 5)  # (offset, ndim, d0, d1, d2) per entry
     assert header[:, 1].tolist() == [2, 1, 3, 2]
     assert header[2, 2:].tolist() == [2, 3, 4] and header[1, 2:].tolist() == [5, 1, 1]
@@ -49,11 +50,20 @@ def test_rebind_and_swap_replace_the_originals_only():
     assert swapped[0] is p.views[1] and swapped[1] is other and swapped[2] == 3 and swapped[3] is p.views[0]
 
 
+def test_an_integer_array_of_another_width_is_held_as_int64():
+    """(numpy's default int is 32 bits on some platforms: the kernels read int64.)"""
+    a = np.array([3, -1, 7], dtype=np.int32)
+    p = Packed((np.ones(2), a))
+    assert p.signature == ("f1", "i1") and p.views[1].dtype == np.int64
+    np.testing.assert_array_equal(p.views[1], a)
+
+
 @pytest.mark.parametrize("bad, message", [
-    (np.ones(3, dtype=np.float32), "float64 or int64"),
+    (np.ones(3, dtype=np.float32), "float64 or integer"),
+    (np.ones(3, dtype=bool), "float64 or integer"),
     (np.ones((2, 2, 2, 2)), "1-3 dimensions"),
     (np.ones((4, 4))[:, ::2], "C-contiguous"),
-    (3.0, "float64 or int64"),
+    (3.0, "float64 or integer"),
 ])
 def test_what_cannot_be_packed_is_refused(bad, message):
     with pytest.raises(TypeError, match=message):
@@ -80,8 +90,10 @@ def test_the_world_packs_what_the_kernel_unpacks(panda):
         return
     assert world.narrow.placement is world.narrow.kernel_args[3]
     assert world.obs_rotation is world.broad.kernel_args[2] and world.broad.centres is world.broad.kernel_args[9]
-    for a in world.broad.kernel_args[:-1] + world.narrow.kernel_args + (world.pair_joint1, world.support_mask):
-        assert np.shares_memory(a, world.packed.F) or np.shares_memory(a, world.packed.I)
+    held = (world.broad.kernel_args[:-1] + world.narrow.kernel_args
+            + (world.pair_joint1, world.pair_joint2, world.support_mask, world.obs_translation, world.obs_half))
+    for a in held:  # (an empty array shares no memory with anything)
+        assert a.size == 0 or np.shares_memory(a, world.packed.F) or np.shares_memory(a, world.packed.I)
     if not _compiled():
         return
     from workbench import _proximity_kernel as K

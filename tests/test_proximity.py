@@ -171,7 +171,7 @@ def test_witness_points_and_jacobians_match_the_per_pair_bindings(panda):
     for _ in range(60):
         q = rng.uniform(panda.q_lower, panda.q_upper)
         ps = active_pairs(world, q, 0.2)
-        world.update_pinocchio(q, jacobians=True)  # the compiled layer leaves pinocchio's data as it was
+        world.update_pinocchio(q, jacobians=True)  # the compiled layer skips the geometry placements coal reads
         for i in range(len(ps)):
             res = pin.computeDistance(world.geometry_model, world.geometry_data, int(ps.pair[i]))
             if res.min_distance > 1e-6:  # coal's penetration witnesses move between calls: separated pairs only
@@ -207,12 +207,15 @@ def test_in_collision_agrees_with_compute_collisions(panda):
     assert 20 < hits < 380, hits
 
 
-def test_pairs_do_not_depend_on_the_state_of_pinocchios_data(panda):
-    """The pairs at q are the same whether pinocchio's data was last updated at q, at another configuration, or
-    never: the compiled layer takes its kinematics and Jacobians from the chain, and updates pinocchio itself
-    when it hands pairs to coal (random configurations penetrate, so that branch runs too)."""
+def test_pairs_do_not_depend_on_the_state_of_pinocchios_data(panda, monkeypatch):
+    """The pairs at q are the same whether pinocchio's data was last updated at q or at another configuration:
+    the compiled layer skips pinocchio's geometry placements, and updates them itself before it hands pairs to
+    coal (random configurations penetrate: that branch is checked to run)."""
     world = _world(panda)
     rng = np.random.default_rng(17)
+    asked = []
+    real = world.update_geometry_placements
+    monkeypatch.setattr(world, "update_geometry_placements", lambda: (asked.append(1), real())[1])
     compared = 0
     for _ in range(40):
         q, q_other = rng.uniform(panda.q_lower, panda.q_upper, (2, panda.model.nq))
@@ -220,8 +223,9 @@ def test_pairs_do_not_depend_on_the_state_of_pinocchios_data(panda):
         stale = active_pairs(world, q, 0.2)
         world.update_pinocchio(q, jacobians=True)
         fresh = active_pairs(world, q, 0.2)
-        assert np.array_equal(stale.pair, fresh.pair) and stale.features == fresh.features
+        assert np.array_equal(stale.pair, fresh.pair)
         sep = fresh.d > 1e-6  # coal's penetration witnesses move between calls: separated pairs exactly
+        assert stale.features == fresh.features or not sep.all()
         np.testing.assert_allclose(stale.d, fresh.d, atol=1e-6)  # EPA inside a penetration: not repeatable
         for field in ("d", "p1", "p2", "n", "J1", "J2", "grad", "placements"):
             a, b = getattr(stale, field), getattr(fresh, field)
@@ -229,3 +233,11 @@ def test_pairs_do_not_depend_on_the_state_of_pinocchios_data(panda):
                                           err_msg=field)
         compared += len(fresh)
     assert compared > 40
+    if prox_compiled():
+        assert asked  # coal was asked, after the placements were brought to q
+
+
+def prox_compiled() -> bool:
+    from workbench import proximity
+
+    return proximity._proximity_kernel is not None

@@ -1,13 +1,14 @@
 """Many arrays laid out in two buffers, so that a compiled call takes two arguments instead of dozens.
 
 numba unboxes every array argument of a call from Python (about 0.25 µs each on the reference VM): the proximity
-call took 38 of them, 9 µs per iteration before its kernel ran. ``Packed`` copies float64 and int64 arrays of
+call took 36 of them, 9 µs per iteration before its kernel ran. ``Packed`` copies float64 and integer arrays of
 one to three dimensions into one float64 and one int64 buffer and hands back a view of each in the buffers; the
-kernel side (``_proximity_kernel``) takes the views back by position with the ``view_*`` functions.
+kernel side (``_proximity_kernel.unpack``) takes the views back by position.
 
 The views replace the originals wherever they were held (``Packed.rebind``), so every reader, compiled or numpy,
 and every in-place write goes through the one copy: a copy beside the originals could go stale, and a kernel
-would then plan through an obstacle that has moved.
+would then plan through an obstacle that has moved. (Arrays of an immutable holder, such as the frozen
+``ChainKinematics``, stay where they are: nothing writes them, so their copy in the buffer cannot drift.)
 """
 
 from __future__ import annotations
@@ -18,14 +19,15 @@ HEADER = 5  # int64 slots per entry at the head of the int buffer: (offset, ndim
 
 
 class Packed:
-    """The arrays ``arrays`` (float64 or int64, C order, 1-3 dimensions) in two buffers: ``F`` (float64) and
-    ``I`` (int64: one ``HEADER`` row per entry, then the int data). ``views[k]`` is entry k in its buffer."""
+    """The arrays ``arrays`` (float64 or integer, C order, 1-3 dimensions) in two buffers: ``F`` (float64) and
+    ``I`` (int64: one ``HEADER`` row per entry, then the integer data, as int64). ``views[k]`` is entry k in its
+    buffer."""
 
     def __init__(self, arrays: tuple[np.ndarray, ...]) -> None:
         self.signature = tuple(_code(a, k) for k, a in enumerate(arrays))
         n = len(arrays)
         n_float = sum(a.size for a in arrays if a.dtype == np.float64)
-        n_int = sum(a.size for a in arrays if a.dtype == np.int64)
+        n_int = sum(a.size for a in arrays if a.dtype != np.float64)
         self.F = np.empty(n_float)
         self.I = np.zeros(HEADER * n + n_int, np.int64)
         views = []
@@ -65,9 +67,10 @@ class Packed:
 
 
 def _code(a: np.ndarray, k: int) -> str:
-    if not isinstance(a, np.ndarray) or a.dtype not in (np.float64, np.int64) or not 1 <= a.ndim <= 3:
-        raise TypeError(f"packed entry {k}: a float64 or int64 array of 1-3 dimensions is needed, got "
+    if (not isinstance(a, np.ndarray) or not (a.dtype == np.float64 or a.dtype.kind == "i")
+            or not 1 <= a.ndim <= 3):
+        raise TypeError(f"packed entry {k}: a float64 or integer array of 1-3 dimensions is needed, got "
                         f"{type(a).__name__} {getattr(a, 'dtype', '')} {getattr(a, 'shape', '')}")
     if not a.flags.c_contiguous:
         raise TypeError(f"packed entry {k}: a C-contiguous array is needed")
-    return ("f" if a.dtype == np.float64 else "i") + str(a.ndim)
+    return ("f" if a.dtype == np.float64 else "i") + str(a.ndim)  # an integer array is held as int64

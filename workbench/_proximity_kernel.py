@@ -56,6 +56,7 @@ SIGNATURE = ("i1", "f3", "i1", "f2", "i1",
              "i1", "i1", "f2")
 
 
+# Entry k's header is I[5 k: 5 k + 5] = (offset, ndim, d0, d1, d2): ``_packed.HEADER`` == 5 (tests/test_packed.py).
 @njit(cache=True)
 def _f1(F, I, k):
     o = I[5 * k]

@@ -179,9 +179,10 @@ class World:
     def _pack(self) -> None:
         """Lay the compiled proximity call's arrays in two buffers (``packed``, ``_proximity_kernel.SIGNATURE``'s
         order), and hold their views in place of the arrays everywhere (the kernels' tuples, the broad and narrow
-        phases, this world): one copy, read and written by every form. Rebuilt with every obstacle move."""
-        self.packed: Packed | None = None
+        phases, this world): one copy, read and written by every form (the frozen chain keeps its own arrays,
+        which nothing writes). Rebuilt with every obstacle move."""
         if self.chain is None:
+            self.packed: Packed | None = None
             return
         bp, nw = self.broad, self.narrow
         n_pairs = np.array([bp.kernel_args[-1]], dtype=np.int64)
