@@ -45,25 +45,25 @@ class Packed:
             view[...] = a
             views.append(view)
         self.views = tuple(views)
-        self._originals = arrays
+        self._originals = arrays  # kept alive, so that their ids name them
+        self._index = {id(a): k for k, a in enumerate(arrays)}
+
+    def view_of(self, value: object) -> object:
+        """The view of ``value`` if it is one of the packed arrays, else ``value`` itself."""
+        k = self._index.get(id(value))
+        return self.views[k] if k is not None and value is self._originals[k] else value
 
     def rebind(self, *holders: object) -> None:
         """Replace every attribute of ``holders`` that is one of the packed arrays by its view."""
-        index = {id(a): k for k, a in enumerate(self._originals)}
         for h in holders:
             for name, value in list(vars(h).items()):
-                k = index.get(id(value))
-                if k is not None and value is self._originals[k]:
-                    setattr(h, name, self.views[k])
+                view = self.view_of(value)
+                if view is not value:
+                    setattr(h, name, view)
 
     def swap(self, arrays: tuple) -> tuple:
         """``arrays`` with every packed array replaced by its view (anything else kept as it is)."""
-        index = {id(a): k for k, a in enumerate(self._originals)}
-        out = []
-        for a in arrays:
-            k = index.get(id(a))
-            out.append(self.views[k] if k is not None and a is self._originals[k] else a)
-        return tuple(out)
+        return tuple(self.view_of(a) for a in arrays)
 
 
 def _code(a: np.ndarray, k: int) -> str:

@@ -9,7 +9,7 @@ last digit. What GJK leaves to coal (another shape, contact, penetration, no con
 
 ``active_rows_packed`` is the form the proximity layer calls: the world's arrays come in the two buffers of
 ``World.packed`` (``workbench._packed``) and ``unpack`` takes them back as views, by position (``SIGNATURE``), so
-numba unboxes four arrays per call instead of 38. (Returning the rows in one buffer as well was tried: the views
+numba unboxes four arrays per call instead of 36. (Returning the rows in one buffer as well was tried: the views
 Python then makes cost what the boxing saved.)
 """
 
@@ -96,7 +96,7 @@ def unpack(F, I):
 
 @njit(cache=True)
 def active_rows_packed(q, F, I, d_i, J):
-    """``active_rows`` on the world's arrays in two buffers (``World.packed``): four arguments to unbox, not 38."""
+    """``active_rows`` on the world's arrays in two buffers (``World.packed``): four arrays to unbox, not 36."""
     chain, broad, narrow, pair_joint1, pair_joint2, support_mask = unpack(F, I)
     return active_rows(q, chain, broad, narrow, d_i, J, pair_joint1, pair_joint2, support_mask)
 

@@ -198,7 +198,7 @@ def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = Tr
     if (_proximity_kernel is not None and _gjk_kernel is not None and _broad_kernel is not None
             and world.chain is not None):  # one compiled call (``_proximity_kernel``, which embeds both)
         world.update_joint_jacobians(q)  # data.J for the rows (coal's geometry placements only if it is asked)
-        packed = world.packed  # the world's arrays in two buffers: four arguments to unbox instead of 38
+        packed = world.packed  # the world's arrays in two buffers: four arrays to unbox instead of 36
         H, keep_a, d, p1, n, left, n_u, p2, J1, J2, grad, ok = _proximity_kernel.active_rows_packed(
             writable(np.ascontiguousarray(q, dtype=float)), packed.F, packed.I, float(d_i), data.J)
         if ok:

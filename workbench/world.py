@@ -222,15 +222,15 @@ class World:
     def update_pinocchio(self, q: np.ndarray, *, jacobians: bool = False) -> None:
         """Pinocchio's joint and geometry placements at ``q`` (with ``jacobians``, ``data.J`` too)."""
         if jacobians:
-            pin.computeJointJacobians(self.model, self.data, q)  # runs forward kinematics too
+            self.update_joint_jacobians(q)
         else:
             pin.forwardKinematics(self.model, self.data, q)
-        pin.updateGeometryPlacements(self.model, self.data, self.geometry_model, self.geometry_data)
+        self.update_geometry_placements()
 
     def update_joint_jacobians(self, q: np.ndarray) -> None:
         """Pinocchio's joint placements and ``data.J`` at ``q``, the geometry placements left as they were (coal
         reads those: ``update_geometry_placements`` before asking it)."""
-        pin.computeJointJacobians(self.model, self.data, q)
+        pin.computeJointJacobians(self.model, self.data, q)  # runs forward kinematics too
 
     def update_geometry_placements(self) -> None:
         """The geometry placements at the joint placements of the last kinematics call."""
