@@ -31,6 +31,12 @@ PAYLOAD_RGB = (230, 160, 40)
 GIZMO_SCALE = 0.14
 SUBGOAL_ARM_RGB = (220, 0, 140)  # the sub-goal colour of _palette
 N_SUBGOAL_ARMS = 3
+# Triangle budgets of what the page draws. The page renders on demand, and under software WebGL (no GPU) a frame
+# costs about 1.5 us per triangle: the Panda's visual meshes (135k triangles) and hulls (25k per ghost) made one
+# frame cost 250-350 ms while a plan moved the arm. Display meshes are decimated (quadric error, per colour part)
+# to these budgets; the collision model is untouched.
+DISPLAY_FACES_PER_GEOMETRY = 1500
+GHOST_HULL_POINTS = 60  # a ghost is the convex hull of at most this many of the display mesh's vertices
 
 
 @dataclass(frozen=True)
@@ -100,13 +106,49 @@ def _mesh_with_colours(path: str, scale: np.ndarray, fallback_rgba: np.ndarray) 
             rgba = np.asarray(np.clip(fallback_rgba * 255, 0, 255), dtype=np.uint8)
         part = trimesh.Trimesh(np.asarray(sub.vertices), np.asarray(sub.faces), process=True)
         part.apply_transform(transform)
-        part.visual = trimesh.visual.ColorVisuals(part, face_colors=np.tile(rgba, (len(part.faces), 1)))
-        parts.append(part)
+        parts.append((part, rgba))
     if not parts:
         raise ValueError(f"{path}: no triangles")
+    total = sum(len(part.faces) for part, _ in parts)
+    coloured = []
+    for part, rgba in parts:
+        part = decimate(part, max(12, int(DISPLAY_FACES_PER_GEOMETRY * len(part.faces) / total)))
+        part.visual = trimesh.visual.ColorVisuals(part, face_colors=np.tile(rgba, (len(part.faces), 1)))
+        coloured.append(part)
+    parts = coloured
     mesh = trimesh.util.concatenate(parts) if len(parts) > 1 else parts[0]
     mesh.apply_scale(np.asarray(scale, dtype=float))
     return mesh
+
+
+def decimate(mesh: trimesh.Trimesh, max_faces: int) -> trimesh.Trimesh:
+    """``mesh`` with at most about ``max_faces`` triangles (quadric-error decimation); small meshes unchanged."""
+    n = len(mesh.faces)
+    if n <= max_faces:
+        return mesh
+    import fast_simplification
+
+    points, faces = fast_simplification.simplify(np.asarray(mesh.vertices, dtype=np.float64),
+                                                 np.asarray(mesh.faces, dtype=np.int64),
+                                                 target_reduction=1.0 - max_faces / n)
+    if len(faces) == 0:
+        return mesh
+    return trimesh.Trimesh(points, faces, process=False)
+
+
+def _hull(mesh: trimesh.Trimesh, max_points: int = GHOST_HULL_POINTS) -> trimesh.Trimesh:
+    """A light convex hull: of the mesh's hull vertices, at most ``max_points`` spread ones (farthest-point)."""
+    hull = mesh.convex_hull
+    v = np.asarray(hull.vertices, dtype=float)
+    if len(v) <= max_points:
+        return hull
+    chosen = [int(np.argmax(np.linalg.norm(v - v.mean(axis=0), axis=1)))]
+    d = np.linalg.norm(v - v[chosen[0]], axis=1)
+    for _ in range(max_points - 1):
+        k = int(np.argmax(d))
+        chosen.append(k)
+        d = np.minimum(d, np.linalg.norm(v - v[k], axis=1))
+    return trimesh.Trimesh(v[chosen]).convex_hull
 
 
 def _visual(name: str, mesh: trimesh.Trimesh) -> VisualGeometry:
@@ -117,7 +159,7 @@ def _visual(name: str, mesh: trimesh.Trimesh) -> VisualGeometry:
         rgb = (220, 220, 220)
     glb = mesh.export(file_type="glb")
     try:
-        hull = mesh.convex_hull
+        hull = _hull(mesh)
     except Exception:  # degenerate (flat) geometry: show it as it is
         hull = mesh
     return VisualGeometry(name, np.asarray(mesh.vertices, dtype=np.float32), np.asarray(mesh.faces, dtype=np.uint32),
@@ -146,6 +188,7 @@ def robot_visuals(robot: Robot) -> tuple[VisualGeometry, ...]:
         if mesh is None:
             mesh = _primitive_mesh(g.geometry)
             if mesh is not None:
+                mesh = decimate(mesh, DISPLAY_FACES_PER_GEOMETRY)
                 rgba = np.asarray(np.clip(np.asarray(g.meshColor) * 255, 0, 255), dtype=np.uint8)
                 mesh.visual = trimesh.visual.ColorVisuals(mesh, face_colors=np.tile(rgba, (len(mesh.faces), 1)))
         if mesh is None:  # unknown geometry type: a small placeholder keeps the indices aligned
