@@ -22,9 +22,10 @@ from workbench.gui import _files
 from workbench.gui import _planner_thread as P
 from workbench.gui import _wiring as W
 from workbench.gui._inspector import inspector_html, legend_html
+from workbench.gui._labels import CameraView
 from workbench.gui._overlays import OverlayToggles, Overlays
-from workbench.gui._panels import (NO_OBSTACLE, SPEED_DEFAULT, Panels, build_joint_sliders, build_panels,
-                                   set_param_sliders)
+from workbench.gui._panels import (NO_OBSTACLE, SPEED_DEFAULT, STORY_IDLE, STORY_OFF, Panels, build_joint_sliders,
+                                   build_panels, set_param_sliders)
 from workbench.gui._runs import RunRecord, runs_html
 from workbench.gui._scene_view import fit_camera
 from workbench.gui._scene_view import SceneView
@@ -62,7 +63,8 @@ class Workbench:
     """
 
     def __init__(self, *, scene: str | None = None, host: str = "127.0.0.1", port: int = 8080,
-                 export_dir: str | Path = "exports", max_render_hz: float = 30.0, speed: float = SPEED_DEFAULT,
+                 export_dir: str | Path = "exports", max_render_hz: float = P.RUN_RENDER_HZ,
+                 speed: float = SPEED_DEFAULT,
                  verbose: bool = False):
         self.requested_scene = scene
         self.host = host
@@ -85,6 +87,9 @@ class Workbench:
         self.runs: tuple[RunRecord, ...] = ()
         self.scene_description = ""
         self.camera_fits = 0  # camera moves to fit a scene or a "look at" target (read by tests)
+        self.camera_restores = 0
+        self._saved_cameras: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # client id -> (position, look_at)
+        self.story_line = ""  # the narration shown now (read by tests)
         self._mbm: dict[str, list[str]] = {}
 
     # -------------------------------------------------------------------------------------------- lifecycle
@@ -104,6 +109,9 @@ class Workbench:
         self.server = server
         server.scene.set_up_direction("+z")
         server.scene.configure_default_lights(enabled=True, cast_shadow=False)
+        # No image-based lighting: under software WebGL the environment map more than doubled the cost of a frame
+        # (measured 150 -> 68 ms at 1400x900); the default lights alone shade the arm well enough.
+        server.scene.configure_environment_map(None)
         server.initial_camera.position = (1.2, -1.05, 0.85)
         server.initial_camera.look_at = (0.55, 0.05, 0.3)
         server.gui.configure_theme(control_width="large", show_share_button=False)
@@ -207,6 +215,21 @@ class Workbench:
     def look_at(self, target: str) -> None:
         self.post(P.LookAt(target=target))
 
+    def proceed(self) -> None:
+        """Continue after a story moment."""
+        self.post(P.Continue())
+
+    def set_story(self, enabled: bool) -> None:
+        assert self.panels is not None
+        self.panels.story_enabled.value = bool(enabled)
+        self.post(P.SetStory(enabled=bool(enabled)))
+
+    def next_event(self) -> None:
+        self.post(P.NextEvent())
+
+    def finish(self) -> None:
+        self.post(P.Finish())
+
     def export(self) -> None:
         self.post(P.Export())
 
@@ -282,11 +305,33 @@ class Workbench:
             self._mbm = mbm
             self.panels.mbm_family.options = tuple(mbm)
 
-    def _fit_camera(self, look_at, radius_m: float) -> None:
+    def _fit_camera(self, look_at, radius_m: float, *, save: bool = False) -> None:
         assert self.server is not None
-        for client in self.server.get_clients().values():
+        for cid, client in self.server.get_clients().items():
+            if save:
+                self._saved_cameras[cid] = (np.array(client.camera.position), np.array(client.camera.look_at))
             fit_camera(client.camera, look_at=np.asarray(look_at), radius_m=radius_m)
         self.camera_fits += 1
+
+    def _restore_cameras(self) -> None:
+        assert self.server is not None
+        clients = self.server.get_clients()
+        for cid, (position, look_at) in self._saved_cameras.items():
+            client = clients.get(cid)
+            if client is not None:
+                client.camera.position = position  # position first: viser moves look_at along with it
+                client.camera.look_at = look_at
+        self._saved_cameras = {}
+        self.camera_restores += 1
+
+    def _label_camera(self) -> CameraView | None:
+        """The camera labels are laid out for: the first connected client's."""
+        assert self.server is not None
+        for client in self.server.get_clients().values():
+            view = CameraView.of(client.camera)
+            if view is not None:
+                return view
+        return None
 
     # -------------------------------------------------------------------------------------------- sink (planner thread)
     def scene_loaded(self, info: P.SceneInfo) -> None:
@@ -365,11 +410,21 @@ class Workbench:
                         self.view.obstacles[i].set_pose(position=position, wxyz=wxyz)
             if frame.runs is not None:
                 self._render_runs(frame.runs)
+            if frame.restore_camera:
+                self._restore_cameras()
+            if frame.camera is not None:
+                self._fit_camera(frame.camera.look_at, frame.camera.radius_m, save=frame.camera.save)
+            if frame.story is not None:
+                self._render_story(frame.story)
             if frame.snapshot is not None:
                 toggles = self._toggles()
+                camera = self._label_camera()
+                if frame.camera is not None and camera is not None:  # lay labels out for where it is going
+                    camera = _fitted_view(camera, frame.camera.look_at, frame.camera.radius_m)
                 self.overlays.render(snapshot=frame.snapshot, trace=frame.trace, graph=frame.graph,
                                      graph_iteration=frame.graph_iteration, selected_cell=frame.selected_cell,
-                                     subgoal=frame.subgoal, toggles=toggles, escape_subgoals=frame.escape_subgoals)
+                                     subgoal=frame.subgoal, toggles=toggles, escape_subgoals=frame.escape_subgoals,
+                                     camera=camera, cell_labels=frame.cell_labels)
                 self.overlays.runs.set(self.runs, self._run_visibility(), toggles.runs)
             if frame.inspector is not None:
                 p.inspector.content = inspector_html(frame.inspector)
@@ -380,9 +435,25 @@ class Workbench:
                 p.plot.data = frame.plot
             if frame.events is not None:
                 p.events.content = _events_markdown(frame.events)
-            if frame.camera is not None:
-                self._fit_camera(frame.camera.look_at, frame.camera.radius_m)
         self.render_count += 1
+
+    def _render_story(self, story: P.StoryFrame) -> None:
+        p = self.panels
+        assert p is not None
+        if story.narration:
+            self.story_line = story.narration
+            p.story_text.content = f"**{_md_escape(story.title.capitalize())}** — {_md_escape(story.narration)}"
+            p.story_continue.disabled = not story.waiting
+        else:
+            self.story_line = ""
+            p.story_text.content = STORY_IDLE if p.story_enabled.value else STORY_OFF
+            p.story_continue.disabled = True
+
+    def story_enabled(self, enabled: bool) -> None:
+        assert self.panels is not None
+        self.panels.story_enabled.value = bool(enabled)
+        if not self.story_line:
+            self.panels.story_text.content = STORY_IDLE if enabled else STORY_OFF
 
     def _toggles(self) -> OverlayToggles:
         p = self.panels
@@ -405,6 +476,8 @@ class Workbench:
         else:
             p.replay.disabled = True
             p.replay.value = 0
+            if p.replay.max != 1:
+                p.replay.max = 1  # a new run starts from a fresh slider
 
     def _run_visibility(self) -> dict[int, bool]:
         assert self.panels is not None
@@ -491,6 +564,15 @@ class Workbench:
         self.panels.scene_status.content = (self.scene_description + "  \n" if self.scene_description else "") + text
 
 
+def _fitted_view(view: CameraView, look_at, radius_m: float) -> CameraView:
+    """``view`` as ``fit_camera`` is about to move it (same direction, new look-at and distance)."""
+    R = view.rotation()
+    forward = R[:, 2]  # OpenCV: +z looks forward
+    distance = 1.15 * max(float(radius_m), 0.05) / np.sin(0.5 * view.fov_rad)
+    position = np.asarray(look_at, dtype=float) - forward * distance
+    return CameraView(position, view.wxyz, view.fov_rad, view.width_px, view.height_px)
+
+
 @contextlib.contextmanager
 def _quiet(enabled: bool):
     if not enabled:
@@ -520,8 +602,10 @@ def _status_markdown(status: P.Status, snapshot: Snapshot | None) -> str:
     if status.replay_index is not None:
         lines.append(f"**Inspecting:** iteration {status.replay_index} of {status.iteration} (the run is "
                      f"{status.mode}; Plan resumes it)")
-    if snapshot is not None and snapshot.n_active:
+    if snapshot is not None and snapshot.n_active and np.isfinite(snapshot.min_distance_m):
         lines.append(f"**Active pairs:** {snapshot.n_active}, closest {snapshot.min_distance_m * 1000:.1f} mm")
+    if status.progress:
+        lines.append(f"**Fast-forward:** {_md_escape(status.progress)}")
     if status.paused_by:
         lines.append(f"**Auto-pause:** {_md_escape(status.paused_by)}")
     if status.comparing:

@@ -82,7 +82,7 @@ class Export:
 
 @dataclass(frozen=True, kw_only=True)
 class SaveScene:
-    pass
+    client: Any = None  # viser ClientHandle to offer the saved TOML to (None: only write the file)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -131,9 +131,35 @@ class ClearRuns:
     pass
 
 
+# ---------------------------------------------------------------------------------------------- story, fast-forward
+@dataclass(frozen=True, kw_only=True)
+class Continue:
+    """Go on after a story moment (the camera goes back to where it was)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class SetStory:
+    enabled: bool
+
+
+@dataclass(frozen=True, kw_only=True)
+class NextEvent:
+    """Run at full speed to the next dead-lock, graph, sub-goal reached or end, then draw it."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Finish:
+    """Run at full speed to the end, then draw it."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReloadScene:
+    """Load the current scene again from its file: the edits (start, goal, obstacles, parameters) are dropped."""
+
+
 Command = (LoadScene | SetGhostPose | SetGhostJoint | SetObstaclePose | Plan | Pause | Step | Reset | SetSpeed
            | SetMethod | SetParams | Replay | Export | SaveScene | Upload | Refresh | Call | SelectCell | LookAt
-           | SetAutoPause | CompareMethods | ClearRuns)
+           | SetAutoPause | CompareMethods | ClearRuns | Continue | SetStory | NextEvent | Finish | ReloadScene)
 
 
 def _coalesce_key(cmd: Command) -> tuple | None:

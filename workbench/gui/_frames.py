@@ -40,12 +40,24 @@ class Status:
     inspected_mode: str = ""  # the mode at the inspected iteration
     comparing: str = ""  # "compare methods" progress, or ""
     paused_by: str = ""  # the auto-pause that stopped the run, or ""
+    progress: str = ""  # a fast-forward in progress, or ""
 
 
 @dataclass(frozen=True)
 class CameraGoal:
     look_at: tuple[float, float, float]
     radius_m: float  # the camera backs off to fit a sphere of this radius
+    save: bool = False  # remember where each camera was first (a story moment), for ``Frame.restore_camera``
+
+
+@dataclass(frozen=True)
+class StoryFrame:
+    """The story panel: the moment told now (None: no moment, the panel says what story mode does)."""
+
+    title: str = ""
+    narration: str = ""
+    iteration: int = 0
+    waiting: bool = False  # Continue goes on
 
 
 @dataclass(frozen=True)
@@ -69,6 +81,9 @@ class Frame:
     runs: tuple[RunRecord, ...] | None = None
     obstacles: tuple[tuple[int, np.ndarray, np.ndarray], ...] | None = None  # (index, position, wxyz)
     camera: CameraGoal | None = None
+    restore_camera: bool = False  # back to where the cameras were before the story moved them
+    story: StoryFrame | None = None
+    cell_labels: bool = False  # F on the graph's cells (a paused page: labels cost a running page frames)
     clear_plan: bool = False
 
 
@@ -111,3 +126,5 @@ class Sink(Protocol):
     def scene_selected(self, spec: str) -> None: ...
 
     def params_applied(self, params: PlannerParams, *, posted_iteration: int, applied_iteration: int) -> None: ...
+
+    def story_enabled(self, enabled: bool) -> None: ...

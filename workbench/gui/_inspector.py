@@ -130,6 +130,14 @@ def _cell_status_html(c: CellView) -> str:
     return f"{_swatch(C.STATUS_RGB.get(c.status, C.UNREACHABLE), outline=True)}{html.escape(c.status)}"
 
 
+NOT_EVALUATED = "&ndash;"  # a cell without a configuration (unreachable by IK, tabu) has no g, h or k
+
+
+def evaluated(c: CellView) -> bool:
+    """Whether the cell's g, h and k were computed: it has a configuration (IK reached it, it is not tabu)."""
+    return c.status not in ("unreachable", "tabu") and (c.q is not None or c.status in ("free", "centre"))
+
+
 def graph_rows(graph: GraphView) -> list[tuple[int, CellView]]:
     """The 26 first-level cells (index into ``graph.cells``, cell) sorted by F (not finite last), then offset."""
     items = [(k, c) for k, c in enumerate(graph.cells) if c.level == 1 and c.status != "centre"]
@@ -146,8 +154,9 @@ def graph_html(span: GraphSpan | None, iteration: int, selected: int | None) -> 
         sel = selected == k
         style = ("background:#fde3f1;" if c.chosen else "") + ("outline:2px solid #000;font-weight:700" if sel else "")
         mark = "&#9654; " if sel else ""
+        figures = [_num(c.F), _num(c.g), _num(c.h), str(c.k)] if evaluated(c) else [NOT_EVALUATED] * 4
         rows.append(_row([f"{mark}{rank}", "({:+d},{:+d},{:+d})".format(*c.offset), _cell_status_html(c),
-                          _num(c.F), _num(c.g), _num(c.h), str(c.k)], style=style,
+                          *figures], style=style,
                          attrs=f"data-cell='{k}'" + (" data-selected='1'" if sel else "")
                          + (" data-chosen='1'" if c.chosen else "")))
     extra = []
@@ -192,9 +201,14 @@ def escape_html(s: Snapshot) -> str:
         return ""
     n_nodes = len(e.nodes)
     goal_side = int(np.count_nonzero(np.asarray(e.node_tree) == 1)) if len(e.node_tree) else 0
-    return (f"<p style='margin:2px 0'><b>Escape</b>: {html.escape(e.stage or '-')}; {len(e.subgoals_q)} sub-goals "
-            f"(ghost arms: the last 3), {len(e.deadlocks)} dead-locks remembered, tree of {n_nodes} nodes "
+    return (f"<p style='margin:2px 0'><b>Escape</b>: {html.escape(e.stage or '-')}; "
+            f"{_count(len(e.subgoals_q), 'sub-goal')} (ghost arms: the last 3), "
+            f"{_count(len(e.deadlocks), 'dead-lock')} remembered, tree of {_count(n_nodes, 'node')} "
             f"({n_nodes - goal_side} from the start, {goal_side} from the goal), {len(e.edges)} edges</p>")
+
+
+def _count(n: int, word: str) -> str:
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
 
 
 def legend_html() -> str:

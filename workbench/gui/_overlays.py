@@ -16,11 +16,13 @@ import numpy as np
 import viser
 
 from workbench.gui import _palette as C
+from workbench.gui._labels import CameraView, Placed, Wish, layout
 from workbench.gui._runs import RunRecord
 from workbench.planner.snapshot import EscapeView, GraphView, Snapshot
 
-N_LABELS = 3  # at most this many overlay labels in 3D at once (the inspector tables carry the numbers)
-LABEL_SEPARATION_M = 0.06  # a label whose anchor is closer than this to a placed one is dropped
+N_LABELS = 30  # label nodes kept (a pool): the sub-goal, the closest pair and the F of every first-level cell
+LABEL_SCALE = 1.25  # font_screen_scale of overlay labels (15 CSS px): legible at 1400x900
+CELL_LABEL_SCALE = 1.1
 
 
 @dataclass(frozen=True)
@@ -160,35 +162,54 @@ def _rgb(a) -> tuple[int, int, int]:
 
 class _GraphView3D:
     """The boxes of one graph: the paper's 26 first-level cells and the centre (and the chosen cell when a higher
-    level chose it), the A* path, a selection outline and one label. Boxes are clickable."""
+    level chose it), the A* path, a selection outline. Boxes are clickable.
+
+    The boxes are a pool, made once and re-used: a new graph only moves and recolours them (a frame that created
+    and removed 27 nodes and their click bindings per graph was most of what a fast run sent the page)."""
 
     def __init__(self, server: viser.ViserServer, *, on_click: Callable[[int], None] | None):
         self.server = server
         self.on_click = on_click
         self.graph: GraphView | None = None
-        self.cells: dict[int, viser.BoxHandle] = {}  # index in graph.cells -> box
+        self.cells: dict[int, viser.BoxHandle] = {}  # index in graph.cells -> the box showing it
+        self._pool: list[viser.BoxHandle] = []
+        self._slot_cell: list[int] = []  # slot -> index in graph.cells it shows now
+        self._props: list[tuple] = []  # slot -> the props it was last given
         self.path = _Segments(server, "/overlays/graph_path", capacity=8, thickness=4.0, rgb=C.SUBGOAL)
         self.selected: viser.BoxHandle = server.scene.add_box(
             "/overlays/graph_selected", color=C.SELECTED, dimensions=(0.03,) * 3, wireframe=True, visible=False,
             cast_shadow=False, receive_shadow=False)
         self.visible = True
+        self.boxes_created = 0  # pool growth (read by tests: a new graph must not create nodes)
 
     def clear(self) -> None:
         for h in self.cells.values():
-            h.remove()
+            h.visible = False
         self.cells = {}
         self.graph = None
         self.path.hide()
         self.selected.visible = False
 
-    def _click(self, k: int) -> Callable:
+    def _click(self, slot: int) -> Callable:
         def cb(event) -> None:
-            if self.on_click is not None:
-                self.on_click(k)
+            if self.on_click is not None and slot < len(self._slot_cell) and self._slot_cell[slot] >= 0:
+                self.on_click(self._slot_cell[slot])
         return cb
 
+    def _slot(self, j: int) -> viser.BoxHandle:
+        while len(self._pool) <= j:
+            k = len(self._pool)
+            h = self.server.scene.add_box(f"/overlays/graph/c{k}", color=C.CENTRE, dimensions=(0.01,) * 3,
+                                          visible=False, cast_shadow=False, receive_shadow=False)
+            if self.on_click is not None:
+                h.on_click(self._click(k))
+            self._pool.append(h)
+            self._slot_cell.append(-1)
+            self._props.append(())
+            self.boxes_created += 1
+        return self._pool[j]
+
     def build(self, graph: GraphView) -> None:
-        self.clear()
         self.graph = graph
         cells = graph.cells
         level1 = [k for k, c in enumerate(cells) if c.level == 1]
@@ -197,29 +218,41 @@ class _GraphView3D:
         F = np.array([c.F if c.status == "free" and not c.chosen else np.nan for c in cells], dtype=float)
         colours = C.f_rgb(F[shown]) if shown else np.zeros((0, 3), np.uint8)
         s = graph.spacing_m
+        self.cells = {}
         for j, k in enumerate(shown):
             c = cells[k]
-            kw = dict(position=np.asarray(c.position), cast_shadow=False, receive_shadow=False)
-            name = f"/overlays/graph/c{k}"
             if c.chosen:
-                h = self.server.scene.add_box(name, color=C.SUBGOAL, dimensions=(0.5 * s,) * 3, opacity=0.9, **kw)
+                props = (C.SUBGOAL, 0.5 * s, 0.9, False)
             elif c.status == "free":
-                h = self.server.scene.add_box(name, color=_rgb(colours[j]), dimensions=(0.32 * s,) * 3,
-                                              opacity=0.75, **kw)
+                props = (_rgb(colours[j]), 0.32 * s, 0.75, False)
             elif c.status == "centre":
-                h = self.server.scene.add_box(name, color=C.CENTRE, dimensions=(0.2 * s,) * 3, **kw)
+                props = (C.CENTRE, 0.2 * s, None, False)
             else:
-                h = self.server.scene.add_box(name, color=C.STATUS_RGB.get(c.status, C.UNREACHABLE),
-                                              dimensions=(0.32 * s,) * 3, wireframe=True, **kw)
-            if self.on_click is not None:
-                h.on_click(self._click(k))
+                props = (C.STATUS_RGB.get(c.status, C.UNREACHABLE), 0.32 * s, None, True)
+            h = self._slot(j)
+            if self._props[j] != props:
+                rgb, size, opacity, wire = props
+                h.color = rgb
+                h.dimensions = (size,) * 3
+                h.opacity = opacity
+                h.wireframe = wire
+                self._props[j] = props
+            h.position = np.asarray(c.position)
+            h.visible = self.visible
+            self._slot_cell[j] = k
             self.cells[k] = h
+        for j in range(len(shown), len(self._pool)):
+            if self._slot_cell[j] >= 0:
+                self._pool[j].visible = False
+                self._slot_cell[j] = -1
         pts = [np.asarray(graph.centre)] + [np.asarray(cells[k].position) for k in graph.path if 0 <= k < len(cells)]
         if len(pts) == 1 and chosen:
             pts.append(np.asarray(cells[chosen[0]].position))
         if len(pts) >= 2:
             self.path.set(np.stack([pts[:-1], pts[1:]], axis=1))
-        self.visible = True
+            self.path.handle.visible = self.visible
+        else:
+            self.path.hide()
 
     def select(self, k: int | None) -> None:
         g = self.graph
@@ -239,6 +272,28 @@ class _GraphView3D:
         self.path.handle.visible = visible and self.path.count > 0
         if not visible:
             self.selected.visible = False
+
+
+def graph_label_wishes(graph: GraphView, *, graph_iteration: int, cells: bool) -> list[Wish]:
+    """The graph's labels: the chosen cell (with F = g + h when ``cells``), then each free first-level cell's F,
+    lowest F first (the lesser ones are dropped first when they would overlap)."""
+    chosen = [c for c in graph.cells if c.chosen]
+    it = graph_iteration or graph.iteration
+    out: list[Wish] = []
+    if chosen:
+        c = chosen[0]
+        text = (f"sub-goal: F {c.F:.3f} = g {c.g:.3f} + h {c.h:.3f} (k {c.k})" if cells
+                else f"sub-goal (graph of it. {it})")
+        out.append(Wish(text, np.asarray(c.position) + np.array([0, 0, 0.6 * graph.spacing_m]), 0.0, LABEL_SCALE))
+    else:
+        out.append(Wish(f"no cell chosen (graph of it. {it})",
+                        np.asarray(graph.centre) + np.array([0, 0, graph.spacing_m]), 0.0, LABEL_SCALE))
+    if cells:
+        free = sorted((c for c in graph.level1 if c.status == "free" and not c.chosen and np.isfinite(c.F)),
+                      key=lambda c: c.F)
+        for rank, c in enumerate(free):
+            out.append(Wish(f"F {c.F:.2f}", np.asarray(c.position), 2.0 + rank, CELL_LABEL_SCALE))
+    return out
 
 
 class RunTraces:
@@ -287,8 +342,10 @@ class Overlays:
         self.escape_marks = _Segments(server, "/overlays/escape_marks", capacity=24, thickness=3.0,
                                       rgb=C.DEADLOCK_MARK)
         self.labels: list[viser.LabelHandle] = [
-            server.scene.add_label(f"/overlays/label_{k}", "", font_screen_scale=0.9, visible=False)
+            server.scene.add_label(f"/overlays/label_{k}", "", font_screen_scale=LABEL_SCALE, visible=False,
+                                   anchor="center-center")
             for k in range(N_LABELS)]
+        self.placed: list[Placed] = []  # the labels of the last render, with their boxes on screen
         self.renders = 0
 
     @property
@@ -359,17 +416,16 @@ class Overlays:
         else:
             self.escape_marks.hide()
 
-    def _render_labels(self, wanted: list[tuple[str, np.ndarray]]) -> None:
-        placed: list[tuple[str, np.ndarray]] = []
-        for text, pos in wanted:
-            if len(placed) >= N_LABELS:
-                break
-            if all(np.linalg.norm(pos - p) >= LABEL_SEPARATION_M for _, p in placed):
-                placed.append((text, pos))
+    def _render_labels(self, wanted: list[Wish], camera: CameraView | None) -> None:
+        placed = layout(wanted, camera, max_labels=N_LABELS)
+        self.placed = placed
         for k, h in enumerate(self.labels):
             if k < len(placed):
-                h.text = placed[k][0]
-                h.position = placed[k][1]
+                if h.text != placed[k].text:
+                    h.text = placed[k].text
+                if h.font_screen_scale != placed[k].scale:
+                    h.font_screen_scale = placed[k].scale
+                h.position = placed[k].position
                 h.visible = True
             else:
                 h.visible = False
@@ -377,7 +433,10 @@ class Overlays:
     # -------------------------------------------------------------------------------------------- frame
     def render(self, *, snapshot: Snapshot | None, trace: np.ndarray | None, graph: GraphView | None,
                graph_iteration: int = 0, selected_cell: int | None = None, subgoal: np.ndarray | None,
-               toggles: OverlayToggles, escape_subgoals: np.ndarray | None = None) -> None:
+               toggles: OverlayToggles, escape_subgoals: np.ndarray | None = None,
+               camera: CameraView | None = None, cell_labels: bool = False) -> None:
+        """Draw one inspected iteration. ``cell_labels``: F on every first-level cell and F = g + h on the chosen
+        one (while paused: labels cost a running page frames); ``camera`` lays labels out without overlap."""
         if snapshot is None:
             self.clear()
             return
@@ -399,20 +458,19 @@ class Overlays:
             self.subgoal.visible = True
         else:
             self.subgoal.visible = False
-        wanted: list[tuple[str, np.ndarray]] = []
+        wanted: list[Wish] = []
         if graph is not None and toggles.graph:
-            chosen = [c for c in graph.cells if c.chosen]
-            anchor = np.asarray(chosen[0].position if chosen else graph.centre) + np.array([0, 0, graph.spacing_m])
-            it = graph_iteration or graph.iteration
-            wanted.append((f"sub-goal (graph of it. {it})" if chosen else f"no cell chosen (graph of it. {it})",
-                           anchor))
+            wanted.extend(graph_label_wishes(graph, graph_iteration=graph_iteration, cells=cell_labels))
         elif subgoal is not None:
-            wanted.append(("sub-goal", np.asarray(subgoal) + np.array([0, 0, 0.03])))
+            wanted.append(Wish("sub-goal", np.asarray(subgoal) + np.array([0, 0, 0.03]), 0.0, LABEL_SCALE))
         if toggles.pairs and snapshot.n_active:
             i = int(np.argmin(snapshot.pair_d))
-            wanted.append((f"closest {snapshot.pair_d[i] * 1000:.1f} mm",
-                           0.5 * (np.asarray(snapshot.pair_p1[i]) + np.asarray(snapshot.pair_p2[i]))))
-        self._render_labels(wanted)
+            d_mm = float(snapshot.pair_d[i]) * 1000
+            if np.isfinite(d_mm):
+                wanted.append(Wish(f"closest {d_mm:.1f} mm",
+                                   0.5 * (np.asarray(snapshot.pair_p1[i]) + np.asarray(snapshot.pair_p2[i])), 1.0,
+                                   LABEL_SCALE))
+        self._render_labels(wanted, camera)
         self.renders += 1
 
     def clear(self) -> None:
@@ -425,4 +483,4 @@ class Overlays:
         self.graph.clear()
         self.escape_tree.hide()
         self.escape_marks.hide()
-        self._render_labels([])
+        self._render_labels([], None)

@@ -38,9 +38,18 @@ AUTO_PAUSE_LABELS = {"deadlock": "pause on dead-lock", "graph": "pause on graph 
 NO_OBSTACLE = "none"
 
 
+STORY_IDLE = ("**Story mode** pauses the run at each moment of the paper's method: the first dead-lock, the "
+              "local graph, each sub-goal reached and the goal, and says what happened. Press **Plan**.")
+STORY_OFF = "*Story mode is off: the run goes on without pausing.*"
+
+
 @dataclass
 class Panels:
+    story_text: viser.GuiMarkdownHandle
+    story_continue: viser.GuiButtonHandle
+    story_enabled: viser.GuiCheckboxHandle
     scene: viser.GuiDropdownHandle[str]
+    reload_scene: viser.GuiButtonHandle
     problem: viser.GuiTextHandle
     open_problem: viser.GuiButtonHandle
     mbm_family: viser.GuiDropdownHandle[str]
@@ -50,6 +59,8 @@ class Panels:
     save_scene: viser.GuiButtonHandle
     scene_status: viser.GuiMarkdownHandle
     plan: viser.GuiButtonHandle
+    next_event: viser.GuiButtonHandle
+    finish: viser.GuiButtonHandle
     pause: viser.GuiButtonHandle
     step: viser.GuiButtonHandle
     reset: viser.GuiButtonHandle
@@ -101,9 +112,18 @@ def empty_plot_data() -> tuple[np.ndarray, ...]:
 def build_panels(server: viser.ViserServer, *, scene_options: Sequence[str], scene_value: str,
                  params: PlannerParams, mbm_families: Sequence[str], legend_html: str) -> Panels:
     gui = server.gui
+    with gui.add_folder("Story"):
+        story_text = gui.add_markdown(STORY_IDLE)
+        story_continue = gui.add_button("Continue", icon=viser.Icon.PLAYER_PLAY, color="green", disabled=True,
+                                        hint="Go on from this moment (the camera goes back)")
+        story_enabled = gui.add_checkbox("story mode", True, hint="Pause at each moment of the paper's method "
+                                                                  "(on by default for the shipped scenes)")
     with gui.add_folder("Scene"):
         scene = gui.add_dropdown("scene", tuple(scene_options), initial_value=scene_value,
                                  hint="Scenes in scenes/, the shared MoveIt problems and every problem opened")
+        reload_scene = gui.add_button("Reload scene", icon=viser.Icon.REFRESH,
+                                      hint="Load this scene again from its file: start, goal, obstacle and "
+                                           "parameter edits are dropped")
         problem = gui.add_text("problem", initial_value=scene_value,
                                hint="PATH, PATH#FAMILY/INDEX (MotionBenchMaker .json) or a MoveIt scene .yaml")
         open_problem = gui.add_button("Open problem", icon=viser.Icon.FOLDER_OPEN)
@@ -116,10 +136,15 @@ def build_panels(server: viser.ViserServer, *, scene_options: Sequence[str], sce
                                        hint="A scene TOML, a MoveIt scene/request YAML (upload both) or a "
                                             "MotionBenchMaker JSON; stored under the export directory")
         save_scene = gui.add_button("Save scene", icon=viser.Icon.DEVICE_FLOPPY,
-                                    hint="Write the edited scene (obstacle poses, start and goal) as TOML")
+                                    hint="Write the edited scene (obstacle poses, start and goal) as TOML under the "
+                                         "export directory and download it")
         scene_status = gui.add_markdown("")
     with gui.add_folder("Planner"):
         plan = gui.add_button("Plan", icon=viser.Icon.PLAYER_PLAY, color="green")
+        next_event = gui.add_button("Next event", icon=viser.Icon.PLAYER_SKIP_FORWARD,
+                                    hint="Run at full speed to the next dead-lock, graph, sub-goal reached or end")
+        finish = gui.add_button("Finish", icon=viser.Icon.PLAYER_TRACK_NEXT_FILLED,
+                                hint="Run at full speed to the end (every iteration stays inspectable)")
         pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
         step = gui.add_button("Step", icon=viser.Icon.PLAYER_TRACK_NEXT,
                               hint="One iteration: the next snapshot when inspecting an earlier one, else one step")
@@ -174,7 +199,8 @@ def build_panels(server: viser.ViserServer, *, scene_options: Sequence[str], sce
                                           hint="Show the transform gizmo of one obstacle")
     with gui.add_folder("Legend"):
         legend = gui.add_html(legend_html)
-    return Panels(scene=scene, problem=problem, open_problem=open_problem, mbm_family=mbm_family,
+    return Panels(story_text=story_text, story_continue=story_continue, story_enabled=story_enabled,
+                  scene=scene, reload_scene=reload_scene, next_event=next_event, finish=finish, problem=problem, open_problem=open_problem, mbm_family=mbm_family,
                   mbm_index=mbm_index, open_mbm=open_mbm, upload=upload, save_scene=save_scene,
                   scene_status=scene_status, plan=plan, pause=pause, step=step, reset=reset, speed=speed,
                   method=method, auto_pause=auto_pause, mode=mode, message=message, params=sliders, preset=preset,

@@ -9,6 +9,8 @@ newest is solved. "Compare methods" runs on this thread too, a slice of steps be
 
 from __future__ import annotations
 
+import concurrent.futures
+import dataclasses
 import logging
 import math
 import queue
@@ -24,21 +26,23 @@ import numpy as np
 
 from workbench.errors import ParameterError, WorkbenchError
 from workbench.gui import _files
-from workbench.gui._commands import (Call, ClearRuns, Command, CompareMethods, Export, LoadScene, LookAt, Pause,
-                                     Plan, Refresh, Replay, Reset, SaveScene, SelectCell, SetAutoPause,
-                                     SetGhostJoint, SetGhostPose, SetMethod, SetObstaclePose, SetParams, SetSpeed,
-                                     Step, Upload, coalesce)
+from workbench.gui._commands import (Call, ClearRuns, Command, CompareMethods, Continue, Export, Finish, LoadScene,
+                                     LookAt, NextEvent, Pause, Plan, Refresh, ReloadScene, Replay, Reset, SaveScene,
+                                     SelectCell, SetAutoPause, SetGhostJoint, SetGhostPose, SetMethod,
+                                     SetObstaclePose, SetParams, SetSpeed, SetStory, Step, Upload, coalesce)
+from workbench.gui._fastforward import FINISH, NEXT_EVENT, PROGRESS_HZ, FastForward
 from workbench.gui._files import MAX_UPLOAD_BYTES, sanitize_filename
-from workbench.gui._frames import CameraGoal, Frame, GhostFrame, SceneInfo, Sink, Status
+from workbench.gui._frames import CameraGoal, Frame, GhostFrame, SceneInfo, Sink, Status, StoryFrame  # noqa: F401
 from workbench.gui._history import RunHistory
 from workbench.gui._inspector import InspectorView
 from workbench.gui._runs import MAX_RUNS, CompareJob, RunRecord, summarise
 from workbench.gui._scene_view import VisualPlacements, payload_visual, robot_visuals, wxyz_from_se3
+from workbench.gui._story import Moment, Story
 from workbench.ik import solve_ik
 from workbench.planner.methods import make_stepper
 from workbench.planner.params import METHODS, PlannerParams
 from workbench.planner.snapshot import REACHED, Event, GraphView, Snapshot
-from workbench.problem import Problem, load_problem
+from workbench.problem import SCENES_DIR, Problem, load_problem
 from workbench.scene.model import Pose
 
 log = logging.getLogger("workbench.gui")
@@ -48,8 +52,24 @@ EVENT_LOG_LENGTH = 15
 GHOSTS = ("start", "goal")
 AUTO_PAUSE = {"deadlock": "dead-lock", "graph": "graph search", "subgoal_reached": "sub-goal reached"}
 SUMMARY_PARAMS = ("xi_m", "d_i_m", "d_s_m", "zeta", "step_rad", "graph_cell_m")
+# While a plan runs the page redraws the 3D view at most RUN_RENDER_HZ and the panels (status, inspector, plot)
+# at most plot_hz: under software WebGL a frame of the arm costs the browser 60-90 ms at 1400x900, and a page that
+# redraws back to back answers no click (measured: 8 redraws a second left 20 % of the idle frame rate).
+RUN_RENDER_HZ = 5.0
 
-__all__ = ["PlannerThread", "Frame", "GhostFrame", "SceneInfo", "Sink", "Status", "CameraGoal", "sanitize_filename",
+
+def shipped_scene(spec: str) -> bool:
+    """A scene file of the repository's scenes/ folder (story mode is on by default for those)."""
+    path = Path(spec.partition("#")[0])
+    if not path.is_absolute():
+        path = SCENES_DIR / path if not path.exists() else path.resolve()
+    try:
+        return path.resolve().parent == SCENES_DIR.resolve() and path.is_file()
+    except OSError:
+        return False
+
+__all__ = ["PlannerThread", "StoryFrame", "RUN_RENDER_HZ", "Continue", "SetStory", "NextEvent", "Finish",
+           "ReloadScene", "Frame", "GhostFrame", "SceneInfo", "Sink", "Status", "CameraGoal", "sanitize_filename",
            "MAX_UPLOAD_BYTES", "Command", "Call", "ClearRuns", "CompareMethods", "Export", "LoadScene", "LookAt",
            "Pause", "Plan", "Refresh", "Replay", "Reset", "SaveScene", "SelectCell", "SetAutoPause", "SetGhostJoint",
            "SetGhostPose", "SetMethod", "SetObstaclePose", "SetParams", "SetSpeed", "Step", "Upload", "coalesce"]
@@ -74,7 +94,7 @@ class PlannerThread:
     """Consumes commands, owns the problem and the steppers, publishes frames to the sink."""
 
     def __init__(self, *, sink: Sink, spec: str, export_dir: Path, label: str | None = None,
-                 max_render_hz: float = 30.0, plot_hz: float = 4.0, speed: float = 40.0):
+                 max_render_hz: float = RUN_RENDER_HZ, plot_hz: float = 2.0, speed: float = 40.0):
         self.sink = sink
         self.export_dir = Path(export_dir)
         self.max_render_hz = max_render_hz
@@ -123,6 +143,17 @@ class PlannerThread:
         self._last_plot = 0.0
         self._events_dirty = False
         self._last_reset_note = ""
+        # Story mode and fast-forward
+        self.story = Story(enabled=True)
+        self.story_choice: bool | None = None  # the user's checkbox; None: on for shipped scenes only
+        self.moment: Moment | None = None  # the story moment shown now
+        self._moments: list[Moment] = []  # moments of the same iteration still to tell
+        self._camera_saved = False
+        self.fast: FastForward | None = None
+        self._last_progress = 0.0
+        self.finish_times_s: list[float] = []  # stepping time of every Finish (read by tests)
+        self._timing_pool = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="wb-timing")
+        self._loads = 0  # scenes loaded (a late trajectory duration of an earlier scene's run is dropped)
 
     # -------------------------------------------------------------------------------------------- public
     def start(self) -> None:
@@ -132,6 +163,7 @@ class PlannerThread:
         self._stop.set()
         self._queue.put(Refresh())
         self._thread.join(timeout)
+        self._timing_pool.shutdown(wait=False, cancel_futures=True)
 
     @property
     def alive(self) -> bool:
@@ -177,7 +209,7 @@ class PlannerThread:
         next_tick = time.perf_counter()
         while not self._stop.is_set():
             now = time.perf_counter()
-            if self.compare is not None:
+            if self.compare is not None or self.fast is not None:
                 timeout = 0.0
             elif self.running:
                 timeout = next_tick - now
@@ -191,6 +223,9 @@ class PlannerThread:
                 break
             if self.compare is not None:
                 self._compare_work()
+                continue
+            if self.fast is not None:
+                self._fast_work()
                 continue
             now = time.perf_counter()
             if self.running and now >= next_tick:
@@ -240,6 +275,7 @@ class PlannerThread:
         self._discard_plan(publish=False)
         self.runs = []
         self._run_number = 0
+        self._loads += 1
         self.problem = problem
         self.spec = spec
         self.params = params
@@ -262,6 +298,8 @@ class PlannerThread:
                                          ghost_q={w: g.q.copy() for w, g in self.ghosts.items()},
                                          bounds=self.bounds, params_reset=reset))
         self.sink.params_changed(params)
+        self.story.enabled = shipped_scene(spec) if self.story_choice is None else self.story_choice
+        self.sink.story_enabled(self.story.enabled)
         frame = Frame(robot=self._placements(self.ghosts["start"].q),
                       ghosts={w: self._ghost_frame(w, move_gizmo=True) for w in GHOSTS},
                       status=self._status(), plot=self._plot(), events=(), runs=(), clear_plan=True)
@@ -317,7 +355,16 @@ class PlannerThread:
     def _on_SaveScene(self, cmd: SaveScene) -> None:
         path = _files.save_scene(self._require_problem(), self.ghosts, self.export_dir, self.spec)
         self.last_saved_scene = path
-        self.sink.message(f"saved scene to {path}")
+        if cmd.client is not None:
+            self.sink.download(cmd.client, path.name, path.read_bytes())
+            self.sink.message(f"saved scene to {path} and offered it as a download")
+        else:
+            self.sink.message(f"saved scene to {path}")
+
+    def _on_ReloadScene(self, cmd: ReloadScene) -> None:
+        self._load(self.spec, self.spec)
+        note = self._last_reset_note
+        self.sink.message(f"reloaded {self.spec} from its file (edits dropped)" + (f"; {note}" if note else ""))
 
     def _require_problem(self) -> Problem:
         if self.problem is None:
@@ -419,23 +466,36 @@ class PlannerThread:
         self.paused_by = ""
         self._run_recorded = False
         self._pending_param_checks = []
+        self.fast = None
+        self.story.reset()
+        restore = self._end_moments()
         self.sink.clear_message()
         if publish:
             robot = self._placements(self.ghosts["start"].q) if self._placements and self.ghosts else None
-            self._publish(Frame(robot=robot, status=self._status(), plot=self._plot(), events=(), clear_plan=True))
+            self._publish(Frame(robot=robot, status=self._status(), plot=self._plot(), events=(), clear_plan=True,
+                                restore_camera=restore, story=StoryFrame()))
+        elif restore:
+            self._publish(Frame(restore_camera=True, story=StoryFrame()))
         self.sink.plan_state(can_export=False, path_length=0)
 
     def _on_Plan(self, cmd: Plan) -> None:
         if self.stepper is None or self.stepper.done:
             if not self._new_stepper():
                 return
+        self.fast = None
+        restore = self._end_moments()
         self.running = True
         self.inspect = None
         self.paused_by = ""
-        self._publish(self._plan_frame(robot=True, plot=True, events=True))
+        self._publish(self._plan_frame(robot=True, plot=True, events=True, restore_camera=restore,
+                                       story=StoryFrame() if restore else None))
 
     def _on_Pause(self, cmd: Pause) -> None:
         self.running = False
+        if self.fast is not None:
+            self.fast = None
+            self.sink.message(f"stopped at iteration {self.iteration}")
+            self._publish(self._plan_frame(robot=True, plot=True, events=True))
         if self.compare is not None:
             self._cancel_compare(note="compare methods stopped")
         self._publish(Frame(status=self._status()))
@@ -443,6 +503,7 @@ class PlannerThread:
     def _on_Step(self, cmd: Step) -> None:
         """One iteration forward: the next kept snapshot when inspecting an earlier one, else one planner step."""
         self.running = False
+        self.fast = None
         self.paused_by = ""
         if self.inspect is not None and self.stepper is not None and self.inspect < self.run.last_iteration:
             nxt = self.run.at(self.inspect + 1)
@@ -565,9 +626,38 @@ class PlannerThread:
         if time_s is None:  # compute time: the interactive run's wall clock includes pauses and the throttle
             times = getattr(stepper, "iteration_times_ms", None)
             time_s = float(np.sum(times)) / 1000.0 if times else float(getattr(stepper, "plan_time_s", 0.0))
-        self.runs.append(summarise(stepper, number=self._run_number, base=self.scene_params, trace=trace,
-                                   time_s=time_s, compared=compared))
+        record = summarise(stepper, number=self._run_number, base=self.scene_params, trace=trace, time_s=time_s,
+                           compared=compared, previous=self.runs[-1] if self.runs else None)
+        if stepper.snapshot.mode == REACHED and self.problem is not None:
+            # The trajectory's duration takes TOPP-RA a few seconds on a long path: computed beside the thread,
+            # the row shows it when it is ready (the end of the run is drawn at once).
+            record = dataclasses.replace(record, duration_pending=True)
+            robot, path, number, load = self.problem.world.robot, np.array(stepper.path), record.number, self._loads
+            self._timing_pool.submit(self._time_run, robot, path, number, load)
+        self.runs.append(record)
         del self.runs[:-MAX_RUNS]
+
+    def _time_run(self, robot, path: np.ndarray, number: int, load: int) -> None:
+        """(Timing thread.) The duration of the trajectory the export would write, handed to the planner thread."""
+        from workbench.errors import TrajectoryError
+        from workbench.trajectory.timing import executable_timing
+
+        try:
+            timed, _ = executable_timing(path, robot.v_max, robot.a_max, lower=robot.q_lower, upper=robot.q_upper)
+            duration = float(timed.times[-1])
+        except (TrajectoryError, ValueError) as exc:
+            log.info("no trajectory duration for run %d: %s", number, exc)
+            duration = math.nan
+        self.post(Call(fn=lambda: self._duration_ready(number, load, duration)))
+
+    def _duration_ready(self, number: int, load: int, duration_s: float) -> None:
+        if load != self._loads:  # the scene changed since: that run is gone
+            return
+        for k, r in enumerate(self.runs):
+            if r.number == number:
+                self.runs[k] = dataclasses.replace(r, duration_s=duration_s, duration_pending=False)
+                self._publish(Frame(runs=tuple(self.runs)))
+                return
 
     def _on_ClearRuns(self, cmd: ClearRuns) -> None:
         self.runs = []
@@ -624,12 +714,8 @@ class PlannerThread:
             self._publish(Frame(runs=tuple(self.runs), status=self._status()))
 
     # -------------------------------------------------------------------------------------------- stepping
-    def _advance(self, *, force_publish: bool) -> None:
-        stepper = self.stepper
-        if stepper is None or stepper.done:
-            self.running = False
-            return
-        snap = stepper.step()
+    def _take(self, stepper, snap: Snapshot) -> list[Moment]:
+        """Record one step's snapshot: history, parameter checks, event log, story. Returns its story moments."""
         self.steps += 1
         self.run.add(snap)
         if self._pending_param_checks:
@@ -645,6 +731,15 @@ class PlannerThread:
         if snap.events:
             self.event_log.extend(snap.events)
             self._events_dirty = True
+        return self.story.moments(snap)
+
+    def _advance(self, *, force_publish: bool) -> None:
+        stepper = self.stepper
+        if stepper is None or stepper.done:
+            self.running = False
+            return
+        snap = stepper.step()
+        moments = self._take(stepper, snap)
         done = snap.done
         kinds = {e.kind for e in snap.events}
         if self.running and not done:
@@ -656,22 +751,130 @@ class PlannerThread:
         now = time.perf_counter()
         if done:
             self.running = False
-        due = now - self._last_publish >= 0.75 / self.max_render_hz  # jitter: do not halve the rate at ~max_hz
         if done and not self._run_recorded:
             self._run_recorded = True
             self._record_run(stepper, trace=self.run.trace_array(), compared=False)
+        if moments:
+            self._tell(moments)
+            self._after_done(snap)
+            return
+        due = now - self._last_publish >= 0.75 / self.max_render_hz  # jitter: do not halve the rate at ~max_hz
         if force_publish or done or due or snap.graph is not None:
-            plot = done or force_publish or (now - self._last_plot >= 1.0 / self.plot_hz)
-            # The inspector's tables go at the plot's rate while running: re-rendering them at 30 Hz costs a
-            # software-rendered page more than the 3D view does.
-            self._publish(self._plan_frame(robot=True, plot=plot, events=self._events_dirty or done, runs=done,
-                                           inspector=plot or snap.graph is not None or not self.running))
-        if done:
-            self.sink.plan_state(can_export=snap.mode == REACHED, path_length=len(getattr(stepper, "path", ())))
+            panels = done or force_publish or not self.running or (now - self._last_plot >= 1.0 / self.plot_hz)
+            # The panels (status, inspector tables, plot) go at the plot's rate while running: re-rendering them
+            # with every 3D frame costs a software-rendered page more than the 3D view does.
+            self._publish(self._plan_frame(robot=True, plot=panels, events=self._events_dirty or done, runs=done,
+                                           inspector=panels or snap.graph is not None, status=panels))
+        self._after_done(snap)
+
+    def _after_done(self, snap: Snapshot) -> None:
+        if snap.done and self.stepper is not None:
+            self.sink.plan_state(can_export=snap.mode == REACHED, path_length=len(getattr(self.stepper, "path", ())))
             self.sink.message(f"{snap.mode}: {snap.reason} after {snap.iteration} iterations")
 
+    # -------------------------------------------------------------------------------------------- story
+    def _tell(self, moments: list[Moment]) -> None:
+        """Pause on the first of ``moments`` (the rest wait for Continue): narration, camera, full frame."""
+        self.running = False
+        self._moments = list(moments[1:])
+        self._show_moment(moments[0])
+
+    def _show_moment(self, m: Moment) -> None:
+        self.moment = m
+        self.inspect = None
+        self.paused_by = f"story: {m.title} at iteration {m.iteration}"
+        camera = CameraGoal(m.focus_centre, m.focus_radius_m, save=not self._camera_saved)
+        self._camera_saved = True
+        self._publish(self._plan_frame(robot=True, plot=True, events=True, runs=self.stepper is not None
+                                       and self.stepper.done, camera=camera,
+                                       story=StoryFrame(m.title, m.narration, m.iteration, True)))
+
+    def _end_moments(self) -> bool:
+        """Forget the moment shown; True when the cameras must go back to where they were."""
+        self.moment = None
+        self._moments = []
+        restore, self._camera_saved = self._camera_saved, False
+        return restore
+
+    def _on_Continue(self, cmd: Continue) -> None:
+        if self.moment is None:
+            return
+        if self._moments:
+            self._show_moment(self._moments.pop(0))
+            return
+        restore = self._end_moments()
+        self.paused_by = ""
+        done = self.stepper is None or self.stepper.done
+        self.running = not done
+        self._publish(self._plan_frame(robot=False, plot=True, events=False, restore_camera=restore,
+                                       story=StoryFrame()))
+
+    def _on_SetStory(self, cmd: SetStory) -> None:
+        self.story_choice = bool(cmd.enabled)
+        self.story.enabled = bool(cmd.enabled)
+        if not cmd.enabled and self.moment is not None:
+            self._on_Continue(Continue())
+
+    # -------------------------------------------------------------------------------------------- fast-forward
+    def _start_fast(self, goal: str) -> None:
+        self._cancel_compare()
+        if self.stepper is None or self.stepper.done:
+            if not self._new_stepper():
+                return
+        restore = self._end_moments()
+        self.running = False
+        self.inspect = None
+        self.paused_by = ""
+        self.fast = FastForward(goal=goal, from_iteration=self.stepper.iteration)
+        self._last_progress = 0.0
+        self._publish(Frame(status=self._status(), restore_camera=restore, story=StoryFrame() if restore else None))
+
+    def _on_NextEvent(self, cmd: NextEvent) -> None:
+        self._start_fast(NEXT_EVENT)
+
+    def _on_Finish(self, cmd: Finish) -> None:
+        self._start_fast(FINISH)
+
+    def _fast_step(self) -> Snapshot | None:
+        stepper = self.stepper
+        if stepper is None or stepper.done:
+            return None
+        snap = stepper.step()
+        moments = self._take(stepper, snap)
+        if moments and self.fast is not None and self.fast.goal == NEXT_EVENT:
+            self._moments.extend(moments)
+        return snap
+
+    def _fast_work(self) -> None:
+        ff = self.fast
+        assert ff is not None
+        snap = ff.work(self._fast_step)
+        now = time.perf_counter()
+        if snap is None and ff.stopped is None and self.stepper is not None and not self.stepper.done:
+            if now - self._last_progress >= 1.0 / PROGRESS_HZ:
+                self._last_progress = now
+                self._publish(Frame(status=self._status()))
+            return
+        self.fast = None
+        if ff.goal == FINISH:
+            self.finish_times_s.append(ff.stepping_s)
+        stepper = self.stepper
+        if stepper is not None and stepper.done and not self._run_recorded:
+            self._run_recorded = True
+            self._record_run(stepper, trace=self.run.trace_array(), compared=False)
+        self.sink.message(ff.summary(snap))
+        moments, self._moments = self._moments, []
+        if moments:
+            self._tell(moments)
+        else:
+            self._publish(self._plan_frame(robot=True, plot=True, events=True, runs=True))
+        if snap is not None:
+            self._after_done(snap)
+
     def _plan_frame(self, *, robot: bool, plot: bool, events: bool, runs: bool = False, inspector: bool = True,
-                    ghosts: Mapping[str, GhostFrame] | None = None) -> Frame:
+                    ghosts: Mapping[str, GhostFrame] | None = None, status: bool = True,
+                    camera: CameraGoal | None = None, restore_camera: bool = False,
+                    story: StoryFrame | None = None) -> Frame:
         snap = self._inspected()
         placements = None
         if robot and self._placements is not None:
@@ -706,9 +909,11 @@ class PlannerThread:
                      graph_iteration=span.start if span is not None else 0,
                      selected_cell=self.selected_cell, subgoal=subgoal, escape_subgoals=escape_subgoals,
                      subgoal_arms=subgoal_arms if robot else None,
-                     inspector=inspector, status=self._status(), plot=self._plot() if plot else None,
+                     inspector=inspector, status=self._status() if status else None,
+                     plot=self._plot() if plot else None,
                      events=tuple(self.event_log) if events else None, runs=tuple(self.runs) if runs else None,
-                     clear_plan=snap is None)
+                     clear_plan=snap is None, camera=camera, restore_camera=restore_camera, story=story,
+                     cell_labels=not self.running and self.fast is None)
 
     def _plot(self) -> tuple[np.ndarray, ...]:
         snap = self._inspected()
@@ -730,7 +935,8 @@ class PlannerThread:
                       replay_index=self.inspect, reason=snap.reason if snap is not None else "",
                       params=self.stepper.params if self.stepper is not None else None,
                       inspected_mode=inspected.mode if inspected is not None else "", comparing=comparing,
-                      paused_by=self.paused_by)
+                      paused_by=self.paused_by,
+                      progress=self.fast.progress(self.iteration) if self.fast is not None else "")
 
     def _publish(self, frame: Frame) -> None:
         t0 = time.perf_counter()
