@@ -30,7 +30,9 @@ def free_port() -> int:
 def workbench(tmp_path_factory):
     from workbench.gui import Workbench
 
-    wb = Workbench(scene=SCENE, host="127.0.0.1", port=free_port(), export_dir=tmp_path_factory.mktemp("exports"))
+    # Story mode off: these modules test the page's other parts (tests/test_gui_story.py tests the story).
+    wb = Workbench(scene=SCENE, host="127.0.0.1", port=free_port(), export_dir=tmp_path_factory.mktemp("exports"),
+                   story=False)
     wb.start()
     yield wb
     wb.stop()

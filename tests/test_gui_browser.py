@@ -127,7 +127,7 @@ def test_plan_runs_to_reached_with_overlays(page, workbench):
     assert snap is not None and snap.mode == "reached"
     assert workbench.planner.stepper.snapshot.mode == "reached"
     ov = workbench.overlays
-    assert ov.renders >= 5
+    assert ov.renders >= 2  # while it ran (the page gets about one update a second), and the end
     assert ov.trace.count >= snap.iteration - 1  # one segment per iteration
     assert ov.trace.visible
     assert ov.pairs.handle is not None
@@ -531,8 +531,8 @@ def test_two_runs_kept_listed_and_compared(page, workbench):
     runs = workbench.runs
     assert [r.method for r in runs] == ["constraints", "full"]
     assert runs[0].mode == "failed" and runs[1].mode == "reached"
-    rows = page.locator("table.wb-runs tr")
-    expect(rows).to_have_count(3)  # header + two runs
+    rows = page.locator("table.wb-runs th[data-run]")  # one column per run
+    expect(rows).to_have_count(2)
     assert workbench.overlays.runs.visible_numbers() == [r.number for r in runs]
     set_checkbox(page, f"{runs[0].number} constraints", False)  # a run's trace can be hidden
     assert workbench.wait_for(lambda: workbench.overlays.runs.visible_numbers() == [runs[1].number], timeout=10)
@@ -547,7 +547,7 @@ def test_two_runs_kept_listed_and_compared(page, workbench):
                               timeout=180)
     compared = [r for r in workbench.runs if r.compared]
     assert [r.method for r in compared] == list(METHODS)
-    expect(rows).to_have_count(1 + min(len(workbench.runs), 8))
+    expect(rows).to_have_count(min(len(workbench.runs), 8))
     workbench.set_method("full")
     workbench.sync()
 

@@ -6,6 +6,7 @@ file; the page opens others (a text field, a family/index picker, uploads)."""
 from __future__ import annotations
 
 import argparse
+import sys
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -19,6 +20,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speed", type=float, default=None, metavar="STEPS_PER_S",
                         help="planner steps per second while planning (default 8: slow enough to follow by eye; "
                              "the page's speed slider changes it)")
+    parser.add_argument("--redraw-hz", type=float, default=None, metavar="HZ",
+                        help="page updates per second while a plan runs (default 2: a page rendered without a GPU "
+                             "stays responsive; 10-30 is smooth on a machine with one)")
     parser.add_argument("--export-dir", default="exports", metavar="DIR",
                         help="where Export, Save scene and uploads write files (default ./exports)")
 
@@ -26,5 +30,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from workbench.gui import serve
 
-    serve(scene=args.scene, host=args.host, port=args.port, export_dir=args.export_dir, speed=args.speed)
+    if args.redraw_hz is not None and not 0.1 <= args.redraw_hz <= 60.0:
+        print(f"workbench serve: error: --redraw-hz: must be between 0.1 and 60 (got {args.redraw_hz:g})",
+              file=sys.stderr)
+        return 2
+    serve(scene=args.scene, host=args.host, port=args.port, export_dir=args.export_dir, speed=args.speed,
+          redraw_hz=args.redraw_hz)
     return 0

@@ -19,13 +19,14 @@ __all__ = ["Workbench", "serve", "default_scene", "scene_files", "LOOPBACK_HOSTS
 
 
 def serve(*, scene: str | None, host: str, port: int, export_dir: str | Path = "exports",
-          speed: float | None = None) -> None:
+          speed: float | None = None, redraw_hz: float | None = None) -> None:
     """Serve the workbench until interrupted (Ctrl-C). Prints which port is used and the URL once usable."""
     if host not in LOOPBACK_HOSTS:
         print(f"workbench serve: warning: listening on {host}: anyone who can reach this address can drive the "
               f"planner and write files under {export_dir} (there is no authentication)", file=sys.stderr)
     wb = Workbench(scene=scene, host=host, port=port, export_dir=export_dir,
-                   **({"speed": float(speed)} if speed is not None else {}))
+                   **({"speed": float(speed)} if speed is not None else {}),
+                   **({"max_render_hz": float(redraw_hz)} if redraw_hz is not None else {}))
     wb.start()
     try:
         if wb.port != port:

@@ -64,14 +64,14 @@ class Workbench:
 
     def __init__(self, *, scene: str | None = None, host: str = "127.0.0.1", port: int = 8080,
                  export_dir: str | Path = "exports", max_render_hz: float = P.RUN_RENDER_HZ,
-                 speed: float = SPEED_DEFAULT,
-                 verbose: bool = False):
+                 speed: float = SPEED_DEFAULT, story: bool | None = None, verbose: bool = False):
         self.requested_scene = scene
         self.host = host
         self.requested_port = port
         self.export_dir = Path(export_dir)
         self.max_render_hz = max_render_hz
         self.initial_speed = speed
+        self.initial_story = story  # None: story mode on for the shipped scenes only
         self.verbose = verbose
         self.server: viser.ViserServer | None = None
         self.panels: Panels | None = None
@@ -90,6 +90,7 @@ class Workbench:
         self.camera_restores = 0
         self._saved_cameras: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # client id -> (position, look_at)
         self.story_line = ""  # the narration shown now (read by tests)
+        self._running = False  # a plan runs (the last status said so)
         self._mbm: dict[str, list[str]] = {}
 
     # -------------------------------------------------------------------------------------------- lifecycle
@@ -125,6 +126,7 @@ class Workbench:
         W.wire_panels(self, self.panels)
         self.planner = P.PlannerThread(sink=self, spec=spec, export_dir=self.export_dir, label=label,
                                        max_render_hz=self.max_render_hz, speed=float(self.initial_speed))
+        self.planner.story_choice = self.initial_story
 
         @server.on_client_connect
         def _(client: viser.ClientHandle) -> None:
@@ -273,10 +275,11 @@ class Workbench:
             return self._scene_specs.get(label, label)
 
     def show_gizmos(self) -> None:
-        """Start/goal gizmos by their checkbox, one obstacle gizmo by the "move obstacle" choice. Display only."""
+        """Start/goal gizmos by their checkbox (hidden while a plan runs: they cost a software-rendered page a tenth
+        of each frame, and a drag would discard the run), one obstacle gizmo by the "move obstacle" choice."""
         assert self.view is not None and self.panels is not None
         for g in self.view.ghosts.values():
-            g.set_gizmo_visible(bool(self.panels.show_ghost_gizmos.value))
+            g.set_gizmo_visible(bool(self.panels.show_ghost_gizmos.value) and not self._running)
         choice = W.obstacle_choice(self.panels)
         for o in self.view.obstacles:
             o.set_gizmo_visible(choice != NO_OBSTACLE and o.name == choice)
@@ -431,6 +434,10 @@ class Workbench:
             if frame.status is not None:
                 p.mode.content = _status_markdown(frame.status, frame.snapshot)
                 self._replay_slider(frame.status)
+                running = bool(frame.status.running or frame.status.progress)
+                if running != self._running:
+                    self._running = running
+                    self.show_gizmos()
             if frame.plot is not None:
                 p.plot.data = frame.plot
             if frame.events is not None:

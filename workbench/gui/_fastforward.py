@@ -17,7 +17,7 @@ from workbench.planner.snapshot import Snapshot
 NEXT_EVENT, FINISH = "next event", "finish"
 STOP_KINDS = ("deadlock", "graph", "subgoal_reached", "reached", "failed")  # what Next event stops at
 SLICE_S = 0.1  # stepping between two command drains, s
-PROGRESS_HZ = 2.0  # progress lines while fast-forwarding
+PROGRESS_HZ = 1.0  # progress lines while fast-forwarding (each update keeps the page rendering a while)
 
 
 @dataclass

@@ -107,7 +107,7 @@ class _Segments:
 class _Trace:
     """A growing polyline as chunks of ``chunk`` segments: a frame re-sends only the last, unfinished chunk."""
 
-    def __init__(self, server: viser.ViserServer, name: str, *, chunk: int = 64, thickness: float, rgb):
+    def __init__(self, server: viser.ViserServer, name: str, *, chunk: int = 512, thickness: float, rgb):
         self.server = server
         self.name = name
         self.chunk = chunk

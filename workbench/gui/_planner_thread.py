@@ -10,15 +10,12 @@ newest is solved. "Compare methods" runs on this thread too, a slice of steps be
 from __future__ import annotations
 
 import concurrent.futures
-import dataclasses
 import logging
-import math
 import queue
 import threading
 import time
 import traceback
 from collections import deque
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
@@ -30,32 +27,37 @@ from workbench.gui._commands import (Call, ClearRuns, Command, CompareMethods, C
                                      LookAt, NextEvent, Pause, Plan, Refresh, ReloadScene, Replay, Reset, SaveScene,
                                      SelectCell, SetAutoPause, SetGhostJoint, SetGhostPose, SetMethod,
                                      SetObstaclePose, SetParams, SetSpeed, SetStory, Step, Upload, coalesce)
-from workbench.gui._fastforward import FINISH, NEXT_EVENT, PROGRESS_HZ, FastForward
+from workbench.gui._fastforward import FastForward
 from workbench.gui._files import MAX_UPLOAD_BYTES, sanitize_filename
 from workbench.gui._frames import CameraGoal, Frame, GhostFrame, SceneInfo, Sink, Status, StoryFrame  # noqa: F401
 from workbench.gui._history import RunHistory
 from workbench.gui._inspector import InspectorView
-from workbench.gui._runs import MAX_RUNS, CompareJob, RunRecord, summarise
-from workbench.gui._scene_view import VisualPlacements, payload_visual, robot_visuals, wxyz_from_se3
+from workbench.gui._runs import CompareJob, RunRecord
+from workbench.gui._scene_view import VisualPlacements, payload_visual, robot_visuals
+from workbench.gui._ghost import GHOSTS, Ghost
 from workbench.gui._story import Moment, Story
-from workbench.ik import solve_ik
+from workbench.gui._thread_fastforward import FastForwardCommands
+from workbench.gui._thread_ghosts import GhostCommands
+from workbench.gui._thread_runs import RunCommands
+from workbench.gui._thread_story import StoryCommands
 from workbench.planner.methods import make_stepper
 from workbench.planner.params import METHODS, PlannerParams
 from workbench.planner.snapshot import REACHED, Event, GraphView, Snapshot
 from workbench.problem import SCENES_DIR, Problem, load_problem
-from workbench.scene.model import Pose
 
 log = logging.getLogger("workbench.gui")
 
 GUI_TIME_BUDGET_S = 3600.0  # the wall clock includes pauses and the speed throttle: rely on the iteration budget
 EVENT_LOG_LENGTH = 15
-GHOSTS = ("start", "goal")
 AUTO_PAUSE = {"deadlock": "dead-lock", "graph": "graph search", "subgoal_reached": "sub-goal reached"}
 SUMMARY_PARAMS = ("xi_m", "d_i_m", "d_s_m", "zeta", "step_rad", "graph_cell_m")
-# While a plan runs the page redraws the 3D view at most RUN_RENDER_HZ and the panels (status, inspector, plot)
-# at most plot_hz: under software WebGL a frame of the arm costs the browser 60-90 ms at 1400x900, and a page that
-# redraws back to back answers no click (measured: 8 redraws a second left 20 % of the idle frame rate).
-RUN_RENDER_HZ = 5.0
+# While a plan runs the page gets one update (3D view and panels together) at most RUN_RENDER_HZ times a second.
+# viser's page renders on demand, but every update keeps it rendering for 250 ms; under software WebGL (no GPU) a
+# frame costs it 60-90 ms at 1400x900, so updates closer than about half a second apart keep it rendering all the
+# time and it answers no click (measured: 8 updates a second left 20 % of the idle frame rate, a Pause took 4 s;
+# 2 a second still only 30 %, 1.5 about 45 %).
+# On a machine with a GPU, ``workbench serve --redraw-hz 20`` is smooth.
+RUN_RENDER_HZ = 1.0
 
 
 def shipped_scene(spec: str) -> bool:
@@ -75,13 +77,6 @@ __all__ = ["PlannerThread", "StoryFrame", "RUN_RENDER_HZ", "Continue", "SetStory
            "SetGhostPose", "SetMethod", "SetObstaclePose", "SetParams", "SetSpeed", "Step", "Upload", "coalesce"]
 
 
-@dataclass
-class Ghost:
-    q: np.ndarray
-    valid: bool = True
-    message: str = ""
-
-
 def _bounds(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     pts = pts[np.all(np.isfinite(pts), axis=1)]
@@ -90,8 +85,10 @@ def _bounds(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return pts.min(axis=0), pts.max(axis=0)
 
 
-class PlannerThread:
-    """Consumes commands, owns the problem and the steppers, publishes frames to the sink."""
+class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardCommands):
+    """Consumes commands, owns the problem and the steppers, publishes frames to the sink. The handlers of each
+    concern live in their own module: start/goal/obstacle edits (``_thread_ghosts``), runs and Compare methods
+    (``_thread_runs``), story mode (``_thread_story``), Next event and Finish (``_thread_fastforward``)."""
 
     def __init__(self, *, sink: Sink, spec: str, export_dir: Path, label: str | None = None,
                  max_render_hz: float = RUN_RENDER_HZ, plot_hz: float = 2.0, speed: float = 40.0):
@@ -371,77 +368,6 @@ class PlannerThread:
             raise WorkbenchError("no scene loaded")
         return self.problem
 
-    # -------------------------------------------------------------------------------------------- ghosts
-    def _check_ghost(self, which: str, q: np.ndarray, ik_error: str | None) -> Ghost:
-        problem = self._require_problem()
-        robot = problem.world.robot
-        violations = robot.limit_violations(q)
-        clearance, pair = problem.world.clearance(q)
-        if ik_error:
-            return Ghost(q, False, ik_error)
-        if violations:
-            return Ghost(q, False, "outside joint limits: " + "; ".join(violations))
-        if clearance <= 0.0:
-            return Ghost(q, False, f"in collision ({pair}, {clearance * 1000:.1f} mm)")
-        return Ghost(q, True, f"clearance {clearance * 1000:.1f} mm")
-
-    def _ghost_frame(self, which: str, *, move_gizmo: bool) -> GhostFrame:
-        assert self._placements is not None
-        g = self.ghosts[which]
-        ee = self._placements.ee_pose(g.q)
-        return GhostFrame(self._placements(g.q), g.q.copy(), g.valid, g.message, np.array(ee.translation),
-                          wxyz_from_se3(ee), move_gizmo)
-
-    def _ghost_status(self) -> None:
-        lines = []
-        for which in GHOSTS:
-            g = self.ghosts[which]
-            lines.append(f"**{which}:** {'valid' if g.valid else 'INVALID'} ({g.message})" if g.message
-                         else f"**{which}:** {'valid' if g.valid else 'INVALID'}")
-        self.sink.ghost_status("  \n".join(lines))
-
-    def _ghost_changed(self, which: str, *, move_gizmo: bool) -> None:
-        self._cancel_compare()
-        self._discard_plan(publish=False)
-        ghosts = {which: self._ghost_frame(which, move_gizmo=move_gizmo)}
-        robot = self._placements(self.ghosts["start"].q) if self._placements else None  # idle: the robot at start
-        self._publish(Frame(robot=robot, ghosts=ghosts, status=self._status(), plot=self._plot(), events=(),
-                            clear_plan=True))
-        self._ghost_status()
-
-    def _on_SetGhostPose(self, cmd: SetGhostPose) -> None:
-        problem = self._require_problem()
-        g = self.ghosts[cmd.which]
-        w, x, y, z = (float(v) for v in cmd.wxyz)
-        res = solve_ik(problem.world.robot, np.asarray(cmd.position, dtype=float), np.array([x, y, z, w], dtype=float),
-                       q_init=g.q, data=self._ik_data, restarts=2, max_iterations=100)
-        ik_error = None if res.success else (f"IK failed (position error {res.position_error_m * 1000:.1f} mm, "
-                                             f"orientation error {res.orientation_error_rad:.3f} rad)")
-        self.ghosts[cmd.which] = self._check_ghost(cmd.which, np.array(res.q, dtype=float), ik_error)
-        self._ghost_changed(cmd.which, move_gizmo=False)
-
-    def _on_SetGhostJoint(self, cmd: SetGhostJoint) -> None:
-        self._require_problem()
-        q = self.ghosts[cmd.which].q.copy()
-        q[cmd.index] = float(cmd.value)
-        self.ghosts[cmd.which] = self._check_ghost(cmd.which, q, None)
-        self._ghost_changed(cmd.which, move_gizmo=True)
-
-    def _on_SetObstaclePose(self, cmd: SetObstaclePose) -> None:
-        problem = self._require_problem()
-        info = problem.world.obstacle_info[cmd.index]
-        w, x, y, z = cmd.wxyz
-        n = math.sqrt(w * w + x * x + y * y + z * z) or 1.0
-        pose = Pose(tuple(float(v) for v in cmd.position), (x / n, y / n, z / n, w / n))  # type: ignore[arg-type]
-        self._cancel_compare()
-        problem.world.set_obstacle_pose(info.name, pose)
-        problem.scene = problem.scene.with_obstacle_pose(info.name, pose)
-        for which in GHOSTS:  # validity may change; the q does not
-            self.ghosts[which] = self._check_ghost(which, self.ghosts[which].q, None)
-        moved = ((cmd.index, np.asarray(cmd.position, dtype=float), np.array([w, x, y, z], dtype=float) / n),)
-        self._publish(Frame(ghosts={w_: self._ghost_frame(w_, move_gizmo=False) for w_ in GHOSTS}, obstacles=moved))
-        self._ghost_status()
-
     # -------------------------------------------------------------------------------------------- planning
     def _new_stepper(self) -> bool:
         problem = self._require_problem()
@@ -619,100 +545,6 @@ class PlannerThread:
             self.sink.download(cmd.client, path.name, text.encode("utf-8"))
         self.sink.message(f"exported {path} ({summary})")
 
-    # -------------------------------------------------------------------------------------------- runs
-    def _record_run(self, stepper, *, trace: np.ndarray, compared: bool, time_s: float | None = None) -> None:
-        assert self.scene_params is not None
-        self._run_number += 1
-        if time_s is None:  # compute time: the interactive run's wall clock includes pauses and the throttle
-            times = getattr(stepper, "iteration_times_ms", None)
-            time_s = float(np.sum(times)) / 1000.0 if times else float(getattr(stepper, "plan_time_s", 0.0))
-        record = summarise(stepper, number=self._run_number, base=self.scene_params, trace=trace, time_s=time_s,
-                           compared=compared, previous=self.runs[-1] if self.runs else None)
-        if stepper.snapshot.mode == REACHED and self.problem is not None:
-            # The trajectory's duration takes TOPP-RA a few seconds on a long path: computed beside the thread,
-            # the row shows it when it is ready (the end of the run is drawn at once).
-            record = dataclasses.replace(record, duration_pending=True)
-            robot, path, number, load = self.problem.world.robot, np.array(stepper.path), record.number, self._loads
-            self._timing_pool.submit(self._time_run, robot, path, number, load)
-        self.runs.append(record)
-        del self.runs[:-MAX_RUNS]
-
-    def _time_run(self, robot, path: np.ndarray, number: int, load: int) -> None:
-        """(Timing thread.) The duration of the trajectory the export would write, handed to the planner thread."""
-        from workbench.errors import TrajectoryError
-        from workbench.trajectory.timing import executable_timing
-
-        try:
-            timed, _ = executable_timing(path, robot.v_max, robot.a_max, lower=robot.q_lower, upper=robot.q_upper)
-            duration = float(timed.times[-1])
-        except (TrajectoryError, ValueError) as exc:
-            log.info("no trajectory duration for run %d: %s", number, exc)
-            duration = math.nan
-        self.post(Call(fn=lambda: self._duration_ready(number, load, duration)))
-
-    def _duration_ready(self, number: int, load: int, duration_s: float) -> None:
-        if load != self._loads:  # the scene changed since: that run is gone
-            return
-        for k, r in enumerate(self.runs):
-            if r.number == number:
-                self.runs[k] = dataclasses.replace(r, duration_s=duration_s, duration_pending=False)
-                self._publish(Frame(runs=tuple(self.runs)))
-                return
-
-    def _on_ClearRuns(self, cmd: ClearRuns) -> None:
-        self.runs = []
-        self._publish(Frame(runs=()))
-
-    def _on_CompareMethods(self, cmd: CompareMethods) -> None:
-        self._require_problem()
-        bad = [f"{w} {g.message}" for w, g in self.ghosts.items() if not g.valid]
-        if bad:
-            raise WorkbenchError("cannot compare: " + "; ".join(bad))
-        methods = [m for m in (cmd.methods or METHODS) if m in METHODS]
-        unknown = [m for m in cmd.methods if m not in METHODS]
-        if unknown:
-            raise ParameterError(f"unknown method {unknown[0]!r} (one of {', '.join(METHODS)})")
-        self.running = False
-        assert self.problem is not None
-        budget = float(self.problem.params.time_budget_s)
-        self.compare = CompareJob(methods=list(methods), wall_budget_s=budget)
-        self._compare_total = len(methods)
-        self.sink.message(f"comparing {', '.join(methods)} on this problem (each within {budget:g} s)...")
-        self._publish(Frame(status=self._status()))
-
-    def _compare_work(self) -> None:
-        job = self.compare
-        assert job is not None and self.problem is not None and self.params is not None
-        problem, params = self.problem, self.params.replace(time_budget_s=job.wall_budget_s)
-
-        def make(method: str):
-            return make_stepper(problem.world, self.ghosts["start"].q, self.ghosts["goal"].q, params=params,
-                                method=method)
-
-        def finish(stepper, elapsed: float, trace: np.ndarray) -> None:
-            if not stepper.done:  # over the wall-clock budget: recorded as stopped
-                self.sink.message(f"compare: {stepper.method} stopped after {elapsed:.1f} s", level="error")
-            self._record_run(stepper, trace=trace, compared=True, time_s=elapsed)
-            self._publish(Frame(runs=tuple(self.runs), status=self._status()))
-
-        try:
-            job.work(make, finish)
-        except WorkbenchError as exc:
-            job.current = None
-            self.sink.message(f"compare: {exc}", level="error")
-        if job.done:
-            self.compare = None
-            last = self.runs[-self._compare_total:]
-            self.sink.message("compared: " + ", ".join(f"{r.method} {r.mode} ({r.iterations} it.)" for r in last))
-            self._publish(Frame(runs=tuple(self.runs), status=self._status()))
-
-    def _cancel_compare(self, note: str = "") -> None:
-        if self.compare is not None:
-            self.compare = None
-            if note:
-                self.sink.message(note)
-            self._publish(Frame(runs=tuple(self.runs), status=self._status()))
-
     # -------------------------------------------------------------------------------------------- stepping
     def _take(self, stepper, snap: Snapshot) -> list[Moment]:
         """Record one step's snapshot: history, parameter checks, event log, story. Returns its story moments."""
@@ -758,118 +590,17 @@ class PlannerThread:
             self._tell(moments)
             self._after_done(snap)
             return
-        due = now - self._last_publish >= 0.75 / self.max_render_hz  # jitter: do not halve the rate at ~max_hz
-        if force_publish or done or due or snap.graph is not None:
-            panels = done or force_publish or not self.running or (now - self._last_plot >= 1.0 / self.plot_hz)
-            # The panels (status, inspector tables, plot) go at the plot's rate while running: re-rendering them
-            # with every 3D frame costs a software-rendered page more than the 3D view does.
-            self._publish(self._plan_frame(robot=True, plot=panels, events=self._events_dirty or done, runs=done,
-                                           inspector=panels or snap.graph is not None, status=panels))
+        due = now - self._last_publish >= 0.9 / self.max_render_hz  # jitter: do not halve the rate at ~max_hz
+        if force_publish or done or due:
+            # One update carries the 3D view and the panels: every update the page receives keeps it rendering
+            # for a while, so panels sent on their own would cost as much as a 3D frame.
+            self._publish(self._plan_frame(robot=True, plot=True, events=self._events_dirty or done, runs=done))
         self._after_done(snap)
 
     def _after_done(self, snap: Snapshot) -> None:
         if snap.done and self.stepper is not None:
             self.sink.plan_state(can_export=snap.mode == REACHED, path_length=len(getattr(self.stepper, "path", ())))
             self.sink.message(f"{snap.mode}: {snap.reason} after {snap.iteration} iterations")
-
-    # -------------------------------------------------------------------------------------------- story
-    def _tell(self, moments: list[Moment]) -> None:
-        """Pause on the first of ``moments`` (the rest wait for Continue): narration, camera, full frame."""
-        self.running = False
-        self._moments = list(moments[1:])
-        self._show_moment(moments[0])
-
-    def _show_moment(self, m: Moment) -> None:
-        self.moment = m
-        self.inspect = None
-        self.paused_by = f"story: {m.title} at iteration {m.iteration}"
-        camera = CameraGoal(m.focus_centre, m.focus_radius_m, save=not self._camera_saved)
-        self._camera_saved = True
-        self._publish(self._plan_frame(robot=True, plot=True, events=True, runs=self.stepper is not None
-                                       and self.stepper.done, camera=camera,
-                                       story=StoryFrame(m.title, m.narration, m.iteration, True)))
-
-    def _end_moments(self) -> bool:
-        """Forget the moment shown; True when the cameras must go back to where they were."""
-        self.moment = None
-        self._moments = []
-        restore, self._camera_saved = self._camera_saved, False
-        return restore
-
-    def _on_Continue(self, cmd: Continue) -> None:
-        if self.moment is None:
-            return
-        if self._moments:
-            self._show_moment(self._moments.pop(0))
-            return
-        restore = self._end_moments()
-        self.paused_by = ""
-        done = self.stepper is None or self.stepper.done
-        self.running = not done
-        self._publish(self._plan_frame(robot=False, plot=True, events=False, restore_camera=restore,
-                                       story=StoryFrame()))
-
-    def _on_SetStory(self, cmd: SetStory) -> None:
-        self.story_choice = bool(cmd.enabled)
-        self.story.enabled = bool(cmd.enabled)
-        if not cmd.enabled and self.moment is not None:
-            self._on_Continue(Continue())
-
-    # -------------------------------------------------------------------------------------------- fast-forward
-    def _start_fast(self, goal: str) -> None:
-        self._cancel_compare()
-        if self.stepper is None or self.stepper.done:
-            if not self._new_stepper():
-                return
-        restore = self._end_moments()
-        self.running = False
-        self.inspect = None
-        self.paused_by = ""
-        self.fast = FastForward(goal=goal, from_iteration=self.stepper.iteration)
-        self._last_progress = 0.0
-        self._publish(Frame(status=self._status(), restore_camera=restore, story=StoryFrame() if restore else None))
-
-    def _on_NextEvent(self, cmd: NextEvent) -> None:
-        self._start_fast(NEXT_EVENT)
-
-    def _on_Finish(self, cmd: Finish) -> None:
-        self._start_fast(FINISH)
-
-    def _fast_step(self) -> Snapshot | None:
-        stepper = self.stepper
-        if stepper is None or stepper.done:
-            return None
-        snap = stepper.step()
-        moments = self._take(stepper, snap)
-        if moments and self.fast is not None and self.fast.goal == NEXT_EVENT:
-            self._moments.extend(moments)
-        return snap
-
-    def _fast_work(self) -> None:
-        ff = self.fast
-        assert ff is not None
-        snap = ff.work(self._fast_step)
-        now = time.perf_counter()
-        if snap is None and ff.stopped is None and self.stepper is not None and not self.stepper.done:
-            if now - self._last_progress >= 1.0 / PROGRESS_HZ:
-                self._last_progress = now
-                self._publish(Frame(status=self._status()))
-            return
-        self.fast = None
-        if ff.goal == FINISH:
-            self.finish_times_s.append(ff.stepping_s)
-        stepper = self.stepper
-        if stepper is not None and stepper.done and not self._run_recorded:
-            self._run_recorded = True
-            self._record_run(stepper, trace=self.run.trace_array(), compared=False)
-        self.sink.message(ff.summary(snap))
-        moments, self._moments = self._moments, []
-        if moments:
-            self._tell(moments)
-        else:
-            self._publish(self._plan_frame(robot=True, plot=True, events=True, runs=True))
-        if snap is not None:
-            self._after_done(snap)
 
     def _plan_frame(self, *, robot: bool, plot: bool, events: bool, runs: bool = False, inspector: bool = True,
                     ghosts: Mapping[str, GhostFrame] | None = None, status: bool = True,

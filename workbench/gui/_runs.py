@@ -154,17 +154,29 @@ def best_numbers(runs: tuple[RunRecord, ...]) -> dict[str, set[int]]:
             out[col.title] = set()
             continue
         best = (min if col.better == "low" else max)(v for v, _ in cands)
-        out[col.title] = {n for v, n in cands if v == best}
+        holders = {n for v, n in cands if v == best}
+        out[col.title] = holders if len(holders) < len(cands) else set()  # a tie of all tells nothing
     return out
 
 
+RUNS_PER_BLOCK = 3  # runs side by side in one table: more do not fit the panel legibly
+
+
 def runs_html(runs: tuple[RunRecord, ...], *, visible: dict[int, bool] | None = None) -> str:
-    """The runs table, one column per run and one row per figure (legible in the narrow panel): the result,
-    iterations, dead-locks, sub-goals, path length, trajectory duration, planning time and minimum clearance,
-    the best of each row starred; each run says what differs from the run before it."""
+    """The runs table, one column per run and one row per figure (legible in the narrow panel; three runs per
+    table, newer ones below): the result, iterations, dead-locks, sub-goals, path length, trajectory duration,
+    planning time and minimum clearance, the best of each row starred; each run says what differs from the run
+    before it."""
     if not runs:
         return "<p style='margin:0;color:#555'><i>No finished run yet. Plan, or press Compare methods.</i></p>"
     best = best_numbers(runs)
+    blocks = [runs[k:k + RUNS_PER_BLOCK] for k in range(0, len(runs), RUNS_PER_BLOCK)]
+    note = (f"<p style='margin:2px 0;color:#555;font-size:11px'>{BEST_MARK} best of the row among the runs that "
+            f"reached the goal; planning time is compute time (pauses and the speed throttle excluded).</p>")
+    return "".join(_block(block, best, visible) for block in blocks) + note
+
+
+def _block(runs: tuple[RunRecord, ...], best: dict[str, set[int]], visible: dict[int, bool] | None) -> str:
     head = [f"<th style='{TH_STYLE}'></th>"]
     for r in runs:
         faded = "" if (visible or {}).get(r.number, True) else "opacity:0.25;"
@@ -191,17 +203,15 @@ def runs_html(runs: tuple[RunRecord, ...], *, visible: dict[int, bool] | None = 
                 text = f"<b data-best='1'>{BEST_MARK} {text}</b>"
             cells.append(text)
         rows.append(row(col.title, cells, f"data-row='{html.escape(col.title)}'"))
-    rows.append(row("vs run before", [f"<span style='color:#555'>{html.escape(r.versus)}</span>" for r in runs],
-                    "data-row='versus'"))
-    rows.append(row("params changed", [html.escape(", ".join(f"{k}={_fmt_value(v)}" for k, v in r.changed)
-                                                   or "scene's") for r in runs], "data-row='changed'"))
-    note = (f"<p style='margin:2px 0;color:#555;font-size:11px'>{BEST_MARK} best of the row among the runs that "
-            f"reached the goal; planning time is compute time (pauses and the speed throttle excluded).</p>")
-    return (f"<div style='overflow-x:auto'><table class='wb-runs' style='{TABLE_STYLE}'>{''.join(rows)}</table>"
-            f"</div>{note}")
+    rows.append(row("vs run before", [f"<span style='color:#555;white-space:normal'>{html.escape(r.versus)}</span>"
+                                      for r in runs], "data-row='versus'"))
+    rows.append(row("params changed", ["<span style='white-space:normal'>" + html.escape(
+        ", ".join(f"{k}={_fmt_value(v)}" for k, v in r.changed) or "scene's") + "</span>" for r in runs],
+        "data-row='changed'"))
+    return (f"<table class='wb-runs' style='{TABLE_STYLE}'>{''.join(rows)}</table>")
 
 
-TABLE_STYLE = "border-collapse:collapse;font-size:12px;line-height:1.3"
+TABLE_STYLE = "border-collapse:collapse;font-size:12px;line-height:1.3;width:100%;margin-bottom:6px"
 
 
 @dataclass

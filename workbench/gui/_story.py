@@ -56,8 +56,8 @@ def deadlock_narration(snap: Snapshot) -> str:
     if d is None:
         return head + "."
     if verdict == "zigzag":
-        why = (f": over its last {d.window} iterations the arm travelled {_fmt(d.path_rad)} rad but got only "
-               f"{_fmt(d.net_rad)} rad anywhere, going back and forth between two local minima")
+        why = (f": over its last {d.window} iterations the arm travelled {_fmt(d.path_rad)} rad yet ended "
+               f"{_fmt(d.net_rad)} rad from where it began, going back and forth between two local minima")
     elif verdict == "stall":
         why = (f": its steps shrank to {_fmt(d.mean_step_rad, '.4f')} rad on average over {d.window} iterations, "
                f"the constraints hold it in place")
@@ -84,7 +84,7 @@ def graph_narration(snap: Snapshot, graph: GraphView) -> str:
     if c is None:
         return head + f" No cell beats the dead-lock cell: {graph.reason}."
     level = "" if c.level == 1 else f" (found at level {c.level}, a wider graph)"
-    steps = len(graph.path)
+    steps = max(len(graph.path) - 1, 1)  # the path starts at the dead-lock cell
     return (head + f" A* picks the magenta cell{level}: F {_fmt(c.F, '.3f')} = g {_fmt(c.g, '.3f')} + "
             f"h {_fmt(c.h, '.3f')} with k = {c.k}, below the dead-lock cell's F {_fmt(graph.centre_F, '.3f')}; "
             f"its A* path of {_plural(steps, 'cell')} becomes the sub-goal.")
