@@ -19,24 +19,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-from browser_support import CHROMIUM_FLAGS, FRAME_RATE_JS, free_port, wait_settled  # noqa: E402
-
-WATCH_JS = """expected => { const w = {t0: null, t1: null}; window.__wbLatency = w;
-  const first = () => { if (w.t0 === null) w.t0 = performance.now(); };
-  for (const k of ['pointerdown', 'keydown', 'input']) document.addEventListener(k, first, {capture: true, once: true});
-  const obs = new MutationObserver(() => {
-    if (w.t0 !== null && w.t1 === null && document.body.textContent.includes(expected)) {
-      w.t1 = performance.now(); obs.disconnect(); } });
-  obs.observe(document.body, {subtree: true, childList: true, characterData: true}); }"""
-
-
-def latency_s(page, expected: str, action, timeout_ms: int = 60_000) -> float:
-    page.evaluate(WATCH_JS, expected)
-    action()
-    page.wait_for_function("() => window.__wbLatency.t1 !== null", timeout=timeout_ms)
-    w = page.evaluate("() => window.__wbLatency")
-    return (w["t1"] - w["t0"]) / 1000.0
-
+from browser_support import CHROMIUM_FLAGS, FRAME_RATE_JS, free_port, page_latency_s, wait_settled  # noqa: E402
 
 def measure(problem: str) -> dict:
     import workbench
@@ -71,10 +54,10 @@ def measure(problem: str) -> dict:
                                "'mantine-Flex-root')][1]").locator("input.mantine-NumberInput-input")
             slider = []
             for value in ("0.021", "0.022", "0.023"):
-                slider.append(latency_s(page, f"xi {float(value):g} m/it",
+                slider.append(page_latency_s(page, f"xi {float(value):g} m/it",
                                         lambda: (box.fill(value), box.press("Enter"))))
             out["slider_latency_s"] = slider
-            out["pause_latency_s"] = latency_s(page, "full, paused)", lambda: click("Pause"))
+            out["pause_latency_s"] = page_latency_s(page, "full, paused)", lambda: click("Pause"))
             click("Reset")
             wb.sync()
             wb.load_scene(problem)  # the scene's own parameters again

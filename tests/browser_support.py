@@ -69,3 +69,23 @@ def wait_settled(page, *, min_fps: float, timeout_s: float = 40.0, required: boo
     if required:
         raise AssertionError(f"the page never rendered at {min_fps} frames/s (last {fps:.1f})")
     return fps
+
+
+# Latency as the page sees it: from the first input, key or click event the user's action makes to the moment the
+# page's text shows the result (a MutationObserver), in the page's own clock.
+WATCH_JS = """expected => { const w = {t0: null, t1: null}; window.__wbLatency = w;
+  const first = () => { if (w.t0 === null) w.t0 = performance.now(); };
+  for (const k of ['pointerdown', 'keydown', 'input']) document.addEventListener(k, first, {capture: true, once: true});
+  const obs = new MutationObserver(() => {
+    if (w.t0 !== null && w.t1 === null && document.body.textContent.includes(expected)) {
+      w.t1 = performance.now(); obs.disconnect(); } });
+  obs.observe(document.body, {subtree: true, childList: true, characterData: true}); }"""
+
+
+def page_latency_s(page, expected: str, action) -> float:
+    """Seconds between the user's action on the page and ``expected`` appearing in the page's text."""
+    page.evaluate(WATCH_JS, expected)
+    action()
+    page.wait_for_function("() => window.__wbLatency.t1 !== null", timeout=30_000)
+    w = page.evaluate("() => window.__wbLatency")
+    return (w["t1"] - w["t0"]) / 1000.0

@@ -334,8 +334,9 @@ def test_auto_pause_on_graph_search_and_screenshot(page, workbench):
     chosen = [k for k, c in enumerate(snap.graph.cells) if c.chosen]
     assert chosen and ov.graph_cells[chosen[0]].color == (220, 0, 140)  # its own colour, outside the F scale
     labels = ov.visible_labels()
-    assert 1 <= len(labels) <= 3
-    assert all(np.linalg.norm(a[1] - b[1]) >= 0.06 for i, a in enumerate(labels) for b in labels[i + 1:])
+    from workbench.gui._labels import overlapping
+
+    assert len(labels) >= 1 and not overlapping(ov.placed)  # laid out without overlap in the client's camera
     page.get_by_role("button", name="graph", exact=True).click()  # "look at": frame the graph
     client = next(iter(workbench.server.get_clients().values()))
     centre = np.asarray(snap.graph.centre)

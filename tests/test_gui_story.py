@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from browser_support import FRAME_RATE_JS, browser, free_port, wait_settled  # noqa: F401  (fixtures)
+from browser_support import FRAME_RATE_JS, browser, free_port, page_latency_s, wait_settled  # noqa: F401
 from playwright.sync_api import expect
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
@@ -76,26 +76,6 @@ def screenshot(page, name: str) -> Path:
     page.screenshot(path=str(out))
     assert out.stat().st_size > 20_000
     return out
-
-
-# Latency as the page sees it: from the first input, key or click event the user's action makes to the moment the
-# page's text shows the result (a MutationObserver), in the page's own clock.
-WATCH_JS = """expected => { const w = {t0: null, t1: null}; window.__wbLatency = w;
-  const first = () => { if (w.t0 === null) w.t0 = performance.now(); };
-  for (const k of ['pointerdown', 'keydown', 'input']) document.addEventListener(k, first, {capture: true, once: true});
-  const obs = new MutationObserver(() => {
-    if (w.t0 !== null && w.t1 === null && document.body.textContent.includes(expected)) {
-      w.t1 = performance.now(); obs.disconnect(); } });
-  obs.observe(document.body, {subtree: true, childList: true, characterData: true}); }"""
-
-
-def page_latency_s(page, expected: str, action) -> float:
-    """Seconds between the user's action on the page and ``expected`` appearing in the page's text."""
-    page.evaluate(WATCH_JS, expected)
-    action()
-    page.wait_for_function("() => window.__wbLatency.t1 !== null", timeout=30_000)
-    w = page.evaluate("() => window.__wbLatency")
-    return (w["t1"] - w["t0"]) / 1000.0
 
 
 def fps(page, ms: int = 2000) -> float:
