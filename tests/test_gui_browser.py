@@ -334,9 +334,11 @@ def test_auto_pause_on_graph_search_and_screenshot(page, workbench):
     chosen = [k for k, c in enumerate(snap.graph.cells) if c.chosen]
     assert chosen and ov.graph_cells[chosen[0]].color == (220, 0, 140)  # its own colour, outside the F scale
     labels = ov.visible_labels()
-    from workbench.gui._labels import overlapping
+    from workbench.gui._labels import CameraView, boxes_now, overlapping
 
-    assert len(labels) >= 1 and not overlapping(ov.placed)  # laid out without overlap in the client's camera
+    client = next(iter(workbench.server.get_clients().values()))
+    now = boxes_now(ov.placed, CameraView.of(client.camera))  # as the page's camera shows them
+    assert len(labels) >= 1 and not overlapping(now), overlapping(now)
     page.get_by_role("button", name="graph", exact=True).click()  # "look at": frame the graph
     client = next(iter(workbench.server.get_clients().values()))
     centre = np.asarray(snap.graph.centre)
@@ -375,7 +377,7 @@ def test_inspector_restores_an_iteration_with_a_graph(page, workbench):
     page.get_by_text(f"Inspecting: iteration {g}").first.wait_for()
     rows = page.locator("table.wb-cells tr[data-cell]")
     expect(rows).to_have_count(26)
-    F = [float(t) if t not in ("inf", "nan") else np.inf for t in
+    F = [float(t) if t not in ("inf", "nan", "\u2013") else np.inf for t in  # "\u2013": no configuration
          rows.locator("td:nth-child(4)").all_inner_texts()]
     assert F == sorted(F)
     chosen = [k for k, c in enumerate(snap.graph.cells) if c.chosen]

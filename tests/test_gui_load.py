@@ -252,9 +252,11 @@ class Client:
 
 # ---------------------------------------------------------------------------------------------- the test
 CHECKBOXES = ("pause on dead-lock", "pause on graph search", "pause on sub-goal reached", "active pairs",
-              "V_i vectors", "local graph", "earlier runs")
-BUTTONS = ["Plan", "Pause", "Step", "Reset", "graph", "closest pair", "scene"]
-BUTTON_WEIGHTS = [6, 2, 3, 2, 1, 1, 1]
+              "V_i vectors", "local graph", "earlier runs", "story mode")
+# Continue is disabled unless a story moment is shown (a click then does nothing); Reload scene reloads the file.
+BUTTONS = ["Plan", "Pause", "Step", "Reset", "graph", "closest pair", "scene", "Next event", "Finish", "Continue",
+           "Reload scene"]
+BUTTON_WEIGHTS = [6, 2, 3, 2, 1, 1, 1, 2, 1, 2, 1]
 
 
 def test_two_clients_chosen_events(browser, workbench, monkeypatch):
@@ -460,6 +462,7 @@ def test_two_clients_chosen_events(browser, workbench, monkeypatch):
     received_page = sum(mon.received.values())
     wb.load_scene(SCENE)
     wb.set_method("full")
+    wb.set_story(False)  # the story checkbox may have been left on: the final plan runs to its end
     for kind in ("deadlock", "graph", "subgoal_reached"):
         wb.set_auto_pause(kind, False)
     wb.set_speed(200)

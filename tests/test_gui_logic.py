@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from workbench.gui._fastforward import FINISH, NEXT_EVENT, FastForward
-from workbench.gui._labels import CameraView, Wish, box_size_px, layout, overlapping
+from workbench.gui._labels import CameraView, Placed, Wish, box_size_px, candidates, layout, overlapping
 from workbench.gui._runs import best_numbers, runs_html, versus
 from workbench.gui._story import DEADLOCK, GOAL, GRAPH, SUBGOAL_REACHED, Story
 
@@ -56,15 +56,16 @@ def test_layout_never_overlaps_and_keeps_the_important_labels():
     texts = [p.text for p in placed]
     assert texts[0].startswith("sub-goal") and "closest 12.0 mm" in texts  # moved beside, not dropped
     assert len(placed) < len(wishes)  # the lesser F labels are dropped where they would overlap
-    # A dropped label had no free place: at its anchor its box overlaps a kept one of higher priority.
+    # A dropped label had no free place: each of its five places overlaps a kept label or leaves the image.
     kept = {p.text for p in placed}
     for w in wishes:
         if w.text not in kept:
             x, y, _ = cam.project(w.anchor)
             bw, bh = box_size_px(w.text, w.scale)
-            rect = (x - bw / 2, y - bh / 2, x + bw / 2, y + bh / 2)
-            assert any(p.rect[0] < rect[2] + 3 and rect[0] < p.rect[2] + 3 and p.rect[1] < rect[3] + 3
-                       and rect[1] < p.rect[3] + 3 for p in placed), w.text
+            for _, rect in candidates(x, y, bw, bh):
+                outside = rect[0] < 0 or rect[1] < 0 or rect[2] > 800 or rect[3] > 600
+                probe = Placed(w.text, w.anchor, w.scale, rect)
+                assert outside or overlapping([probe, *placed]), (w.text, rect)
     for p in placed:  # every box inside the image
         assert p.rect[0] >= 0 and p.rect[1] >= 0 and p.rect[2] <= 800 and p.rect[3] <= 600
     w, h = box_size_px("closest 12.0 mm", 1.0)
@@ -140,3 +141,18 @@ def test_runs_best_and_what_changed(u_trap_run):
     html = runs_html((a, b, c))
     assert html.count("<table class='wb-runs'") == 1 and "re-run of #1" in html
     assert html.count("data-best='1'") == 2  # planning time only (b and c share it): the rest are ties of all
+
+
+def test_escape_counts_are_singular_and_plural():
+    from workbench.gui._inspector import escape_html
+    from workbench.planner.snapshot import EscapeView
+
+    class Snap:  # the one field escape_html reads
+        def __init__(self, escape):
+            self.escape = escape
+
+    one = escape_html(Snap(EscapeView(subgoals_q=(np.zeros(7),), deadlocks=((0.0, 0.0, 0.0),),
+                                      nodes=np.zeros((1, 3)))))
+    assert "1 sub-goal " in one and "1 dead-lock " in one and "1 node " in one and "sub-goals" not in one
+    two = escape_html(Snap(EscapeView(subgoals_q=(np.zeros(7),) * 2, nodes=np.zeros((2, 3)))))
+    assert "2 sub-goals" in two and "0 dead-locks" in two and "2 nodes" in two

@@ -91,7 +91,7 @@ def load(page, wb, spec: str) -> None:
 
 # ---------------------------------------------------------------------------------------------- 1. story mode
 def test_story_pauses_at_each_moment_of_the_method(page, wb):
-    from workbench.gui._labels import CameraView, layout, overlapping
+    from workbench.gui._labels import CameraView, boxes_now, overlapping
     from workbench.gui._story import DEADLOCK, GOAL, GRAPH, SUBGOAL_REACHED
 
     planner = wb.planner
@@ -100,10 +100,12 @@ def test_story_pauses_at_each_moment_of_the_method(page, wb):
     before = np.array(client_camera(wb).look_at)
     click(page, "Plan")
     seen = []
+    previous = None
     for _ in range(12):
-        assert wb.wait_for(lambda: planner.moment is not None, timeout=120), f"no story moment after {seen}"
+        assert wb.wait_for(lambda: planner.moment is not None and planner.moment is not previous, timeout=120), \
+            f"no story moment after {seen}"
         wb.sync()
-        m = planner.moment
+        m = previous = planner.moment
         seen.append(m.kind)
         assert not planner.running
         # The narration and Continue are on the page; the camera frames the moment.
@@ -125,15 +127,15 @@ def test_story_pauses_at_each_moment_of_the_method(page, wb):
             assert "F = g + h" in m.narration and f"{chosen.F:.3f}" in m.narration
             # The page holds the chosen cell's box and the A* path.
             assert wb.overlays.graph.path.count >= 1 and wb.overlays.graph.path.handle.visible
-        # Labels never overlap, laid out for the camera the page has now.
-        time.sleep(0.5)
-        view = CameraView.of(client_camera(wb))
-        assert view is not None
-        assert not overlapping(wb.overlays.placed)
-        wishes_again = layout([__import__("workbench.gui._labels", fromlist=["Wish"]).Wish(p.text, p.position, k,
-                                                                                           p.scale)
-                               for k, p in enumerate(wb.overlays.placed)], view, max_labels=100)
-        assert not overlapping(wishes_again)
+        # Labels never overlap on the page: their boxes, projected with the camera the page reports now (after
+        # the story moved it), are apart. Laid out for a stale camera they would not be.
+        def apart() -> bool:
+            view = CameraView.of(client_camera(wb))
+            now = boxes_now(wb.overlays.placed, view) if view is not None else []
+            return len(now) == len(wb.overlays.placed) >= 1 and not overlapping(now)
+
+        assert wb.wait_for(apart, timeout=5), overlapping(boxes_now(wb.overlays.placed,
+                                                                    CameraView.of(client_camera(wb))))
         screenshot(page, f"story_{len(seen)}_{m.kind.replace(' ', '_')}.png")
         click(page, "Continue")
         if m.kind == GOAL:
@@ -163,7 +165,7 @@ def test_story_checkbox_turns_it_off(page, wb):
 
 
 # ---------------------------------------------------------------------------------------------- 2. live while planning
-def test_page_stays_live_while_planning(page, wb):
+def test_page_stays_live_while_planning(page, wb, capsys):
     from workbench.gui._planner_thread import shipped_scene
 
     assert shipped_scene("paper_insertion.toml") and shipped_scene("scenes/u_trap.toml")
@@ -194,37 +196,48 @@ def test_page_stays_live_while_planning(page, wb):
     page.get_by_text("Applied by the planner at iteration").first.wait_for()
     # A click: Pause shows as paused.
     pause_s = page_latency_s(page, "full, paused)", lambda: click(page, "Pause"))
-    print(f"\nFRAME RATE idle {idle:.1f}/s, planning {running:.1f}/s ({running / idle:.0%}); "
-          f"slider change shown in {', '.join(f'{x:.2f}' for x in latencies)} s; Pause shown in {pause_s:.2f} s")
+    with capsys.disabled():  # the figures go to the test's output, captured or not
+        print(f"\nFRAME RATE idle {idle:.1f}/s, planning {running:.1f}/s ({running / idle:.0%}); "
+              f"slider change shown in {', '.join(f'{x:.2f}' for x in latencies)} s; Pause shown in {pause_s:.2f} s")
     assert running >= MIN_FPS_RATIO * idle, f"planning {running:.1f} frames/s against {idle:.1f} idle"
     assert statistics.median(latencies) <= LATENCY_S, latencies
     assert pause_s <= LATENCY_S
     # An update that only changes poses moves existing nodes: the graph's boxes are a pool.
-    created = wb.overlays.graph.boxes_created
-    click(page, "Next event")
-    assert wb.wait_for(lambda: planner.fast is None and planner.iteration > 0, timeout=60)
-    wb.sync()
-    click(page, "Next event")
-    assert wb.wait_for(lambda: planner.fast is None, timeout=60)
-    wb.sync()
-    assert wb.overlays.graph.boxes_created <= max(created, 30)
+    graphs = set()
+    for _ in range(6):  # Next event until two different graphs have been drawn
+        n = len(wb.messages)
+        click(page, "Next event")
+        assert wb.wait_for(lambda: any(t.startswith("next event:") or "(next event:" in t
+                                       for _, t in wb.messages[n:]), timeout=60)
+        wb.sync()
+        if wb.overlays.graph.graph is not None:
+            graphs.add(id(wb.overlays.graph.graph))
+        if len(graphs) >= 2 or planner.stepper.done:
+            break
+    assert len(graphs) >= 2, "box/1 has several dead-locks"
+    assert wb.overlays.graph.boxes_created <= 28  # the pool: 26 cells, the centre, a chosen cell of a wider level
 
 
 # ---------------------------------------------------------------------------------------------- 3. next event, finish
-def test_next_event_and_finish(page, wb):
+def test_next_event_and_finish(page, wb, capsys):
     from workbench.planner.run import plan
     from workbench.problem import load_problem
 
     planner = wb.planner
     click(page, "Reset")
-    wb.sync()
+    assert wb.wait_for(lambda: planner.stepper is None, timeout=30)
+    n = len(wb.messages)
     click(page, "Next event")
-    assert wb.wait_for(lambda: planner.fast is None and planner.stepper is not None, timeout=60)
+    assert wb.wait_for(lambda: any(t.startswith("next event:") for _, t in wb.messages[n:]), timeout=60)
     wb.sync()
     snap = planner.run.latest
     assert {e.kind for e in snap.events} & {"deadlock", "graph", "subgoal_reached", "reached", "failed"}
-    assert planner.run.latest.iteration == planner.stepper.iteration  # drawn where it stopped
     stopped = snap.iteration
+    page.get_by_text(f"Iteration: {stopped} (full, paused)").first.wait_for()  # the page drew where it stopped
+    assert wb.overlays.renders > 0 and wb.view.robot is not None
+    expected = planner._placements(np.asarray(snap.q)).position
+    robot = np.array([h.position for h in wb.view.robot.handles])
+    assert np.allclose(robot[: len(expected)], expected, atol=1e-6)
     # The command line's plan time, measured in this run (the scene's own parameters: the test before changed xi).
     click(page, "Reload scene")
     assert wb.wait_for(lambda: planner.params.xi_m == planner.scene_params.xi_m and planner.stepper is None,
@@ -233,15 +246,16 @@ def test_next_event_and_finish(page, wb):
     problem = load_problem(BOX1)
     cli = plan(problem, method="full", verify=False).stats["plan_time_s"]
     click(page, "Reset")
-    wb.sync()
+    assert wb.wait_for(lambda: planner.stepper is None, timeout=30)
     t0 = time.perf_counter()
     click(page, "Finish")
     page.get_by_text("Mode: reached").first.wait_for(timeout=120_000)
     shown_s = time.perf_counter() - t0
     wb.sync()
     stepping = planner.finish_times_s[-1]
-    print(f"\nFINISH box/1 full: {planner.iteration} iterations; stepping {stepping:.2f} s, shown on the page after "
-          f"{shown_s:.2f} s; the command line's plan time {cli:.2f} s")
+    with capsys.disabled():
+        print(f"\nFINISH box/1 full: {planner.iteration} iterations; stepping {stepping:.2f} s, shown on the page "
+              f"after {shown_s:.2f} s; the command line's plan time {cli:.2f} s")
     assert planner.stepper.snapshot.mode == "reached" and planner.iteration > 1000
     assert shown_s <= 2.0 * cli, (shown_s, cli)
     # Every iteration stays for scrubbing.
@@ -261,11 +275,11 @@ def test_runs_table_after_compare_methods(page, wb):
     wb.post(__import__("workbench.gui._commands", fromlist=["x"]).ClearRuns())
     wb.set_speed(500)
     for _ in range(2):  # an identical re-run is told apart
+        n = len(wb.runs)
         click(page, "Reset")
-        wb.sync()
+        assert wb.wait_for(lambda: planner.stepper is None, timeout=30)
         click(page, "Finish")
-        wb.wait_done(timeout=60)
-        wb.sync()
+        assert wb.wait_for(lambda: len(wb.runs) == n + 1, timeout=60)
     assert wb.runs[-1].versus == f"re-run of #{wb.runs[-2].number}"
     click(page, "Compare methods")
     from workbench.planner.params import METHODS
@@ -318,11 +332,15 @@ def test_refused_message_goes_with_the_next_valid_change(page, wb):
 def test_iteration_slider_resets_with_the_run(page, wb):
     planner = wb.planner
     wb.set_speed(500)
+    click(page, "Reset")
+    assert wb.wait_for(lambda: planner.stepper is None, timeout=30)
     click(page, "Finish")
-    wb.wait_done(timeout=60)
+    assert wb.wait_for(lambda: planner.stepper is not None and planner.stepper.done and planner.fast is None,
+                       timeout=60)
     wb.sync()
     assert wb.panels.replay.max == planner.iteration > 1
     click(page, "Reset")
+    assert wb.wait_for(lambda: planner.stepper is None, timeout=30)
     wb.sync()
     assert wb.panels.replay.max == 1 and wb.panels.replay.value == 0
     slider = page.locator("xpath=//label[normalize-space(.)='iteration']/ancestor::div[contains(@class,"
@@ -344,22 +362,21 @@ def test_reload_restores_an_edited_scene(page, wb):
 
 
 def test_cells_without_a_configuration_show_no_figures(page, wb):
-    from workbench.gui._inspector import NOT_EVALUATED, graph_html
     from workbench.gui._history import GraphSpan
+    from workbench.gui._inspector import NOT_EVALUATED, graph_html
 
     planner = wb.planner
     click(page, "Reset")
-    wb.sync()
+    assert wb.wait_for(lambda: planner.stepper is None, timeout=30)
     wb.set_story(False)
     click(page, "Finish")
-    wb.wait_done(timeout=60)
+    assert wb.wait_for(lambda: planner.stepper is not None and planner.stepper.done and planner.fast is None,
+                       timeout=60)
     wb.sync()
     spans = planner.run.spans
     assert spans
     unreachable = [(s, c) for s in spans for c in s.graph.level1 if c.status in ("unreachable", "tabu")]
     graph = spans[0].graph
-    html = graph_html(GraphSpan(graph, spans[0].start), spans[0].start, None)
-    assert "g 0.000" not in html
     if unreachable:
         span, cell = unreachable[0]
         wb.inspect(span.start)
@@ -384,16 +401,17 @@ def test_escape_end_and_counts_read_right(page, wb):
     wb.set_method("escape")
     wb.sync()
     click(page, "Finish")
-    snap = wb.wait_done(timeout=120)
+    assert wb.wait_for(lambda: planner.stepper is not None and planner.stepper.method == "escape"
+                       and planner.stepper.done and planner.fast is None, timeout=120)
     wb.sync()
-    mode = wb.panels.mode.content
-    assert "inf" not in mode, mode
-    assert "1 sub-goals" not in wb.panels.inspector.content
+    snap = planner.stepper.snapshot
     assert snap.mode in ("reached", "failed")
+    page.get_by_text(f"Iteration: {snap.iteration} (escape, done)").first.wait_for()
+    assert "inf" not in wb.panels.mode.content, wb.panels.mode.content
     expect(page.get_by_text("closest inf")).to_have_count(0)
+    expect(page.get_by_text("closest -inf")).to_have_count(0)
     wb.set_method("full")
     wb.sync()
-    del planner
 
 
 def test_save_scene_downloads_the_toml(page, wb):

@@ -21,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="planner steps per second while planning (default 8: slow enough to follow by eye; "
                              "the page's speed slider changes it)")
     parser.add_argument("--redraw-hz", type=float, default=None, metavar="HZ",
-                        help="page updates per second while a plan runs (default 2: a page rendered without a GPU "
+                        help="page updates per second while a plan runs (default 1: a page rendered without a GPU "
                              "stays responsive; 10-30 is smooth on a machine with one)")
     parser.add_argument("--export-dir", default="exports", metavar="DIR",
                         help="where Export, Save scene and uploads write files (default ./exports)")

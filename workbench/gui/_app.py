@@ -34,6 +34,7 @@ from workbench.planner.snapshot import Snapshot
 from workbench.problem import SCENES_DIR
 
 DEFAULT_SCENES = ("paper_insertion.toml", "u_trap.toml")
+LABEL_SETTLE_S = 0.25  # labels are laid out again once a moved camera has rested this long
 
 
 def scene_files(scenes_dir: Path = SCENES_DIR) -> list[str]:
@@ -91,6 +92,7 @@ class Workbench:
         self._saved_cameras: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # client id -> (position, look_at)
         self.story_line = ""  # the narration shown now (read by tests)
         self._running = False  # a plan runs (the last status said so)
+        self._relayout_timer: threading.Timer | None = None
         self._mbm: dict[str, list[str]] = {}
 
     # -------------------------------------------------------------------------------------------- lifecycle
@@ -131,6 +133,7 @@ class Workbench:
         @server.on_client_connect
         def _(client: viser.ClientHandle) -> None:
             self._rescan_scenes()
+            client.camera.on_update(lambda camera: self._camera_moved())
 
         self.planner.start()
         if not self.planner.ready.wait(timeout):
@@ -145,6 +148,8 @@ class Workbench:
         return self
 
     def stop(self) -> None:
+        if self._relayout_timer is not None:
+            self._relayout_timer.cancel()
         if self.planner is not None:
             self.planner.stop()
         if self.server is not None:
@@ -326,6 +331,22 @@ class Workbench:
                 client.camera.look_at = look_at
         self._saved_cameras = {}
         self.camera_restores += 1
+
+    def _camera_moved(self) -> None:
+        """(viser thread) A browser's camera moved: once it has rested LABEL_SETTLE_S, lay the labels out again for
+        it (display only: no planner work)."""
+        with self._lock:
+            if self._relayout_timer is not None:
+                self._relayout_timer.cancel()
+            self._relayout_timer = threading.Timer(LABEL_SETTLE_S, self._relayout_labels)
+            self._relayout_timer.daemon = True
+            self._relayout_timer.start()
+
+    def _relayout_labels(self) -> None:
+        if self.server is None or self.overlays is None:
+            return
+        with self.server.atomic():
+            self.overlays.relayout(self._label_camera())
 
     def _label_camera(self) -> CameraView | None:
         """The camera labels are laid out for: the first connected client's."""

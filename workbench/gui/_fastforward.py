@@ -1,6 +1,6 @@
 """Fast-forward: Next event and Finish run the stepper at full speed on the planner thread, drawing nothing but a
 progress line until they stop, then the page draws where they stopped. Every iteration still goes into the run's
-history, so the inspector can scrub through what was skipped.
+history (``_history.MAX_KEPT`` of them), so the inspector can scrub through what was skipped.
 
 The thread runs a slice of steps (``SLICE_S``) between two drains of its command queue: a Pause, a parameter or a
 scene change posted meanwhile is handled within one slice.

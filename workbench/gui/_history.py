@@ -1,8 +1,8 @@
 """What the inspector needs of the run in progress: its snapshots (immutable, so kept as they are), which local
 graph was in force at each iteration, the end-effector trace and the plot series.
 
-Memory: a snapshot of a few dozen pairs is a few kB, and a graph is shared by reference, so a few thousand are
-fine. Past ``max_kept`` the plain snapshots are thinned (every other one, then every fourth...); snapshots with
+Memory: a snapshot of a few dozen pairs is a few kB, and a graph is shared by reference: ``MAX_KEPT`` of them
+are about 100 MB. Past ``max_kept`` the plain snapshots are thinned (every other one, then every fourth...); snapshots with
 events or a graph are always kept, so every dead-lock, graph search and sub-goal can still be inspected.
 """
 
@@ -16,7 +16,7 @@ import numpy as np
 
 from workbench.planner.snapshot import GraphView, Snapshot
 
-MAX_KEPT = 4000
+MAX_KEPT = 20_000  # every iteration of a run this long stays inspectable (about 100 MB at 5 kB a snapshot)
 GRAPH_END_EVENTS = ("subgoal_reached", "subgoal_abandoned", "reached", "failed")
 
 

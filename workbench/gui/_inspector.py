@@ -188,8 +188,9 @@ def inspector_html(view: InspectorView | None) -> str:
     events = "; ".join(f"{e.kind}: {e.message}" for e in s.events)
     head = (f"<p style='margin:2px 0' class='wb-inspect-head' data-iteration='{s.iteration}'>"
             f"<b>Iteration {s.iteration}</b> ({where}){note}: <b>{html.escape(s.mode)}</b>, "
-            f"{html.escape(s.method or '')} step {s.step_rad:.4f} rad, closest "
-            f"{_num(1000 * s.min_distance_m, '.1f')} mm" + (f"<br>events: {html.escape(events)}" if events else "")
+            f"{html.escape(s.method or '')} step {s.step_rad:.4f} rad, "
+            + (f"closest {1000 * s.min_distance_m:.1f} mm" if math.isfinite(s.min_distance_m)
+               else "no pair within d_i") + (f"<br>events: {html.escape(events)}" if events else "")
             + "</p>")
     return (head + escape_html(s) + pairs_html(s) + vectors_html(s) + detector_html(s)
             + graph_html(view.span, s.iteration, view.selected_cell))

@@ -114,9 +114,7 @@ def layout(wishes: list[Wish], camera: CameraView | None, *, max_labels: int,
             continue
         x, y, _ = proj
         w, h = box_size_px(wish.text, wish.scale)
-        for dx, dy in ((0.0, 0.0), (0.0, -h - GAP_PX), (0.0, h + GAP_PX), (w / 2 + 8.0, 0.0), (-w / 2 - 8.0, 0.0)):
-            cx, cy = x + dx, y + dy
-            rect = (cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2)
+        for (dx, dy), rect in candidates(x, y, w, h):
             if rect[0] < 0 or rect[1] < 0 or rect[2] > camera.width_px or rect[3] > camera.height_px:
                 continue
             if any(p.rect is not None and _overlaps(rect, p.rect) for p in placed):
@@ -125,6 +123,27 @@ def layout(wishes: list[Wish], camera: CameraView | None, *, max_labels: int,
             placed.append(Placed(wish.text, position, wish.scale, rect))
             break
     return placed
+
+
+def candidates(x: float, y: float, w: float, h: float):
+    """The places a label of box (w, h) may take around its anchor's pixel (x, y), in order of preference:
+    ((dx, dy), (x0, y0, x1, y1)) for at the anchor, above, below, right, left."""
+    for dx, dy in ((0.0, 0.0), (0.0, -h - GAP_PX), (0.0, h + GAP_PX), (w / 2 + 8.0, 0.0), (-w / 2 - 8.0, 0.0)):
+        cx, cy = x + dx, y + dy
+        yield (dx, dy), (cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2)
+
+
+def boxes_now(placed: list[Placed], camera: CameraView) -> list[Placed]:
+    """``placed`` with their boxes as ``camera`` sees them now (projected again; off-screen ones left out)."""
+    out = []
+    for p in placed:
+        proj = camera.project(p.position)
+        if proj is None:
+            continue
+        w, h = box_size_px(p.text, p.scale)
+        out.append(Placed(p.text, p.position, p.scale, (proj[0] - w / 2, proj[1] - h / 2, proj[0] + w / 2,
+                                                        proj[1] + h / 2)))
+    return out
 
 
 def overlapping(placed: list[Placed]) -> list[tuple[str, str]]:

@@ -9,6 +9,7 @@ only changes array contents and the browser never sees points and colours of dif
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from typing import Callable
 
@@ -346,6 +347,9 @@ class Overlays:
                                    anchor="center-center")
             for k in range(N_LABELS)]
         self.placed: list[Placed] = []  # the labels of the last render, with their boxes on screen
+        self._wishes: list[Wish] = []  # what the last render wanted labelled (laid out again when the camera moves)
+        self._label_lock = threading.Lock()  # renders (planner thread) and re-layouts (a camera move) both place
+        self.relayouts = 0
         self.renders = 0
 
     @property
@@ -417,7 +421,18 @@ class Overlays:
             self.escape_marks.hide()
 
     def _render_labels(self, wanted: list[Wish], camera: CameraView | None) -> None:
-        placed = layout(wanted, camera, max_labels=N_LABELS)
+        with self._label_lock:
+            self._wishes = list(wanted)
+            self._place(layout(wanted, camera, max_labels=N_LABELS))
+
+    def relayout(self, camera: CameraView | None) -> None:
+        """Lay the current labels out again for ``camera`` (a browser moved its view)."""
+        with self._label_lock:
+            if self._wishes:
+                self._place(layout(self._wishes, camera, max_labels=N_LABELS))
+                self.relayouts += 1
+
+    def _place(self, placed: list[Placed]) -> None:
         self.placed = placed
         for k, h in enumerate(self.labels):
             if k < len(placed):

@@ -146,11 +146,13 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
         self.moment: Moment | None = None  # the story moment shown now
         self._moments: list[Moment] = []  # moments of the same iteration still to tell
         self._camera_saved = False
+        self._resume_running = True  # Continue runs the plan on (it was running when the moment came)
         self.fast: FastForward | None = None
         self._last_progress = 0.0
         self.finish_times_s: list[float] = []  # stepping time of every Finish (read by tests)
         self._timing_pool = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="wb-timing")
         self._loads = 0  # scenes loaded (a late trajectory duration of an earlier scene's run is dropped)
+        self._held_timing: list[tuple] = []  # runs to time once Compare methods is done
 
     # -------------------------------------------------------------------------------------------- public
     def start(self) -> None:
@@ -418,18 +420,20 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
 
     def _on_Pause(self, cmd: Pause) -> None:
         self.running = False
+        if self.compare is not None:
+            self._cancel_compare(note="compare methods stopped")
         if self.fast is not None:
             self.fast = None
             self.sink.message(f"stopped at iteration {self.iteration}")
             self._publish(self._plan_frame(robot=True, plot=True, events=True))
-        if self.compare is not None:
-            self._cancel_compare(note="compare methods stopped")
-        self._publish(Frame(status=self._status()))
+        else:
+            self._publish(Frame(status=self._status()))
 
     def _on_Step(self, cmd: Step) -> None:
         """One iteration forward: the next kept snapshot when inspecting an earlier one, else one planner step."""
         self.running = False
         self.fast = None
+        self._close_moment()
         self.paused_by = ""
         if self.inspect is not None and self.stepper is not None and self.inspect < self.run.last_iteration:
             nxt = self.run.at(self.inspect + 1)
@@ -486,6 +490,9 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
         if self.stepper is None or self.run.latest is None:
             return
         self.running = False
+        if self.fast is not None:  # scrubbing stops a fast-forward where it is
+            self.fast = None
+            self.sink.message(f"stopped at iteration {self.iteration} to inspect")
         i = int(min(max(cmd.index, 0), self.run.last_iteration))
         self.inspect = None if i >= self.run.last_iteration else i
         self.selected_cell = None
@@ -570,6 +577,7 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
         if stepper is None or stepper.done:
             self.running = False
             return
+        was_running = self.running  # False for Step
         snap = stepper.step()
         moments = self._take(stepper, snap)
         done = snap.done
@@ -587,7 +595,7 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
             self._run_recorded = True
             self._record_run(stepper, trace=self.run.trace_array(), compared=False)
         if moments:
-            self._tell(moments)
+            self._tell(moments, resume=was_running)
             self._after_done(snap)
             return
         due = now - self._last_publish >= 0.9 / self.max_render_hz  # jitter: do not halve the rate at ~max_hz
@@ -597,10 +605,11 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
             self._publish(self._plan_frame(robot=True, plot=True, events=self._events_dirty or done, runs=done))
         self._after_done(snap)
 
-    def _after_done(self, snap: Snapshot) -> None:
+    def _after_done(self, snap: Snapshot, *, note: str = "") -> None:
         if snap.done and self.stepper is not None:
             self.sink.plan_state(can_export=snap.mode == REACHED, path_length=len(getattr(self.stepper, "path", ())))
-            self.sink.message(f"{snap.mode}: {snap.reason} after {snap.iteration} iterations")
+            self.sink.message(f"{snap.mode}: {snap.reason} after {snap.iteration} iterations"
+                              + (f" ({note})" if note else ""))
 
     def _plan_frame(self, *, robot: bool, plot: bool, events: bool, runs: bool = False, inspector: bool = True,
                     ghosts: Mapping[str, GhostFrame] | None = None, status: bool = True,

@@ -33,11 +33,14 @@ class Moment:
     narration: str  # one plain-words line (markdown-safe: no markup characters but what it means)
     focus_centre: tuple[float, float, float]
     focus_radius_m: float
-    number: int = 1  # the how-many-th moment of this kind in the run (sub-goals)
+    number: int = 1  # the sub-goal's number in the run (sub-goals reached)
+    heading: str = ""  # the title when it is not the kind's
 
     @property
     def title(self) -> str:
-        return self.kind if self.number <= 1 else f"{self.kind} #{self.number}"
+        if self.heading:
+            return self.heading
+        return self.kind if self.kind != SUBGOAL_REACHED else f"sub-goal #{self.number} reached"
 
 
 def _plural(n: int, word: str) -> str:
@@ -91,7 +94,7 @@ def graph_narration(snap: Snapshot, graph: GraphView) -> str:
 
 
 def subgoal_narration(snap: Snapshot, number: int) -> str:
-    return (f"Iteration {snap.iteration}: sub-goal {number} reached. The dead-lock is behind the arm, so the "
+    return (f"Iteration {snap.iteration}: sub-goal #{number} reached. The dead-lock is behind the arm, so the "
             f"planner aims at the real goal again (section 3, step v).")
 
 
@@ -117,16 +120,20 @@ class Story:
         self._subgoals_reached = 0
         self.deadlocks = 0
         self.subgoals = 0
+        self._lo = np.full(3, np.inf)  # bounds of the end-effector's path so far, m (the goal moment frames it)
+        self._hi = np.full(3, -np.inf)
 
     def moments(self, snap: Snapshot, *, ee_position: np.ndarray | None = None) -> list[Moment]:
         """The moments of ``snap``, in the order they are told (a dead-lock and its graph share an iteration)."""
         kinds = [e.kind for e in snap.events]
         self.deadlocks += kinds.count("deadlock")
         self.subgoals += kinds.count("subgoal")
+        ee = np.asarray(snap.ee_position if ee_position is None else ee_position, dtype=float)
+        if np.isfinite(ee).all():
+            self._lo, self._hi = np.minimum(self._lo, ee), np.maximum(self._hi, ee)
         if not self.enabled:
             return []
         out: list[Moment] = []
-        ee = np.asarray(snap.ee_position if ee_position is None else ee_position, dtype=float)
         if "deadlock" in kinds and not self._deadlock_told:
             self._deadlock_told = True
             focus = np.asarray(snap.pair_p1[int(np.argmin(snap.pair_d))]) if snap.n_active else ee
@@ -143,11 +150,15 @@ class Story:
             out.append(Moment(GRAPH, snap.iteration, graph_narration(snap, g), _t(0.5 * (lo + hi)), radius))
         if "subgoal_reached" in kinds:
             self._subgoals_reached += 1
-            out.append(Moment(SUBGOAL_REACHED, snap.iteration, subgoal_narration(snap, self._subgoals_reached),
-                              _t(ee), 0.25, number=self._subgoals_reached))
+            number = max(self.subgoals, 1)  # the sub-goal followed is the last one proposed
+            out.append(Moment(SUBGOAL_REACHED, snap.iteration, subgoal_narration(snap, number), _t(ee), 0.25,
+                              number=number))
         if snap.mode in (REACHED, FAILED):
+            lo, hi = (self._lo, self._hi) if np.isfinite(self._lo).all() else (ee, ee)
             out.append(Moment(GOAL, snap.iteration, goal_narration(snap, deadlocks=self.deadlocks,
-                                                                   subgoals=self.subgoals), _t(ee), 0.35))
+                                                                   subgoals=self.subgoals),
+                              _t(0.5 * (lo + hi)), max(0.2, 0.5 * float(np.linalg.norm(hi - lo)) + 0.1),
+                              heading="goal reached" if snap.mode == REACHED else "the run failed"))
         self.told.extend(out)
         return out
 

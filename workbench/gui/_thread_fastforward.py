@@ -58,11 +58,12 @@ class FastForwardCommands:
         if stepper is not None and stepper.done and not self._run_recorded:
             self._run_recorded = True
             self._record_run(stepper, trace=self.run.trace_array(), compared=False)
-        self.sink.message(ff.summary(snap))
         moments, self._moments = self._moments, []
         if moments:
-            self._tell(moments)
+            self._tell(moments, resume=False)
         else:
             self._publish(self._plan_frame(robot=True, plot=True, events=True, runs=True))
-        if snap is not None:
-            self._after_done(snap)
+        if snap is not None and snap.done:
+            self._after_done(snap, note=ff.summary(snap))
+        else:
+            self.sink.message(ff.summary(snap))

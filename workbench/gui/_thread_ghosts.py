@@ -1,5 +1,6 @@
 """The planner thread's start, goal and obstacle edits: IK for a dragged gizmo, a joint slider, an obstacle moved;
-each edit checks validity (limits, collision) and discards the plan in progress."""
+each edit checks validity (limits, collision). A start or goal edit discards the plan in progress; an obstacle
+move does not (a running plan meets the obstacle where it now is)."""
 
 from __future__ import annotations
 

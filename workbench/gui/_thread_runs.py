@@ -34,8 +34,11 @@ class RunCommands:
             # The trajectory's duration takes TOPP-RA a few seconds on a long path: computed beside the thread,
             # the row shows it when it is ready (the end of the run is drawn at once).
             record = dataclasses.replace(record, duration_pending=True)
-            robot, path, number, load = self.problem.world.robot, np.array(stepper.path), record.number, self._loads
-            self._timing_pool.submit(self._time_run, robot, path, number, load)
+            job = (self.problem.world.robot, np.array(stepper.path), record.number, self._loads)
+            if self.compare is not None:  # timed after the comparison: its runs' times must not share the CPU
+                self._held_timing.append(job)
+            else:
+                self._timing_pool.submit(self._time_run, *job)
         self.runs.append(record)
         del self.runs[:-MAX_RUNS]
 
@@ -49,6 +52,9 @@ class RunCommands:
             duration = float(timed.times[-1])
         except (TrajectoryError, ValueError) as exc:
             log.info("no trajectory duration for run %d: %s", number, exc)
+            duration = math.nan
+        except Exception as exc:  # a bug must not leave the row waiting: log it, show no duration
+            log.error("timing run %d failed: %s: %s", number, type(exc).__name__, exc)
             duration = math.nan
         self.post(Call(fn=lambda: self._duration_ready(number, load, duration)))
 
@@ -75,6 +81,11 @@ class RunCommands:
         if unknown:
             raise ParameterError(f"unknown method {unknown[0]!r} (one of {', '.join(METHODS)})")
         self.running = False
+        self._close_moment()
+        cut = self.fast is not None
+        self.fast = None
+        if cut:
+            self._publish(self._plan_frame(robot=True, plot=True, events=True))
         assert self.problem is not None
         budget = float(self.problem.params.time_budget_s)
         self.compare = CompareJob(methods=list(methods), wall_budget_s=budget)
@@ -104,6 +115,9 @@ class RunCommands:
             self.sink.message(f"compare: {exc}", level="error")
         if job.done:
             self.compare = None
+            for held in self._held_timing:
+                self._timing_pool.submit(self._time_run, *held)
+            self._held_timing = []
             last = self.runs[-self._compare_total:]
             self.sink.message("compared: " + ", ".join(f"{r.method} {r.mode} ({r.iterations} it.)" for r in last))
             self._publish(Frame(runs=tuple(self.runs), status=self._status()))
@@ -111,6 +125,9 @@ class RunCommands:
     def _cancel_compare(self, note: str = "") -> None:
         if self.compare is not None:
             self.compare = None
+            for held in self._held_timing:  # the runs it finished still get their durations
+                self._timing_pool.submit(self._time_run, *held)
+            self._held_timing = []
             if note:
                 self.sink.message(note)
             self._publish(Frame(runs=tuple(self.runs), status=self._status()))

@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 from workbench.gui._commands import Continue, SetStory
-from workbench.gui._frames import CameraGoal, StoryFrame
+from workbench.gui._frames import CameraGoal, Frame, StoryFrame
 from workbench.gui._story import Moment
 
 class StoryCommands:
     """Mixed into ``PlannerThread`` (``_planner_thread``): it runs on the planner thread and uses its state."""
 
-    def _tell(self, moments: list[Moment]) -> None:
-        """Pause on the first of ``moments`` (the rest wait for Continue): narration, camera, full frame."""
+    def _tell(self, moments: list[Moment], *, resume: bool) -> None:
+        """Pause on the first of ``moments`` (the rest wait for Continue): narration, camera, full frame.
+        ``resume``: Continue after the last of them runs the plan on (it was running when they came)."""
+        self._resume_running = resume
         self.running = False
         self._moments = list(moments[1:])
         self._show_moment(moments[0])
@@ -40,13 +42,24 @@ class StoryCommands:
             return
         restore = self._end_moments()
         self.paused_by = ""
+        self.inspect = None
+        self.selected_cell = None
         done = self.stepper is None or self.stepper.done
-        self.running = not done
-        self._publish(self._plan_frame(robot=False, plot=True, events=False, restore_camera=restore,
+        self.running = self._resume_running and not done and self.compare is None
+        self._publish(self._plan_frame(robot=True, plot=True, events=False, restore_camera=restore,
                                        story=StoryFrame()))
+
+    def _close_moment(self) -> None:
+        """End the moment shown (if any) without resuming: the cameras go back, the story panel clears."""
+        if self.moment is None and not self._camera_saved:
+            return
+        restore = self._end_moments()
+        self.paused_by = ""
+        self._publish(Frame(restore_camera=restore, story=StoryFrame(), status=self._status()))
 
     def _on_SetStory(self, cmd: SetStory) -> None:
         self.story_choice = bool(cmd.enabled)
         self.story.enabled = bool(cmd.enabled)
         if not cmd.enabled and self.moment is not None:
+            self._moments = []  # the moments still to tell of this iteration are dropped with the story
             self._on_Continue(Continue())
