@@ -89,3 +89,16 @@ def page_latency_s(page, expected: str, action) -> float:
     page.wait_for_function("() => window.__wbLatency.t1 !== null", timeout=30_000)
     w = page.evaluate("() => window.__wbLatency")
     return (w["t1"] - w["t0"]) / 1000.0
+
+
+def close_notifications(page) -> None:
+    """Close the page's notifications (the browser's "software WebGL" notice) before a screenshot. Cosmetic: a
+    notification still sliding in is clicked without waiting for it to stand still."""
+    from playwright.sync_api import Error as PlaywrightError
+
+    close = page.locator(".mantine-Notification-root button")
+    for _ in range(close.count()):
+        try:
+            close.nth(0).click(force=True, timeout=5_000)
+        except PlaywrightError:
+            break

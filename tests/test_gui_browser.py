@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from browser_support import FRAME_RATE_JS, SCENE, browser, wait_settled, workbench  # noqa: F401  (fixtures)
+from browser_support import (FRAME_RATE_JS, SCENE, browser, close_notifications, wait_settled,  # noqa: F401
+                             workbench)
 from playwright.sync_api import expect
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
@@ -276,12 +277,6 @@ def choose(page, label: str, option: str) -> None:
         page.keyboard.press("Escape")
 
 
-def close_notifications(page) -> None:
-    close = page.locator(".mantine-Notification-root button")
-    for _ in range(close.count()):
-        close.nth(0).click()
-
-
 def shot(page, name: str, *, show: str, viewport: tuple[int, int] = (1280, 800)) -> Path:
     """A screenshot under test-artifacts/, the panel scrolled so that ``show`` (a selector) is at the top."""
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
@@ -355,6 +350,9 @@ def test_inspector_restores_an_iteration_with_a_graph(page, workbench):
     click_button(page, "Plan")  # run to the end: the inspector must show iteration g, not the last one
     last = workbench.wait_done(timeout=60)
     assert last.iteration > g
+    # The page shows the end first: filled before, the slider would still hold g (its value when the run paused
+    # there) and the same value is no change.
+    page.get_by_text(f"Iteration: {last.iteration} (full, done)").first.wait_for()
     slider_row(page, "iteration").locator("input.mantine-NumberInput-input").fill(str(g))
     assert workbench.wait_for(lambda: planner.inspect == g, timeout=30)
     workbench.sync()

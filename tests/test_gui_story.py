@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from browser_support import FRAME_RATE_JS, browser, free_port, page_latency_s, wait_settled  # noqa: F401
+from browser_support import (FRAME_RATE_JS, browser, close_notifications, free_port,  # noqa: F401
+                             page_latency_s, wait_settled)
 from playwright.sync_api import expect
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
@@ -65,9 +66,7 @@ def client_camera(wb):
 
 def screenshot(page, name: str) -> Path:
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    close = page.locator(".mantine-Notification-root button")  # the browser's "software WebGL" notice
-    for _ in range(close.count()):
-        close.nth(0).click()
+    close_notifications(page)  # the browser's "software WebGL" notice
     page.mouse.move(5, 5)
     time.sleep(1.0)  # the last update renders
     for _ in range(2):
