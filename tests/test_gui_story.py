@@ -246,10 +246,8 @@ def test_next_event_and_finish(page, wb, capsys):
     cli = plan(problem, method="full", verify=False).stats["plan_time_s"]
     click(page, "Reset")
     assert wb.wait_for(lambda: planner.stepper is None, timeout=30)
-    t0 = time.perf_counter()
-    click(page, "Finish")
-    page.get_by_text("Mode: reached").first.wait_for(timeout=120_000)
-    shown_s = time.perf_counter() - t0
+    # Timed on the page's clock, from the click to the page showing the end (as the slider and Pause latencies).
+    shown_s = page_latency_s(page, "Mode: reached", lambda: click(page, "Finish"))
     wb.sync()
     stepping = planner.finish_times_s[-1]
     with capsys.disabled():

@@ -18,6 +18,7 @@ NEXT_EVENT, FINISH = "next event", "finish"
 STOP_KINDS = ("deadlock", "graph", "subgoal_reached", "reached", "failed")  # what Next event stops at
 SLICE_S = 0.1  # stepping between two command drains, s
 PROGRESS_HZ = 1.0  # progress lines while fast-forwarding (each update keeps the page rendering a while)
+PROGRESS_AFTER_S = 2.0  # the first progress line: a short fast-forward ends on an idle page, which draws it at once
 
 
 @dataclass

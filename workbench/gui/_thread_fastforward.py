@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 
 from workbench.gui._commands import Finish, NextEvent
-from workbench.gui._fastforward import FINISH, NEXT_EVENT, PROGRESS_HZ, FastForward
+from workbench.gui._fastforward import FINISH, NEXT_EVENT, PROGRESS_AFTER_S, PROGRESS_HZ, FastForward
 from workbench.gui._frames import Frame, StoryFrame
 from workbench.planner.snapshot import Snapshot
 
@@ -47,7 +47,7 @@ class FastForwardCommands:
         snap = ff.work(self._fast_step)
         now = time.perf_counter()
         if snap is None and ff.stopped is None and self.stepper is not None and not self.stepper.done:
-            if now - self._last_progress >= 1.0 / PROGRESS_HZ:
+            if now - ff.started_s >= PROGRESS_AFTER_S and now - self._last_progress >= 1.0 / PROGRESS_HZ:
                 self._last_progress = now
                 self._publish(Frame(status=self._status()))
             return

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+import time
 
 import numpy as np
 
@@ -18,6 +19,7 @@ from workbench.planner.params import METHODS
 from workbench.planner.snapshot import REACHED
 
 log = logging.getLogger("workbench.gui")
+TIMING_DELAY_S = 1.5  # a finished run's trajectory is timed this long after its end has been drawn
 
 class RunCommands:
     """Mixed into ``PlannerThread`` (``_planner_thread``): it runs on the planner thread and uses its state."""
@@ -47,6 +49,7 @@ class RunCommands:
         from workbench.errors import TrajectoryError
         from workbench.trajectory.timing import executable_timing
 
+        time.sleep(TIMING_DELAY_S)  # TOPP-RA holds the GIL most of its time: the run's end goes to the page first
         try:
             timed, _ = executable_timing(path, robot.v_max, robot.a_max, lower=robot.q_lower, upper=robot.q_upper)
             duration = float(timed.times[-1])
