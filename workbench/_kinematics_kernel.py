@@ -28,9 +28,10 @@ of 26 cells "unreachable" with 0.1-2.8 mm left).
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
+
+from workbench import _numba
 
 REVOLUTE, PRISMATIC = 0, 1
 
@@ -296,9 +297,9 @@ point_jacobian = _point_jacobian
 solve_position = _solve_position
 position_at = _position_at
 COMPILED = False
-if not os.environ.get("WORKBENCH_NO_NUMBA"):
+njit = _numba.njit()
+if njit is not None:
     try:
-        from numba import njit
 
         _chol_solve = njit("float64[:](float64[:, :], float64[:])", cache=True)(_chol_solve)
         dls_step = njit("float64[:](float64[:, :], float64[:], float64[:], float64[:], float64[:], float64[:], "
@@ -327,3 +328,4 @@ if not os.environ.get("WORKBENCH_NO_NUMBA"):
         COMPILED = True
     except ImportError:  # pragma: no cover
         pass
+del njit

@@ -6,7 +6,6 @@ for robot/robot pairs), then coal's exact signed distance on the surviving pairs
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -14,6 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from workbench._arrays import writable
+from workbench._numba import kernel_modules
 from workbench._records import fast_frozen
 from workbench.geometry.polytope import Feature
 from workbench.world import PAYLOAD_OBSTACLE, ROBOT_OBSTACLE, World
@@ -23,11 +23,8 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _broad_kernel = None
 _gjk_kernel = None
 _proximity_kernel = None
-if not os.environ.get("WORKBENCH_NO_NUMBA"):  # set it to run (or measure) the numpy form and coal alone
-    try:
-        from workbench import _broad_kernel, _gjk_kernel, _proximity_kernel
-    except ImportError:  # pragma: no cover
-        _broad_kernel = _gjk_kernel = _proximity_kernel = None
+_broad_kernel, _gjk_kernel, _proximity_kernel = kernel_modules(  # None: the numpy form and coal alone
+    "workbench._broad_kernel", "workbench._gjk_kernel", "workbench._proximity_kernel")
 
 
 @fast_frozen

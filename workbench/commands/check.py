@@ -10,14 +10,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from workbench.errors import EXIT_INVALID_PROBLEM, EXIT_OK
-from workbench.problem import Problem, TargetCheck, load_problem
-from workbench.scene.model import Obstacle, Payload, Pose, Shape
-from workbench.world import PAIR_KINDS
+
+if TYPE_CHECKING:  # the command line imports what a command runs only when it runs (workbench --help stays light)
+    from workbench.problem import Problem, TargetCheck
+    from workbench.scene.model import Obstacle, Payload, Pose, Shape
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -28,6 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from workbench.problem import load_problem
+
     problem = load_problem(args.problem)
     summary = summarize(problem, str(args.problem))
     if args.json:
@@ -62,6 +63,8 @@ def _obstacle_dict(o: Obstacle | Payload) -> dict[str, Any]:
 
 
 def _target_dict(check: TargetCheck) -> dict[str, Any]:
+    import numpy as np
+
     return {
         "q": None if check.q is None else [float(v) for v in np.asarray(check.q)],
         "valid": check.valid,
@@ -74,6 +77,10 @@ def _target_dict(check: TargetCheck) -> dict[str, Any]:
 
 
 def summarize(problem: Problem, spec: str) -> dict[str, Any]:
+    import numpy as np
+
+    from workbench.world import PAIR_KINDS
+
     """Everything ``check`` reports, as plain JSON-able values (lengths in metres, angles in radians)."""
     world = problem.world
     robot = world.robot

@@ -9,11 +9,13 @@ from __future__ import annotations
 import argparse
 import sys
 
+from typing import TYPE_CHECKING
+
 from workbench.errors import EXIT_FAILED, EXIT_OK, ParameterError
-from workbench.planner.params import METHODS, PlannerParams
-from workbench.problem import load_problem
-from workbench.scene._fields import in_user_names, resolve_parameter
-from workbench.trajectory.export import dumps, write_atomic
+from workbench.planner.params import METHODS
+
+if TYPE_CHECKING:  # the command line imports what a command runs only when it runs (workbench --help stays light)
+    from workbench.planner.params import PlannerParams
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -29,6 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def apply_assignments(params: PlannerParams, assignments: list[str]) -> PlannerParams:
     """``--set NAME=VALUE`` overrides; errors say ``--set``, list long names with their short aliases, and name
     parameters the way the command line did."""
+    from workbench.scene._fields import in_user_names, resolve_parameter
+
     used = []
     for text in assignments:
         if "=" not in text:
@@ -46,6 +50,8 @@ def apply_assignments(params: PlannerParams, assignments: list[str]) -> PlannerP
 
 def run(args: argparse.Namespace) -> int:
     from workbench.planner.run import plan
+    from workbench.problem import load_problem
+    from workbench.trajectory.export import dumps, write_atomic
 
     problem = load_problem(args.problem)
     params = apply_assignments(problem.params, args.assignments)

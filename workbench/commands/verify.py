@@ -10,18 +10,23 @@ import argparse
 import math
 
 from workbench.errors import EXIT_FAILED, EXIT_OK, WorkbenchError
-from workbench.trajectory.verify import DEFAULT_RESOLUTION_M, verify_file
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", help="a trajectory JSON written by `workbench plan --out` or the workbench's Export")
-    parser.add_argument("--resolution", type=float, default=DEFAULT_RESOLUTION_M, metavar="METRES",
-                        help="largest displacement of any robot point between two checks (default 0.01 m)")
+    parser.add_argument("--resolution", type=float, default=None, metavar="METRES",
+                        help="largest displacement of any robot point between two checks (default: the "
+                             "verifier's, 0.01 m)")
 
 
 def run(args: argparse.Namespace) -> int:
+    from workbench.trajectory.verify import DEFAULT_RESOLUTION_M, verify_file
+
+    if args.resolution is None:
+        args.resolution = DEFAULT_RESOLUTION_M
     if not (math.isfinite(args.resolution) and 0 < args.resolution <= 1.0):
         raise WorkbenchError(f"--resolution: must be a positive number of metres, at most 1 (got {args.resolution!r})")
+
     result = verify_file(args.file, resolution_m=args.resolution)
     print(f"{args.file}: {result.summary()}")
     return EXIT_OK if result.ok else EXIT_FAILED

@@ -14,12 +14,12 @@
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from workbench._numba import kernel_module
 from workbench.planner import facet_switch as _facet
 from workbench.planner import qp as _qp
 from workbench.planner.apf import apf_step
@@ -30,11 +30,8 @@ from workbench.proximity import PairSet
 from workbench.world import World
 
 _two = None  # _displacement_kernel.two_displacement: the whole facet-switch displacement in one compiled call
-if not os.environ.get("WORKBENCH_NO_NUMBA"):  # set it to run (or measure) the Python path alone
-    try:
-        from workbench.planner._displacement_kernel import two_displacement as _two
-    except ImportError:  # pragma: no cover
-        _two = None
+_kernel = kernel_module("workbench.planner._displacement_kernel")  # None: the Python path alone
+_two = _kernel.two_displacement if _kernel is not None else None
 
 BINDING_TOL_M = 1e-5  # a damper row within this of its bound at the solution is binding, m
 _NO_PAIRS = np.zeros(0, bool)  # never written

@@ -16,22 +16,19 @@ the damped pseudo-inverse dq_i = J^T (J J^T + lambda^2 I)^-1 dx_i (eq. 8), J the
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
+from workbench._numba import kernel_module
 from workbench._records import fast_frozen
 from workbench.planner.damper import alpha
 from workbench.proximity import PairSet
 from workbench.world import World
 
 _kernels = None
-if not os.environ.get("WORKBENCH_NO_NUMBA"):  # set it to measure (or run) the numpy forms
-    try:  # compiled kernels (numba, compiled at import); the numpy forms below are the fallback and the reference
-        from workbench.planner import _facet_kernels as _kernels
-    except ImportError:  # pragma: no cover
-        _kernels = None
+# Compiled kernels (numba, compiled at import); the numpy forms below are the fallback and the reference.
+_kernels = kernel_module("workbench.planner._facet_kernels")
 
 MIN_V_NORM_M = 1e-6
 

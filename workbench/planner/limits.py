@@ -2,18 +2,13 @@
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
-_kernel = _limit_kernel = None
-if not os.environ.get("WORKBENCH_NO_NUMBA"):  # set it to run (or measure) the numpy form
-    try:
-        from workbench import _broad_kernel as _kernel
-        from workbench.planner import _limit_kernel
-    except ImportError:  # pragma: no cover
-        _kernel = _limit_kernel = None
+from workbench._numba import kernel_modules
+
+_kernel, _limit_kernel = kernel_modules("workbench._broad_kernel", "workbench.planner._limit_kernel")  # None: numpy
 
 
 @dataclass

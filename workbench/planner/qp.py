@@ -24,13 +24,13 @@ from __future__ import annotations
 
 import functools
 import math
-import os
 import threading
 from typing import NamedTuple
 
 import numpy as np
 
 from workbench._arrays import writable as _writable
+from workbench._numba import kernel_module
 from workbench.errors import NoSolutionFound
 
 RELAX_WEIGHT = 1e4
@@ -132,11 +132,9 @@ def _load_projection() -> None:
     ``active_set`` solver hands every problem to DAQP)."""
     global _project
     _project = False
-    if not os.environ.get("WORKBENCH_NO_NUMBA"):
-        try:
-            from workbench.planner._projection_kernel import solve_step as _project
-        except ImportError:  # pragma: no cover
-            _project = False
+    kernel = kernel_module("workbench.planner._projection_kernel")
+    if kernel is not None:
+        _project = kernel.solve_step
 
 
 def prepare(solver: str) -> None:
