@@ -15,6 +15,13 @@ EXIT_CODES = {EXIT_OK: "ok", EXIT_INVALID_PROBLEM: "invalid problem", EXIT_BAD_I
               EXIT_FAILED: "planning failed or trajectory rejected", EXIT_INTERRUPTED: "interrupted"}
 
 
+def field_labels(field: object) -> str:
+    """'; obstacles[1] is "shelf"' for a field path through named entries (``scene._fields.FieldName``), else ''."""
+    import json
+
+    return "".join(f"; {path} is {json.dumps(label)}" for path, label in getattr(field, "labels", ()))
+
+
 class WorkbenchError(Exception):
     """Base class of every error the command line reports as one line; bad input, exit status 2."""
 
@@ -35,9 +42,7 @@ class SceneError(WorkbenchError):
             if len(shown) > 80:
                 shown = shown[:77] + "..."
             text += f" (got {shown})"
-        from workbench.scene._fields import field_labels  # a path through named entries names them
-
-        text += field_labels(field)
+        text += field_labels(field)  # a path through named entries names them
         super().__init__(text)
 
 

@@ -13,13 +13,10 @@ import numpy as np
 
 from workbench.errors import InvalidProblem, RobotError, SceneError
 from workbench.ik import solve_ik
+from workbench.paths import ASSETS_DIR, PROJECT_ROOT, SCENES_DIR  # noqa: F401  (re-exported)
 from workbench.planner.params import PlannerParams
 from workbench.scene.model import Scene, Target
 from workbench.world import World
-
-PROJECT_ROOT = Path(__file__).resolve().parent.parent
-SCENES_DIR = PROJECT_ROOT / "scenes"
-ASSETS_DIR = PROJECT_ROOT / "assets"
 
 
 def load_scene(spec: str | Path) -> Scene:

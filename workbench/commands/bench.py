@@ -63,7 +63,7 @@ def _split(text: str | None) -> list[str]:
 def _floor_scenes(problems: list[str], refs=(), sample: int = 0) -> list[str]:
     """The scene files given (else every paper scene), then the first ``sample`` problems of each
     MotionBenchMaker family among ``refs``."""
-    from workbench.problem import SCENES_DIR
+    from workbench.paths import SCENES_DIR
 
     given = [p for p in problems if "#" not in p and p.lower().endswith(".toml")]
     out = given or [str(p) for p in sorted(SCENES_DIR.glob("*.toml"))]

@@ -31,7 +31,7 @@ from workbench.gui._scene_view import fit_camera
 from workbench.gui._scene_view import SceneView
 from workbench.planner.params import PlannerParams
 from workbench.planner.snapshot import Snapshot
-from workbench.problem import SCENES_DIR
+from workbench.paths import SCENES_DIR
 
 DEFAULT_SCENES = ("paper_insertion.toml", "u_trap.toml")
 LABEL_SETTLE_S = 0.25  # labels are laid out again once a moved camera has rested this long

@@ -43,7 +43,8 @@ from workbench.gui._thread_story import StoryCommands
 from workbench.planner.methods import make_stepper
 from workbench.planner.params import METHODS, PlannerParams
 from workbench.planner.snapshot import REACHED, Event, GraphView, Snapshot
-from workbench.problem import SCENES_DIR, Problem, load_problem
+from workbench.paths import SCENES_DIR
+from workbench.problem import Problem, load_problem
 
 log = logging.getLogger("workbench.gui")
 

@@ -3,7 +3,7 @@ is displayed (a gizmo shown, a text field filled); none plans or touches pinocch
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Callable
+from typing import TYPE_CHECKING, Any, Callable, Protocol
 
 import viser
 
@@ -11,7 +11,22 @@ from workbench.gui import _commands as C
 from workbench.gui._panels import NO_OBSTACLE, PARAM_SPECS, Panels
 
 if TYPE_CHECKING:
-    from workbench.gui._app import Workbench
+    from workbench.gui._scene_view import SceneView
+
+
+class Workbench(Protocol):
+    """What the callbacks use of the app (``_app.Workbench``): posting a command and display-only changes."""
+
+    view: "SceneView | None"
+
+    @property
+    def iteration(self) -> int: ...
+
+    def post(self, cmd: C.Command) -> None: ...
+
+    def scene_spec(self, label: str) -> str: ...
+
+    def show_gizmos(self) -> None: ...
 
 
 def user(fn: Callable[[Any], None]) -> Callable[[Any], None]:

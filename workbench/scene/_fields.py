@@ -7,7 +7,6 @@ has a name (``name``, or MoveIt's ``id``) is named in the message after the path
 
 from __future__ import annotations
 
-import json
 import math
 from typing import Any, Iterable
 
@@ -36,11 +35,6 @@ class FieldName(str):
 
 def sub_field(field: str, suffix: str) -> str:
     return field.sub(suffix) if isinstance(field, FieldName) else field + suffix
-
-
-def field_labels(field: object) -> str:
-    """'; obstacles[1] is "shelf"' for a field path through named entries, else ''."""
-    return "".join(f"; {path} is {json.dumps(label)}" for path, label in getattr(field, "labels", ()))
 
 
 def _label(entry: Any) -> str | None:

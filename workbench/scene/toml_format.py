@@ -193,7 +193,7 @@ def _fmt(v: Any) -> str:
 def _mesh_reference(mesh: Path, base_dir: Path | None) -> str:
     """How a saved scene names its mesh: relative to the scene's folder when inside it, else to the project's
     assets/ (the loader's second root), else absolute (which the loader then refuses, naming the field)."""
-    from workbench.problem import ASSETS_DIR
+    from workbench.paths import ASSETS_DIR
 
     mesh = mesh.resolve()
     for root in ([base_dir.resolve()] if base_dir is not None else []) + [ASSETS_DIR.resolve()]:

@@ -1,0 +1,9 @@
+"""Where the project's files are: a leaf that imports nothing of the workbench."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
+SCENES_DIR = PROJECT_ROOT / "scenes"  # the shipped scenes (story mode is on by default for these)
+ASSETS_DIR = PROJECT_ROOT / "assets"  # meshes the scenes use
