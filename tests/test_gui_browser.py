@@ -254,7 +254,7 @@ def test_dragging_the_start_gizmo_solves_ik(page, workbench):
 
 
 
-# ---------------------------------------------------------------------------------------------- issue 12: why
+# ---------------------------------------------------------------------------------------------- why
 def row_of(page, label: str):
     """The row of the GUI control whose label text is exactly ``label`` (checkbox, dropdown, number, slider)."""
     lab = page.locator(f"xpath=//label[normalize-space(.)='{label}']").first
@@ -583,7 +583,7 @@ def test_long_runs_keep_light_history():
 
 
 def test_paper_preset_from_the_page(page, workbench):
-    """The preset dropdown gives the paper's literal reading (issue 9) and "default" undoes it."""
+    """The preset dropdown gives the paper's literal reading and "default" undoes it."""
     choose(page, "preset", "paper")
     assert workbench.wait_for(lambda: workbench.planner.params.facet_reading == "active", timeout=15)
     p = workbench.planner.params

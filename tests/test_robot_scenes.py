@@ -1,4 +1,4 @@
-"""One shipped scene per advertised arm besides the Panda (issue 14): a small cluttered cell where the constraints
+"""One shipped scene per advertised arm besides the Panda: a small cluttered cell where the constraints
 method dead-locks and the full method reaches the goal, with a verified trajectory."""
 
 from __future__ import annotations

@@ -1,11 +1,11 @@
-"""Every advertised robot has a sound self-collision model (issue 14), and the pair selection behaves as documented.
+"""Every advertised robot has a sound self-collision model, and the pair selection behaves as documented.
 
 Bounds on the fraction of uniformly random configurations (within the joint limits) in self-collision: the
 reference is the robot's own collision *meshes* over every non-adjacent pair (triangle-level checks, 1,000
 samples, measured with the investigation in docs/scene-format.md, "Robots"): panda 13.7 %, ur5 26.1 %,
 ur10 15.3 %, xarm7 7.7 %, kinova 7.7 %. Our hulls contain the meshes, so they can only add collisions; the bound
 is the mesh fraction plus 8 percentage points of hull excess (the largest measured excess, UR10's forearm end
-against wrist 2, is 5.7 points), so a model whose hulls or pairs regress toward the issue's figures
+against wrist 2, is 5.7 points), so a model whose hulls or pairs regress toward the unrefined model's figures
 (kinova 100 %, ur10 44 %) fails. Panda, UR5 and xArm7 keep the pairs their SRDF leaves on, fewer than the mesh
 reference: their measured fractions sit far below the bound.
 """
@@ -30,7 +30,7 @@ from conftest import ROOT
 ROBOTS = ("panda", "ur5", "ur10", "xarm7", "kinova")
 MESH_FRACTION = {"panda": 0.137, "ur5": 0.261, "ur10": 0.153, "xarm7": 0.077, "kinova": 0.077}
 HULL_EXCESS = 0.08  # allowed fraction of configurations in collision between hulls but not between meshes
-RANDOM_SAMPLES = 300  # configurations per robot in the fraction test (the issue's count)
+RANDOM_SAMPLES = 300  # configurations per robot in the fraction test
 
 
 def _adjacent(robot, a: str, b: str) -> bool:

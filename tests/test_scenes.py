@@ -118,7 +118,7 @@ def test_start_outside_limits_is_reported(tmp_path, capsys):
 
 
 # ---------------------------------------------------------------------------------------------------------------
-# The paper's story in the shipped scenes (issue 9): constraints -> facet -> full, each module of the paper
+# The paper's story in the shipped scenes: constraints -> facet -> full, each module of the paper
 # adding what the one before could not do. Each (scene, method) is planned once per session through
 # ``workbench.planner.run.plan`` (the verifier included); the pair kinds of every snapshot are collected.
 # Measured with the planner of commit 85a4687 (graph budget in cells, so outcomes do not depend on the load).

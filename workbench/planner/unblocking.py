@@ -58,7 +58,7 @@ class LocalGraphUnblocking:
         self.deadlocks: list[np.ndarray] = []  # end-effector positions of earlier dead-locks, m
 
     def unblock(self, stepper: "Stepper", verdict: str, deadline: float) -> Unblock:
-        # The stepper's own collision rule (per-pair d_s); "global" is the rule before issue 9, for the ablation.
+        # The stepper's own collision rule (per-pair d_s); "global" is the one d_s for every pair (the paper's), for the ablation.
         p = stepper.params
         self.graph.d_s_pair = stepper.d_s_pair if p.graph_collision_rule == "pair" else None
         ee = np.array(stepper.world.ee_pose(stepper.q).translation)
