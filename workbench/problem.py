@@ -13,7 +13,7 @@ import numpy as np
 
 from workbench.errors import InvalidProblem, RobotError, SceneError
 from workbench.ik import solve_ik
-from workbench.paths import ASSETS_DIR, PROJECT_ROOT, SCENES_DIR  # noqa: F401  (re-exported)
+from workbench.paths import ASSETS_DIR, PROJECT_ROOT, SCENES_DIR, scene_path  # noqa: F401  (re-exported)
 from workbench.planner.params import PlannerParams
 from workbench.scene.model import Scene, Target
 from workbench.world import World
@@ -23,9 +23,7 @@ def load_scene(spec: str | Path) -> Scene:
     """Read a scene from a PROBLEM name (see module docstring)."""
     text = str(spec)
     path_part, _, fragment = text.partition("#")
-    path = Path(path_part)
-    if not path.exists() and not path.is_absolute() and (SCENES_DIR / path).exists():
-        path = SCENES_DIR / path
+    path = scene_path(path_part)
     if not path.exists():
         raise SceneError(path_part, "", "file does not exist")
     if path.is_dir():

@@ -88,7 +88,6 @@ class Workbench:
         self.runs: tuple[RunRecord, ...] = ()
         self.scene_description = ""
         self.camera_fits = 0  # camera moves to fit a scene or a "look at" target (read by tests)
-        self.camera_restores = 0
         self._saved_cameras: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # client id -> (position, look_at)
         self.story_line = ""  # the narration shown now (read by tests)
         self._running = False  # a plan runs (the last status said so)
@@ -330,7 +329,6 @@ class Workbench:
                 client.camera.position = position  # position first: viser moves look_at along with it
                 client.camera.look_at = look_at
         self._saved_cameras = {}
-        self.camera_restores += 1
 
     def _camera_moved(self) -> None:
         """(viser thread) A browser's camera moved: once it has rested LABEL_SETTLE_S, lay the labels out again for

@@ -349,7 +349,6 @@ class Overlays:
         self.placed: list[Placed] = []  # the labels of the last render, with their boxes on screen
         self._wishes: list[Wish] = []  # what the last render wanted labelled (laid out again when the camera moves)
         self._label_lock = threading.Lock()  # renders (planner thread) and re-layouts (a camera move) both place
-        self.relayouts = 0
         self.renders = 0
 
     @property
@@ -430,7 +429,6 @@ class Overlays:
         with self._label_lock:
             if self._wishes:
                 self._place(layout(self._wishes, camera, max_labels=N_LABELS))
-                self.relayouts += 1
 
     def _place(self, placed: list[Placed]) -> None:
         self.placed = placed

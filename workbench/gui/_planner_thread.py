@@ -43,7 +43,7 @@ from workbench.gui._thread_story import StoryCommands
 from workbench.planner.methods import make_stepper
 from workbench.planner.params import METHODS, PlannerParams
 from workbench.planner.snapshot import REACHED, Event, GraphView, Snapshot
-from workbench.paths import SCENES_DIR
+from workbench.paths import SCENES_DIR, scene_path
 from workbench.problem import Problem, load_problem
 
 log = logging.getLogger("workbench.gui")
@@ -63,9 +63,7 @@ RUN_RENDER_HZ = 1.0
 
 def shipped_scene(spec: str) -> bool:
     """A scene file of the repository's scenes/ folder (story mode is on by default for those)."""
-    path = Path(spec.partition("#")[0])
-    if not path.is_absolute():
-        path = SCENES_DIR / path if not path.exists() else path.resolve()
+    path = scene_path(spec.partition("#")[0])
     try:
         return path.resolve().parent == SCENES_DIR.resolve() and path.is_file()
     except OSError:
@@ -92,11 +90,10 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
     (``_thread_runs``), story mode (``_thread_story``), Next event and Finish (``_thread_fastforward``)."""
 
     def __init__(self, *, sink: Sink, spec: str, export_dir: Path, label: str | None = None,
-                 max_render_hz: float = RUN_RENDER_HZ, plot_hz: float = 2.0, speed: float = 40.0):
+                 max_render_hz: float = RUN_RENDER_HZ, speed: float = 40.0):
         self.sink = sink
         self.export_dir = Path(export_dir)
         self.max_render_hz = max_render_hz
-        self.plot_hz = plot_hz
         self.speed = speed
         self.method = "full"
         self._initial = (spec, label or spec)
@@ -138,7 +135,6 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
         self.param_log: list[tuple[int, int]] = []  # (iteration when posted, iteration of the first step using it)
         self._pending_param_checks: list[tuple[int, PlannerParams]] = []
         self._last_publish = 0.0
-        self._last_plot = 0.0
         self._events_dirty = False
         self._last_reset_note = ""
         # Story mode and fast-forward
@@ -612,8 +608,8 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
             self.sink.message(f"{snap.mode}: {snap.reason} after {snap.iteration} iterations"
                               + (f" ({note})" if note else ""))
 
-    def _plan_frame(self, *, robot: bool, plot: bool, events: bool, runs: bool = False, inspector: bool = True,
-                    ghosts: Mapping[str, GhostFrame] | None = None, status: bool = True,
+    def _plan_frame(self, *, robot: bool, plot: bool, events: bool, runs: bool = False,
+                    ghosts: Mapping[str, GhostFrame] | None = None,
                     camera: CameraGoal | None = None, restore_camera: bool = False,
                     story: StoryFrame | None = None) -> Frame:
         snap = self._inspected()
@@ -627,7 +623,6 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
         subgoal = None
         escape_subgoals = None
         subgoal_arms: tuple = ()
-        want_inspector = inspector
         inspector = None
         if snap is not None and self._placements is not None and self.stepper is not None:
             following = np.asarray(snap.target).shape == self.stepper.q_goal.shape and \
@@ -640,9 +635,8 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
                 if robot:
                     subgoal_arms = tuple(self._placements(np.asarray(q)) for q in snap.escape.subgoals_q[-3:])
             exact = self.inspect is None or snap.iteration == self.inspect
-            if want_inspector:
-                inspector = InspectorView(snapshot=snap, last_iteration=self.run.last_iteration, span=span,
-                                          selected_cell=self.selected_cell if span is not None else None, exact=exact)
+            inspector = InspectorView(snapshot=snap, last_iteration=self.run.last_iteration, span=span,
+                                      selected_cell=self.selected_cell if span is not None else None, exact=exact)
         if events:
             self._events_dirty = False
         return Frame(robot=placements, ghosts=ghosts, snapshot=snap, trace=self.run.trace_array(),
@@ -650,7 +644,7 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
                      graph_iteration=span.start if span is not None else 0,
                      selected_cell=self.selected_cell, subgoal=subgoal, escape_subgoals=escape_subgoals,
                      subgoal_arms=subgoal_arms if robot else None,
-                     inspector=inspector, status=self._status() if status else None,
+                     inspector=inspector, status=self._status(),
                      plot=self._plot() if plot else None,
                      events=tuple(self.event_log) if events else None, runs=tuple(self.runs) if runs else None,
                      clear_plan=snap is None, camera=camera, restore_camera=restore_camera, story=story,
@@ -687,5 +681,3 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
             self.render_times.append(t1)
             self.render_ms.append((t1 - t0) * 1e3)
             self._last_publish = t1
-        if frame.plot is not None:
-            self._last_plot = t1

@@ -117,7 +117,6 @@ class Story:
         self.told: list[Moment] = []
         self._deadlock_told = False
         self._graph_told = False
-        self._subgoals_reached = 0
         self.deadlocks = 0
         self.subgoals = 0
         self._lo = np.full(3, np.inf)  # bounds of the end-effector's path so far, m (the goal moment frames it)
@@ -149,7 +148,6 @@ class Story:
             radius = 0.5 * float(np.linalg.norm(hi - lo)) + 0.5 * g.spacing_m
             out.append(Moment(GRAPH, snap.iteration, graph_narration(snap, g), _t(0.5 * (lo + hi)), radius))
         if "subgoal_reached" in kinds:
-            self._subgoals_reached += 1
             number = max(self.subgoals, 1)  # the sub-goal followed is the last one proposed
             out.append(Moment(SUBGOAL_REACHED, snap.iteration, subgoal_narration(snap, number), _t(ee), 0.25,
                               number=number))

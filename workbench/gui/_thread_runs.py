@@ -37,12 +37,17 @@ class RunCommands:
             # the row shows it when it is ready (the end of the run is drawn at once).
             record = dataclasses.replace(record, duration_pending=True)
             job = (self.problem.world.robot, np.array(stepper.path), record.number, self._loads)
-            if self.compare is not None:  # timed after the comparison: its runs' times must not share the CPU
-                self._held_timing.append(job)
-            else:
-                self._timing_pool.submit(self._time_run, *job)
+            self._held_timing.append(job)
+            if self.compare is None:  # a comparison's runs are timed after it: their times must not share the CPU
+                self._submit_timing()
         self.runs.append(record)
         del self.runs[:-MAX_RUNS]
+
+    def _submit_timing(self) -> None:
+        """Hand the held runs to the timing thread."""
+        for job in self._held_timing:
+            self._timing_pool.submit(self._time_run, *job)
+        self._held_timing = []
 
     def _time_run(self, robot, path: np.ndarray, number: int, load: int) -> None:
         """(Timing thread.) The duration of the trajectory the export would write, handed to the planner thread."""
@@ -118,9 +123,7 @@ class RunCommands:
             self.sink.message(f"compare: {exc}", level="error")
         if job.done:
             self.compare = None
-            for held in self._held_timing:
-                self._timing_pool.submit(self._time_run, *held)
-            self._held_timing = []
+            self._submit_timing()
             last = self.runs[-self._compare_total:]
             self.sink.message("compared: " + ", ".join(f"{r.method} {r.mode} ({r.iterations} it.)" for r in last))
             self._publish(Frame(runs=tuple(self.runs), status=self._status()))
@@ -128,9 +131,7 @@ class RunCommands:
     def _cancel_compare(self, note: str = "") -> None:
         if self.compare is not None:
             self.compare = None
-            for held in self._held_timing:  # the runs it finished still get their durations
-                self._timing_pool.submit(self._time_run, *held)
-            self._held_timing = []
+            self._submit_timing()  # the runs it finished still get their durations
             if note:
                 self.sink.message(note)
             self._publish(Frame(runs=tuple(self.runs), status=self._status()))
