@@ -27,8 +27,7 @@ from workbench.gui._overlays import OverlayToggles, Overlays
 from workbench.gui._panels import (NO_OBSTACLE, SPEED_DEFAULT, STORY_IDLE, STORY_OFF, Panels, build_joint_sliders,
                                    build_panels, set_param_sliders)
 from workbench.gui._runs import RunRecord, runs_html
-from workbench.gui._scene_view import fit_camera
-from workbench.gui._scene_view import SceneView
+from workbench.gui._scene_view import DEFAULT_VIEW_DIRECTION, SceneView, fit_camera, fit_distance_m
 from workbench.planner.params import PlannerParams
 from workbench.planner.snapshot import Snapshot
 from workbench.paths import SCENES_DIR
@@ -398,9 +397,8 @@ class Workbench:
             lo, hi = (np.asarray(b, dtype=float) for b in info.bounds)
             centre, radius = 0.5 * (lo + hi), max(0.5 * float(np.linalg.norm(hi - lo)), 0.2)
             self.server.initial_camera.look_at = tuple(centre)
-            self.server.initial_camera.position = tuple(centre + np.array([0.65, -1.1, 0.55]) /
-                                                        np.linalg.norm([0.65, -1.1, 0.55]) * 1.15 * radius /
-                                                        np.sin(np.deg2rad(25.0)))
+            self.server.initial_camera.position = tuple(
+                centre + DEFAULT_VIEW_DIRECTION * fit_distance_m(radius, np.deg2rad(50.0)))
             self._fit_camera(centre, radius)
             self._render_runs(())
 
@@ -594,8 +592,7 @@ def _fitted_view(view: CameraView, look_at, radius_m: float) -> CameraView:
     """``view`` as ``fit_camera`` is about to move it (same direction, new look-at and distance)."""
     R = view.rotation()
     forward = R[:, 2]  # OpenCV: +z looks forward
-    distance = 1.15 * max(float(radius_m), 0.05) / np.sin(0.5 * view.fov_rad)
-    position = np.asarray(look_at, dtype=float) - forward * distance
+    position = np.asarray(look_at, dtype=float) - forward * fit_distance_m(radius_m, view.fov_rad)
     return CameraView(position, view.wxyz, view.fov_rad, view.width_px, view.height_px)
 
 

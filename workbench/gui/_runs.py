@@ -117,8 +117,7 @@ class _Column:
     title: str
     value: Callable[[RunRecord], float]  # the figure (nan: none)
     text: Callable[[RunRecord], str]
-    better: str  # "low" or "high": which end is best
-    reached_only: bool = True  # only runs that reached the goal compete for best
+    better: str  # "low" or "high": which end is best (among the runs that reached the goal)
 
 
 def _finite(v: float) -> bool:
@@ -148,8 +147,7 @@ def best_numbers(runs: tuple[RunRecord, ...]) -> dict[str, set[int]]:
     """For each column, the run numbers holding its best figure (among runs that reached the goal)."""
     out: dict[str, set[int]] = {}
     for col in COLUMNS:
-        cands = [(col.value(r), r.number) for r in runs
-                 if (r.mode == "reached" or not col.reached_only) and _finite(col.value(r))]
+        cands = [(col.value(r), r.number) for r in runs if r.mode == "reached" and _finite(col.value(r))]
         if len(cands) < 2:
             out[col.title] = set()
             continue

@@ -404,6 +404,11 @@ class SceneView:
 DEFAULT_VIEW_DIRECTION = np.array([0.65, -1.1, 0.55]) / np.linalg.norm([0.65, -1.1, 0.55])  # look_at -> camera
 
 
+def fit_distance_m(radius_m: float, fov_rad: float) -> float:
+    """How far from a sphere of ``radius_m`` a camera of vertical field of view ``fov_rad`` stands to frame it."""
+    return 1.15 * max(float(radius_m), 0.05) / np.sin(0.5 * fov_rad)
+
+
 def fit_camera(camera, *, look_at: np.ndarray, radius_m: float, keep_direction: bool = True) -> None:
     """Frame a sphere (``look_at``, ``radius_m``) in a client's camera, keeping its viewing direction."""
     look_at = np.asarray(look_at, dtype=float)
@@ -413,6 +418,5 @@ def fit_camera(camera, *, look_at: np.ndarray, radius_m: float, keep_direction: 
         if np.linalg.norm(d) > 1e-6 and np.isfinite(d).all():
             direction = d / np.linalg.norm(d)
     fov = float(camera.fov) if getattr(camera, "fov", 0) else np.deg2rad(50.0)
-    distance = 1.15 * max(float(radius_m), 0.05) / np.sin(0.5 * fov)
-    camera.position = look_at + direction * distance  # position first: viser moves look_at along with it
+    camera.position = look_at + direction * fit_distance_m(radius_m, fov)  # position first: viser moves look_at along with it
     camera.look_at = look_at
