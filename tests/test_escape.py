@@ -46,11 +46,6 @@ def test_registry_builds_the_escape_stepper(u_trap):
     assert spec("escape").unblocking == "tree" and not spec("escape").paper
     s = make_stepper(u_trap.world, u_trap.q_start, u_trap.q_goal, params=u_trap.params, method="escape")
     assert isinstance(s, EscapeStepper) and s.method == "escape"
-    for name in ("step", "run", "done", "snapshot", "path", "q", "target", "subgoal", "iteration", "deadlocks",
-                 "subgoals", "events", "plan_time_s", "iteration_times_ms", "timing_totals_ms",
-                 "graph_searches_ms", "min_clearance_m", "relaxed_steps", "params", "set_params", "q_start",
-                 "q_goal"):
-        assert hasattr(s, name), name
     assert isinstance(s.snapshot.escape, S.EscapeView) and not s.done
 
 
@@ -195,28 +190,6 @@ def test_driven_past_the_checks_never_succeeds(tmp_path):
         assert time.perf_counter() - t0 < BUDGET_S + SLACK_S + 3.0, name
 
 
-def test_lean_pairs_match_active_pairs(u_trap):
-    """The run's own proximity query (escape/proximity.py) finds the same pairs, distances, witness points and
-    damper gradients dd/dq as ``active_pairs``."""
-    from workbench.planner.escape.connector import Connector
-    from workbench.proximity import active_pairs
-
-    w, p = u_trap.world, u_trap.params
-    c = Connector(w, u_trap.q_start, u_trap.q_goal, p)
-    rng = np.random.default_rng(3)
-    seen = 0
-    for _ in range(150):
-        q = rng.uniform(w.robot.q_lower, w.robot.q_upper)
-        a, b = active_pairs(w, q, p.d_i_m, features=False), c.query(q)
-        assert list(a.pair) == list(b.pair) and a.names == b.names
-        if len(a):
-            seen += len(a)
-            assert np.allclose(a.d, b.d, atol=1e-7) and np.allclose(a.grad, b.grad, atol=1e-5)
-            assert np.allclose(a.p2, b.p2, atol=1e-6) and np.allclose(a.n, b.n, atol=1e-5)
-            assert not b.grad.flags.writeable
-    assert seen > 50
-
-
 def test_straight_segment_needs_both_ends_within_limits(u_trap):
     w = u_trap.world
     checker = SegmentChecker(w)
@@ -239,9 +212,10 @@ def test_shortcut_budget_counts_queries_not_seconds(u_trap):
     assert paths[0].shape == paths[1].shape and np.allclose(paths[0], paths[1])
 
 
-def test_run_step_qp_shortcuts_agree_with_solve_step():
-    """A run skips the QP when the clipped goal step satisfies every row (then it is the minimiser) and calls
-    the step QP (the default solver) otherwise: both give solve_step's step (piqp) to the solvers' tolerance."""
+def test_a_run_steps_with_the_local_step_rows_and_the_steppers_d_s():
+    """A run's step is the QP of the shared local step's rows (dampers and joint limits with the plan's security
+    distances, the stepper's own): it matches an independent piqp solve of those rows, and the rows' d_s are
+    the stepper's, per pair and per joint."""
     from workbench.planner.escape.connector import Connector
     from workbench.planner.limits import step_bounds
     from workbench.planner.qp import solve_step
@@ -250,24 +224,23 @@ def test_run_step_qp_shortcuts_agree_with_solve_step():
     problem = load_problem(f"{MBM / 'box.json#box/41'}")
     w, p = problem.world, problem.params
     c = Connector(w, problem.q_start, problem.q_goal, p)
+    ref_stepper = make_stepper(w, problem.q_start, problem.q_goal, params=p, method="constraints")
+    assert np.array_equal(c.d_s_pair, ref_stepper.d_s_pair)
+    assert np.array_equal(c.local.limit_damper._d_s, ref_stepper.limit_damper._d_s)
     run = c.run(problem.q_start, problem.q_goal, 150)
-    binding = 0
+    constrained = 0
     while not run.done:
         q = run.q.copy()
         run.step()
         if run.last_dq is None or np.array_equal(run.q, q):
             continue
-        pairs = run.last_pairs
-        Gl, hl = c.limit_rows(q)
-        d_s = c.d_s_pair[pairs.pair]
-        G = np.vstack([-pairs.grad, Gl]) if len(pairs) else Gl
-        h = np.concatenate([p.xi_m * (pairs.d - d_s) / (p.d_i_m - d_s), hl]) if len(pairs) else hl
-        lb, ub = step_bounds(q, c.lower, c.upper, p.step_rad)
+        G, h, _ = c.local.rows(q, run.last_pairs)
+        lb, ub = step_bounds(q, w.robot.q_lower, w.robot.q_upper, p.step_rad)
         ref = solve_step(goal_step(q, run.target, p.step_rad), G, h, lb, ub, solver="piqp")
         assert np.allclose(run.last_dq, ref.dq, atol=2e-4)
-        dq0 = np.clip(goal_step(q, run.target, p.step_rad), lb, ub)
-        binding += int(bool(len(h)) and not np.all(G @ dq0 <= h))
-    assert c.qp_skipped > 0 and c.qp_solved > 0 and binding == c.qp_solved
+        assert np.all(G @ run.last_dq <= h + 1e-6)
+        constrained += int(G.shape[0] > 0)
+    assert constrained > 0 and run.iterations > 0
 
 
 def test_escape_parameters_in_planner_params_match_and_override_escape_defaults():

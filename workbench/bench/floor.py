@@ -187,8 +187,6 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
     import pinocchio as pin
     import qpsolvers
 
-    from workbench.planner.constraints import stack
-    from workbench.planner.damper import VelocityDamper
     from workbench.planner.limits import step_bounds
     from workbench.planner.task import goal_step
     from workbench.problem import load_problem
@@ -228,8 +226,7 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
         dist = _time_call(lambda: pin.computeDistances(model, data, gm, gd, q))
         prox = _time_call(lambda: active_pairs(world, q, params.d_i_m, features=False))
         pairs = active_pairs(world, q, params.d_i_m, features=False)
-        d_s = stepper.d_s_pair[pairs.pair] if len(pairs) else np.zeros(0)
-        G, h, _ = stack([VelocityDamper(pairs, params.xi_m, params.d_i_m, d_s), stepper.limit_damper], q, nv)
+        G, h, _ = stepper.local.rows(q, pairs)
         if G.shape[0] == 0:
             return dist, prox, len(pairs), None
         lb, ub = step_bounds(q, lower, upper, params.step_rad)

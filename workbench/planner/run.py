@@ -19,7 +19,7 @@ from workbench.errors import TrajectoryError
 from workbench.planner.params import PlannerParams
 from workbench.planner.snapshot import REACHED, Snapshot
 from workbench.planner.methods import make_stepper
-from workbench.planner.stepper import Stepper
+from workbench.planner._surface import PlanStepper
 from workbench.problem import Problem
 from workbench.trajectory.export import build_document
 from workbench.trajectory.verify import Verification, verify_document
@@ -32,10 +32,10 @@ class PlanResult:
     stats: dict[str, Any]
     document: dict[str, Any] | None
     verification: Verification | None
-    stepper: Stepper
+    stepper: PlanStepper
 
 
-def statistics(stepper: Stepper) -> dict[str, Any]:
+def statistics(stepper: PlanStepper) -> dict[str, Any]:
     path = np.array(stepper.path)
     length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
     its = stepper.iteration_times_ms
@@ -64,7 +64,7 @@ def executed_motion_stats(verification: Verification) -> dict[str, Any]:
             "executed_verified": verification.ok}
 
 
-def run_stepper(stepper: Stepper, *, callback: Callable[[Snapshot], None] | None = None) -> None:
+def run_stepper(stepper: PlanStepper, *, callback: Callable[[Snapshot], None] | None = None) -> None:
     stepper.run(callback=callback)
 
 
@@ -77,7 +77,7 @@ def plan(problem: Problem, *, method: str = "full", params: PlannerParams | None
     return finish(problem, stepper, method=method, verify=verify)
 
 
-def finish(problem: Problem, stepper: Stepper, *, method: str, verify: bool = True) -> PlanResult:
+def finish(problem: Problem, stepper: PlanStepper, *, method: str, verify: bool = True) -> PlanResult:
     stats = statistics(stepper)
     snap = stepper.snapshot
     reached = snap.mode == REACHED

@@ -8,9 +8,9 @@ A method is a composition of two parts chosen once (``methods.py``): the displac
 goal step, goal + facet switch, potential field) and the unblocking (``unblocking.py``: none, local graph,
 lookahead). ``step()`` is the paper's loop:
 
-  1. proximity: every pair closer than d_i, with witness points and Jacobians;
-  2. the displacement: the QP of eq. 3 under the velocity dampers (eq. 4-5) and the joint limits, toward eq. 6
-     or toward the eq. 7 blend with the facet-switch steps (eq. 8);
+  1-2. the local step (``local_step.py``, shared with escape's runs): proximity, the velocity dampers (eq. 4-5)
+     and the joint limits stacked, the QP of eq. 3 toward eq. 6 or toward the eq. 7 blend with the facet-switch
+     steps (eq. 8), the sweep clamp;
   3. q += dq; the goal or the current sub-goal reached?
   4. dead-lock detection (section 3.1); on a dead-lock, the unblocking: a local graph and its A* path as
      sub-goals (section 3.2-3.4), or the end of the plan.
@@ -24,93 +24,63 @@ import time
 import numpy as np
 
 from workbench._arrays import all_finite, max_abs, norm
-from workbench.planner._surface import ParamsInbox, checked_configurations
+from workbench.planner._surface import StepperBase
 from workbench.planner import snapshot as S
-from workbench.planner.constraints import stack
-from workbench.planner.damper import VelocityDamper, alpha
-from workbench.planner.displacement import DISPLACEMENTS, StepInput, StepOutput
+from workbench.planner.damper import alpha
+from workbench.planner.displacement import DISPLACEMENTS, StepOutput
 from workbench.planner.facet_switch import NO_VECTORS
-from workbench.planner.limits import JointLimitDamper, SweepLimit, step_bounds
 from workbench.planner.local_graph import constraint_keys
+from workbench.planner.local_step import LocalStep
 from workbench.planner.methods import spec
 from workbench.planner.params import PlannerParams
 from workbench.planner.qp import prepare as prepare_qp
-from workbench.planner.task import goal_step
 from workbench.planner.unblocking import make_unblocking
 from workbench.planner.zigzag import ZigZagDetector
 from workbench.errors import NoSolutionFound, ParameterError
-from workbench.proximity import PairSet, active_pairs
+from workbench.proximity import PairSet
 from workbench.world import PAIR_KINDS, World
 
 
-class Stepper:
+class Stepper(StepperBase):
+    # "displacement": the facet switch and its QPs when one compiled call runs them (not split by part)
+    timing_parts = ("proximity", "facet", "qp", "displacement", "graph")
+
     def __init__(self, world: World, q_start: np.ndarray, q_goal: np.ndarray, *, params: PlannerParams,
                  method: str = "full"):
         self.spec = spec(method)
         if self.spec.unblocking == "tree":
             raise ParameterError(f"method {method!r} has a driver of its own: build it with methods.make_stepper")
-        self.world = world
-        self.method = method
-        self.q_start, self.q_goal = checked_configurations(world, q_start, q_goal)
-        self._inbox = ParamsInbox()
-        self._params = params
-        self.q = self.q_start.copy()
-        self.path: list[np.ndarray] = [self.q.copy()]
-        self.events: list[S.Event] = []
-        self.iteration = 0
-        self.deadlocks = 0
-        self.subgoals = 0
-        self.subgoal: np.ndarray | None = None
+        super().__init__(world, q_start, q_goal, params=params, method=method)
         self._subgoal_queue: list[np.ndarray] = []  # the rest of the A* path, driven cell by cell
         self._subgoal_since = 0
-        self._t_start: float | None = None
-        self.plan_time_s = 0.0
-        self.iteration_times_ms: list[float] = []
-        # "displacement": the facet switch and its QPs when one compiled call runs them (not split by part)
-        self.timing_totals_ms = {"proximity": 0.0, "facet": 0.0, "qp": 0.0, "displacement": 0.0, "graph": 0.0}
-        self.graph_searches_ms: list[float] = []
-        self.min_clearance_m = float("inf")
-        self.relaxed_steps = 0
         self._detector_view = None
         self.displacement = DISPLACEMENTS[self.spec.displacement]()
-        self.sweep = SweepLimit(world)
+        self.local = LocalStep(world, self.q_start, self.q_goal, params, displacement=self.displacement)
         self._configure()
         self.unblocking = make_unblocking(self.spec.unblocking, self)
         prepare_qp(self._params.qp_solver)
-        pairs = active_pairs(world, self.q, self._params.d_i_m, features=False)
+        pairs = self.local.pairs(self.q)
         self.min_clearance_m = min(self.min_clearance_m, pairs.min_distance)
         self.snapshot = self._snapshot(S.MOVING, pairs, StepOutput(np.zeros(world.model.nv)), None, [], {}, "")
 
     # ------------------------------------------------------------------------------------------ params
-    @property
-    def params(self) -> PlannerParams:
-        return self._params
-
-    def set_params(self, params: PlannerParams) -> None:
-        """Replace the parameters; takes effect at the next step (safe from another thread)."""
-        self._inbox.post(params)
-
     def _configure(self) -> None:
         p = self._params
         self.detector = ZigZagDetector(window=p.zigzag_window, net_ratio=p.zigzag_net_ratio,
                                        stall_step_ratio=p.stall_step_ratio, step_rad=p.step_rad,
                                        progress_window=p.progress_window, progress_min_rad=p.progress_min_rad,
                                        same_constraints_window=p.same_constraints_window)
-        # A pair already closer than d_s at the start or the goal gets half that clearance as its own security
-        # distance, so the start is feasible and the goal reachable (documented in docs/planner.md). The local
-        # graph uses the same per-pair rule for its cells.
-        d_start = self.world.distances(self.q_start)[: self.world.n_pairs]
-        d_goal = self.world.distances(self.q_goal)[: self.world.n_pairs]
-        tight = np.minimum(d_start, d_goal)
-        self.d_s_pair = np.minimum(p.d_s_m, np.maximum(0.5 * tight, 0.0))
-        lo, hi = self.world.robot.q_lower, self.world.robot.q_upper
-        margin = np.minimum.reduce([self.q_start - lo, hi - self.q_start, self.q_goal - lo, hi - self.q_goal])
-        joint_d_s = np.minimum(p.joint_d_s_rad, np.maximum(0.5 * margin, 0.0))  # same rule for joint limits
-        self.limit_damper = JointLimitDamper(lo, hi, p.joint_xi_rad, p.joint_d_i_rad, joint_d_s)
+        self.local.set_params(p)
 
     @property
-    def done(self) -> bool:
-        return self.snapshot.done
+    def d_s_pair(self) -> np.ndarray:
+        """(n_pairs,) each world pair's security distance, m (``local_step.SecurityRule``; the local graph's
+        cells use it too)."""
+        return self.local.d_s_pair
+
+    @property
+    def limit_damper(self):
+        return self.local.limit_damper
 
     @property
     def target(self) -> np.ndarray:
@@ -120,9 +90,7 @@ class Stepper:
     def step(self) -> S.Snapshot:
         if self.done:
             return self.snapshot
-        pending = self._inbox.take(self._params)
-        if pending is not None:
-            self._params = pending
+        if self._take_params():
             self._configure()
         p = self._params
         t0 = time.perf_counter()
@@ -139,21 +107,16 @@ class Stepper:
 
         # 1. Proximity: every pair within d_i.
         tp = time.perf_counter()
-        pairs = active_pairs(self.world, self.q, p.d_i_m, features=False)
+        pairs = self.local.pairs(self.q)
         timings["proximity"] = (time.perf_counter() - tp) * 1e3
         if not self.displacement.constrained and len(pairs) and float(pairs.d.min()) <= 0.0:
             k = int(np.argmin(pairs.d))  # only a method without constraint rows can get here
             return self._finish(S.FAILED, f"collision ({pairs.names[k][0]} / {pairs.names[k][1]})", events, t0,
                                 pairs)
 
-        # 2. The displacement under the velocity dampers (eq. 4-5) and the joint limits.
-        d_s = self.d_s_pair[pairs.pair] if len(pairs) else np.zeros(0)
-        G, h, _ = stack([VelocityDamper(pairs, p.xi_m, p.d_i_m, d_s), self.limit_damper], self.q,
-                        self.world.model.nv)
-        lb, ub = step_bounds(self.q, self.world.robot.q_lower, self.world.robot.q_upper, p.step_rad)
-        x = StepInput(self.world, self.q, pairs, d_s, goal_step(self.q, self.target, p.step_rad), G, h, lb, ub, p)
+        # 2. The displacement under the velocity dampers (eq. 4-5) and the joint limits, then the sweep clamp.
         try:
-            out = self.displacement(x)
+            out = self.local(self.q, pairs, self.target)
         except NoSolutionFound as exc:
             return self._finish(S.FAILED, f"QP infeasible: {exc}", events, t0, pairs)
         for k, v in out.timings_ms.items():
@@ -165,10 +128,6 @@ class Stepper:
         if not all_finite(out.dq):
             out.dq = np.zeros_like(out.dq)  # the step is not taken: the snapshot shows none
             return self._finish(S.FAILED, "numerical fault: non-finite step", events, t0, pairs, out)
-        if self.displacement.constrained:  # no point may jump a pair the dampers do not see yet
-            scale = self.sweep.scale(out.dq, p.d_i_m - p.d_s_m, pairs.placements)
-            if scale != 1.0:
-                out.dq = out.dq * scale
 
         # 3. Move; the goal or the sub-goal reached?
         self.q = self.q + out.dq
@@ -232,14 +191,6 @@ class Stepper:
         self._subgoal_since = self.iteration
         self.detector.reset()
 
-    def run(self, *, callback=None) -> S.Snapshot:
-        """Step until the plan ends; ``callback(snapshot)`` after every step."""
-        while not self.done:
-            snap = self.step()
-            if callback is not None:
-                callback(snap)
-        return self.snapshot
-
     # ------------------------------------------------------------------------------------------ internals
     def _ee(self) -> tuple[float, float, float]:
         return tuple(self.world.ee_position(self.q).tolist())  # type: ignore[return-value]
@@ -263,7 +214,7 @@ class Stepper:
         events = events + [S.Event(self.iteration, "reached" if mode == S.REACHED else "failed", reason,
                                    self._ee())]
         if pairs is None:
-            pairs = active_pairs(self.world, self.q, self._params.d_i_m, features=False)
+            pairs = self.local.pairs(self.q)
         if out is None:
             out = StepOutput(np.zeros(self.world.model.nv))
         self.min_clearance_m = min(self.min_clearance_m, pairs.min_distance)
@@ -272,7 +223,7 @@ class Stepper:
     def _snapshot(self, mode, pairs: PairSet, out: StepOutput, graph_view, events, timings, reason) -> S.Snapshot:
         p = self._params
         n = len(pairs)
-        d_s = self.d_s_pair[pairs.pair] if n else np.zeros(0)
+        d_s = self.local.pair_d_s(pairs)
         alphas = alpha(pairs.d, d_s, p.d_i_m) if n else np.zeros(0)
         fa = S.frozen_array
         sa = S.sealed_array  # arrays made by this iteration's proximity, facet switch and displacement

@@ -1,7 +1,8 @@
-"""Parameters of the ``escape`` method (beyond the paper), kept apart from ``PlannerParams`` (owned elsewhere).
+"""Parameters of the ``escape`` method (beyond the paper).
 
-Each one can also be set through ``PlannerParams`` once a field named ``escape_<name>`` exists there
-(``from_planner_params`` reads it with a ``getattr`` default), so the GUI and ``--set`` can reach them later.
+The ones a user tunes are also ``PlannerParams`` fields named ``escape_<name>`` (the page and ``--set`` reach
+them there); their defaults are read from those fields, the one source, and ``from_planner_params`` carries a
+plan's values over. The others are set here, or by passing an ``EscapeParams`` to ``EscapeStepper``.
 """
 
 from __future__ import annotations
@@ -9,20 +10,30 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, fields
 
+from workbench.planner.params import PlannerParams
+
+_PLANNER_DEFAULTS = {f.name: f.default for f in fields(PlannerParams)}
+
+
+def _planner_default(name: str):
+    """The default of ``PlannerParams.escape_<name>``."""
+    return _PLANNER_DEFAULTS["escape_" + name]
+
 
 @dataclass(frozen=True)
 class EscapeParams:
     # Stage 1: one local run start -> goal (most of the paper's successes are fast)
-    direct_iterations: int = 150  # iteration budget of the first run
+    direct_iterations: int = _planner_default("direct_iterations")  # iteration budget of the first run
     straight_first: bool = True  # before the direct run and each connect run: the certified straight segment
     straight_queries: int = 60  # at most this many distance queries for such a segment (then: a run)
     # Stage 2: bidirectional tree whose edges are constraints-method runs
-    extend_iterations: int = 8  # a run toward a sample: at most this many iterations
-    connect_iterations: int = 60  # a run from the other tree toward the new node
+    extend_iterations: int = _planner_default("extend_iterations")  # a run toward a sample: at most this many
+    connect_iterations: int = _planner_default("connect_iterations")  # a run from the other tree toward the new node
     node_every: int = 5  # a run adds a tree node every this many iterations (and at its end)
-    stall_window: int = 5  # a run ends when, over this many iterations, ...
+    stall_window: int = _planner_default("stall_window")  # a run ends when, over this many iterations, ...
     stall_progress_ratio: float = 0.25  # ... the distance to its target fell by less than ratio x window x step
-    deadlock_bias: float = 0.35  # probability of sampling around a remembered dead-lock (Barraquand-Latombe)
+    # probability of sampling around a remembered dead-lock (Barraquand-Latombe)
+    deadlock_bias: float = _planner_default("deadlock_bias")
     deadlock_radius_rad: float = 0.3  # first sampling radius around a dead-lock, rad per joint
     deadlock_radius_growth: float = 1.5  # the radius grows by this factor each time that dead-lock is used
     deadlock_merge_rad: float = 0.15  # a new dead-lock this close (max |dq|) to a remembered one is the same one
@@ -30,10 +41,12 @@ class EscapeParams:
     # Stage 3: shortcut of the joined path (straight joint segments, certified); budgets count checks, not seconds
     shortcut_greedy: bool = False  # deterministic pass first: each vertex to the farthest one it reaches
     shortcut_refine: int = 2  # bisection steps of the greedy pass toward the farthest failure
-    shortcut_attempts: int = 80  # then this many random shortcuts between points anywhere on the path
+    # then this many random shortcuts between points anywhere on the path
+    shortcut_attempts: int = _planner_default("shortcut_attempts")
     check_margin_m: float = 0.003  # a shortcut segment keeps at least this clearance everywhere (certified)
     certify_queries: int = 0  # > 0: a segment whose certification needs more distance queries counts as blocked
-    shortcut_queries: int = 200  # distance queries the whole shortcut stage may spend (0: unbounded)
+    # distance queries the whole shortcut stage may spend (0: unbounded)
+    shortcut_queries: int = _planner_default("shortcut_queries")
     qp_solver: str = ""  # the runs' QP solver ("": PlannerParams.qp_solver, the compiled projection)
     facet: bool = False  # use the paper's eq. 7-8 two-displacement step inside runs
     seed: int = 1

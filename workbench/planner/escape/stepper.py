@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from workbench.planner._surface import ParamsInbox, checked_configurations
+from workbench.planner._surface import StepperBase
 from workbench.planner import snapshot as S
 from workbench.planner.damper import alpha
 from workbench.planner.escape.checker import SegmentChecker
@@ -30,36 +30,19 @@ from workbench.planner.escape.config import EscapeParams
 from workbench.planner.escape.connector import BLOCKED, REACHED, STALLED, Connector, Straight
 from workbench.planner.escape.shortcut import densify, path_length, shortcut
 from workbench.planner.escape.tree import DeadlockMemory, Tree
-from workbench.proximity import active_pairs
 from workbench.world import PAIR_KINDS
 
 DIRECT, TREE, SHORTCUT, DONE = "direct", "tree", "shortcut", "done"
 MAX_SUBGOALS_SHOWN = 8
 
 
-class EscapeStepper:
+class EscapeStepper(StepperBase):
+    timing_parts = ("proximity", "facet", "qp", "displacement", "graph", "shortcut")
+
     def __init__(self, world, q_start: np.ndarray, q_goal: np.ndarray, *, params, method: str = "escape",
                  escape: EscapeParams | None = None):
-        self.world = world
-        self.method = method
-        self.q_start, self.q_goal = checked_configurations(world, q_start, q_goal)
-        self._inbox = ParamsInbox()
-        self._params = params
+        super().__init__(world, q_start, q_goal, params=params, method=method)
         self._escape_base = escape
-        self.q = self.q_start.copy()
-        self.path: list[np.ndarray] = [self.q.copy()]
-        self.events: list[S.Event] = []
-        self.iteration = 0
-        self.deadlocks = 0
-        self.subgoals = 0
-        self.subgoal: np.ndarray | None = None
-        self._t_start: float | None = None
-        self.plan_time_s = 0.0
-        self.iteration_times_ms: list[float] = []
-        self.timing_totals_ms = {"proximity": 0.0, "facet": 0.0, "qp": 0.0, "graph": 0.0, "shortcut": 0.0}
-        self.graph_searches_ms: list[float] = []
-        self.min_clearance_m = float("inf")
-        self.relaxed_steps = 0
         self.stage = DIRECT
         self.runs = 0
         self.straight_checks = 0
@@ -75,19 +58,11 @@ class EscapeStepper:
         self._action: tuple = ()
         self._active = 0  # the tree that extends next
         self._pending_connect: tuple[int, int] | None = None  # (tree, node) the other tree connects toward
-        pairs = active_pairs(world, self.q, self._params.d_i_m, features=False)
+        pairs = self.connector.local.pairs(self.q)
         self.min_clearance_m = min(self.min_clearance_m, pairs.min_distance)
         self.snapshot = self._snapshot(S.MOVING, pairs, [], 0.0, {}, "")
 
     # ------------------------------------------------------------------------------------------ params
-    @property
-    def params(self):
-        return self._params
-
-    def set_params(self, params) -> None:
-        """Replace the parameters; takes effect at the next step (safe from another thread)."""
-        self._inbox.post(params)
-
     def _configure(self) -> None:
         p = self._params
         self.escape = EscapeParams.from_planner_params(p, self._escape_base)
@@ -100,10 +75,6 @@ class EscapeStepper:
         self.lower, self.upper = self.world.robot.q_lower, self.world.robot.q_upper
 
     @property
-    def done(self) -> bool:
-        return self.snapshot.done
-
-    @property
     def target(self) -> np.ndarray:
         return self.q_goal if self._run is None else self._run.target
 
@@ -111,9 +82,7 @@ class EscapeStepper:
     def step(self) -> S.Snapshot:
         if self.done:
             return self.snapshot
-        pending = self._inbox.take(self._params)
-        if pending is not None:
-            self._params = pending
+        if self._take_params():
             self._configure()
         p, e = self._params, self.escape
         t0 = time.perf_counter()
@@ -134,8 +103,7 @@ class EscapeStepper:
         timings = {k: run.timings_ms[k] - before[k] for k in before}
         if run.iterations and run.last_dq is not None:
             self.q = run.q.copy()
-        pairs = run.last_pairs if run.last_pairs is not None else active_pairs(self.world, self.q, p.d_i_m,
-                                                                                 features=False)
+        pairs = run.last_pairs if run.last_pairs is not None else self.connector.local.pairs(self.q)
         self.min_clearance_m = min(self.min_clearance_m, pairs.min_distance)
         self.path = run.path  # the run being drawn; the solution replaces it at the end
         mode = S.MOVING if self.stage == DIRECT else S.SUBGOAL
@@ -153,14 +121,6 @@ class EscapeStepper:
                 return self.snapshot
         dq = run.last_dq if run.last_dq is not None else np.zeros_like(self.q)
         return self._record(mode, pairs, events, float(np.linalg.norm(dq)), timings, t0)
-
-    def run(self, *, callback=None) -> S.Snapshot:
-        """Step until the plan ends; ``callback(snapshot)`` after every step."""
-        while not self.done:
-            snap = self.step()
-            if callback is not None:
-                callback(snap)
-        return self.snapshot
 
     # ------------------------------------------------------------------------------------------ the tree
     def _start_next_run(self, events) -> None:
@@ -338,7 +298,7 @@ class EscapeStepper:
         self.subgoal = None
         self.stage = DONE
         events = events + [S.Event(self.iteration, "failed", reason, self._ee())]
-        pairs = active_pairs(self.world, self.q, self._params.d_i_m, features=False)
+        pairs = self.connector.local.pairs(self.q)
         return self._record(S.FAILED, pairs, events, 0.0, {}, t0, reason)
 
     # ------------------------------------------------------------------------------------------ snapshots
@@ -384,9 +344,7 @@ class EscapeStepper:
         if len(pairs):
             d_s = self.connector.d_s_pair[pairs.pair]
             alphas = _ro(alpha(pairs.d, d_s, p.d_i_m))
-            # escape.proximity.Pairs arrays are fresh and read-only: shared, not copied; a PairSet's are copied.
-            d, p1, p2, n = (a if not a.flags.writeable else S.frozen_array(a)
-                            for a in (pairs.d, pairs.p1, pairs.p2, pairs.n))
+            d, p1, p2, n = (S.frozen_array(a) for a in (pairs.d, pairs.p1, pairs.p2, pairs.n))
             kinds = tuple(PAIR_KINDS[int(k)] for k in pairs.kind)
         else:
             alphas = d = _EMPTY
