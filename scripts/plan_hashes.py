@@ -26,7 +26,7 @@ def main() -> int:
     ap.add_argument("--problems", nargs="*", default=PROBLEMS)
     ap.add_argument("--save", metavar="FILE.npz", help="also write the paths, for a comparison beyond the hashes")
     args = ap.parse_args()
-    from workbench.planner.methods import make_stepper
+    from workbench.planner.drivers import make_stepper
     from workbench.problem import load_problem
 
     paths = {}

@@ -47,7 +47,7 @@ def random_boxes(rng, n: int = 6) -> tuple:
 
 @pytest.fixture(scope="session")
 def panda():
-    from workbench.robot import load_robot
+    from workbench.model.robot import load_robot
 
     return load_robot("panda")
 

@@ -302,7 +302,7 @@ def test_peer_motion_check_step_keeps_every_point_within_a_centimetre(panda) -> 
     import pinocchio as pin
 
     from workbench.bench.rrtconnect import motion_reach, verifier_check_step_rad
-    from workbench.world import World
+    from workbench.collision.world import World
 
     world = World(panda, ())
     step = verifier_check_step_rad(world)

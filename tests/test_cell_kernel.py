@@ -13,7 +13,7 @@ from workbench.planner.local_graph import LocalGraph
 from workbench.planner.stepper import Stepper
 from workbench.problem import load_problem
 from workbench.scene.model import Obstacle, Pose, Shape
-from workbench.world import World
+from workbench.collision.world import World
 
 from conftest import ROOT, SCENES
 
@@ -142,7 +142,7 @@ def test_a_cell_with_more_contacts_than_the_kernel_reports_is_evaluated_whole(mo
 def test_what_gjk_cannot_decide_goes_to_the_reference(trap_deadlock):
     """Every obstacle marked a shape the kernel does not know: every cell whose test meets one is evaluated by
     the reference, and the search is the reference's."""
-    from workbench import _gjk_kernel as GK
+    from workbench.collision import _gjk_kernel as GK
 
     problem, st = trap_deadlock
     params = problem.params.replace(graph_max_level=1)
@@ -201,7 +201,7 @@ def test_a_base_touching_an_obstacle_keeps_the_reference_path(panda):
     assert LocalGraph(clear, q, q + 0.5)._kernel_inputs(params) is not None
 
 
-@pytest.mark.parametrize("module", ["workbench.planner._cell_kernel", "workbench._proximity_kernel",
+@pytest.mark.parametrize("module", ["workbench.planner._cell_kernel", "workbench.collision._proximity_kernel",
                                     "workbench.planner._displacement_kernel"])
 def test_a_changed_dependency_empties_the_kernels_disk_cache(monkeypatch, tmp_path, module):
     """numba keys a function's disk cache on its own file: the digest of the kernels it calls is kept beside

@@ -8,10 +8,10 @@ import pinocchio as pin
 import pytest
 
 import workbench.planner.limits as limits
-import workbench.proximity as prox
-from workbench import _kinematics_kernel as _ik_kernel  # the IK step lives with the kinematics
-from workbench.ik import solve_ik
-from workbench.world import World
+import workbench.collision.proximity as prox
+from workbench.model import _kinematics_kernel as _ik_kernel  # the IK step lives with the kinematics
+from workbench.model.ik import solve_ik
+from workbench.collision.world import World
 from conftest import random_boxes
 
 
@@ -33,7 +33,7 @@ def _free_configurations(world, n, seed=0):
 def test_the_compiled_kernels_are_in_use(world):
     """numba is a dependency: the planner must run the compiled kernels (the kinematics, the IK, the broad phase,
     the limits, the projection QP), not silently their fallbacks (which WORKBENCH_NO_NUMBA=1 selects)."""
-    from workbench.ik import frame_ik
+    from workbench.model.ik import frame_ik
     from workbench.planner import qp
 
     if os.environ.get("WORKBENCH_NO_NUMBA"):
@@ -78,7 +78,7 @@ def test_one_call_proximity_is_the_four_kernel_form(world, monkeypatch, problem)
     """``_proximity_kernel.active_rows_packed`` (kinematics, broad phase, GJK and rows in one call, on the world's
     packed arrays) gives the pairs of the four separate kernel calls exactly; where GJK leaves pairs to coal
     (contact, penetration) the merge is the same too. Boxes, and MotionBenchMaker's cylinders and the paper's pillar."""
-    from workbench import _proximity_kernel
+    from workbench.collision import _proximity_kernel
     from workbench.problem import load_problem
 
     if os.environ.get("WORKBENCH_NO_NUMBA"):
@@ -138,8 +138,8 @@ def test_sweep_kernel_matches_the_reach_bound(world):
 def test_ik_compiled_attempt_matches_the_pinocchio_loop(panda, monkeypatch):
     """The one-call attempt (``kinematics.FrameIK``) and the per-iteration pinocchio loop of ``solve_ik`` give
     the same solutions and iteration counts, reachable targets and unreachable ones alike."""
-    import workbench.ik as ik
-    from workbench.kinematics import FrameIK
+    import workbench.model.ik as ik
+    from workbench.model.kinematics import FrameIK
 
     attempt = FrameIK.from_model(panda.model, panda.ee_frame_id)  # compiled, or its source under WORKBENCH_NO_NUMBA
     data = panda.model.createData()

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import workbench.planner.displacement as D
-from workbench.planner.methods import make_stepper
+from workbench.planner.drivers import make_stepper
 from workbench.problem import load_problem
 
 FIELDS = ("q", "pair_binding", "pair_switched", "vec_pair", "vec_origin", "vec_v", "vec_score", "vec_chosen",

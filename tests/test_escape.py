@@ -17,7 +17,8 @@ from workbench.planner.escape import EscapeParams, EscapeStepper
 from workbench.planner.escape.checker import SegmentChecker
 from workbench.planner.escape.shortcut import densify, path_length, shortcut
 from workbench.planner.escape.tree import DeadlockMemory, Tree
-from workbench.planner.methods import make_stepper, spec
+from workbench.planner.drivers import make_stepper
+from workbench.planner.methods import spec
 from workbench.planner.run import plan
 from workbench.problem import load_problem
 

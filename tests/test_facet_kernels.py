@@ -3,9 +3,9 @@
 import numpy as np
 
 import workbench.planner.facet_switch as fs
-from workbench.proximity import active_pairs
+from workbench.collision.proximity import active_pairs
 from workbench.scene.model import Obstacle, Pose, Shape
-from workbench.world import World
+from workbench.collision.world import World
 from conftest import random_boxes
 
 

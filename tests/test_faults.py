@@ -14,13 +14,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-import workbench.proximity as prox
+import workbench.collision.proximity as prox
 
 from workbench.errors import InvalidProblem, ParameterError
 from workbench.planner import snapshot as S
 from workbench.planner.params import METHODS, PlannerParams
 from workbench.planner.run import finish, plan
-from workbench.planner.methods import make_stepper
+from workbench.planner.drivers import make_stepper
 from workbench.planner.stepper import Stepper
 from workbench.problem import load_problem
 from workbench.scene.mbm import list_mbm_problems
@@ -251,7 +251,7 @@ def test_sealed_goal_fails_within_budget(tmp_path, u_trap, method):
 
 # ---------------------------------------------------------------------------------------------- (b) numerics
 def test_safe_normals_repairs_degenerate_normals():
-    from workbench.proximity import _safe_normals
+    from workbench.collision.proximity import _safe_normals
 
     p1 = np.array([[0.0, 0.0, 0.0], [0.1, 0.2, 0.3], [1.0, 1.0, 1.0], [0, 0, 0]])
     p2 = np.array([[0.0, 0.0, 0.0], [0.1, 0.2, 0.4], [1.0, 1.0, 1.0], [0, 0, 0]])
@@ -400,7 +400,7 @@ def test_damped_pinv_singular_jacobians():
 
 def test_facet_switch_steps_with_zero_jacobian():
     from workbench.planner.facet_switch import FacetVectors, facet_switch_steps
-    from workbench.proximity import PairSet
+    from workbench.collision.proximity import PairSet
 
     nv = 7
     e3 = np.zeros((1, 3))

@@ -8,10 +8,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-import workbench.proximity as prox
+import workbench.collision.proximity as prox
 from workbench.problem import load_problem
 from workbench.scene.model import Obstacle, Pose, Shape
-from workbench.world import World
+from workbench.collision.world import World
 from conftest import ROOT, random_boxes
 
 pytestmark = pytest.mark.skipif(os.environ.get("WORKBENCH_NO_NUMBA") is not None,
@@ -38,7 +38,7 @@ def _coal(world, cand):
 
 def _compare(world, configurations):
     """Run the kernel and coal over the candidates of each configuration; returns (pairs compared, pairs left)."""
-    from workbench import _gjk_kernel as GK
+    from workbench.collision import _gjk_kernel as GK
 
     compared = left_total = 0
     for q in configurations:
@@ -118,7 +118,7 @@ def test_spheres_and_cylinders_agree_with_coal(panda):
     not in finitely many steps, so the witness points and normals agree with coal's to what that tolerance
     leaves of a curved surface's direction (``CURVED_TOL``), the distances still to 1 nm; a pair that has not converged
     in ``MAX_ITERATIONS`` goes to coal (rare)."""
-    from workbench import _gjk_kernel as GK
+    from workbench.collision import _gjk_kernel as GK
 
     rng = np.random.default_rng(3)
     obstacles = []
@@ -176,7 +176,7 @@ class _Shapes:
     distance between two of them: the kernel without a robot model around it."""
 
     def __init__(self, geoms):
-        from workbench import _gjk_kernel as GK
+        from workbench.collision import _gjk_kernel as GK
 
         kinds, halves, offs, cnts, verts, nbl, self.coal = [], [], [], [], [], [], []
         n = 0
@@ -196,7 +196,7 @@ class _Shapes:
                      np.array([j for x in nbl for j in x], np.int64), np.array(offs, np.int64), np.array(cnts, np.int64))
 
     def kernel(self, M, a, b):
-        from workbench import _gjk_kernel as GK
+        from workbench.collision import _gjk_kernel as GK
 
         one = np.zeros(1, np.int64)
         return GK.candidates_distances(np.eye(4)[None].copy(), one, one + a, one + b, np.zeros(len(M), np.int64),
@@ -257,7 +257,7 @@ def test_small_hulls_are_scanned_and_agree_with_coal(panda, tmp_path):
     """Mesh obstacles of a few vertices (the kernel scans them whole instead of climbing) among the arm."""
     import trimesh
 
-    from workbench import _gjk_kernel as GK
+    from workbench.collision import _gjk_kernel as GK
 
     rng = np.random.default_rng(31)
     obstacles = []

@@ -559,7 +559,7 @@ def test_long_runs_keep_light_history():
     import dataclasses
 
     from workbench.gui._history import RunHistory
-    from workbench.planner.methods import make_stepper
+    from workbench.planner.drivers import make_stepper
     from workbench.planner.snapshot import Event
     from workbench.problem import load_problem
 

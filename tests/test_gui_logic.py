@@ -80,7 +80,7 @@ def test_layout_without_a_camera_separates_anchors():
 
 @pytest.fixture(scope="module")
 def u_trap_run():
-    from workbench.planner.methods import make_stepper
+    from workbench.planner.drivers import make_stepper
     from workbench.problem import load_problem
 
     problem = load_problem("scenes/u_trap.toml")

@@ -1,13 +1,13 @@
-"""The compiled chain kinematics (``workbench.kinematics``) give pinocchio's placements and Jacobians, its point
+"""The compiled chain kinematics (``workbench.model.kinematics``) give pinocchio's placements and Jacobians, its point
 Jacobian matches central finite differences, and its IK attempt is the loop ``ik.solve_ik`` documents."""
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from workbench import _kinematics_kernel as K
-from workbench.kinematics import ChainKinematics, FrameIK
-from workbench.robot import load_robot
+from workbench.model import _kinematics_kernel as K
+from workbench.model.kinematics import ChainKinematics, FrameIK
+from workbench.model.robot import load_robot
 
 
 @pytest.mark.parametrize("name", ["panda", "ur5", "kinova"])

@@ -10,7 +10,7 @@ import pytest
 
 from workbench.planner import snapshot as S
 from workbench.planner.local_graph import COLLISION, FREE, LocalGraph, effective_zeta
-from workbench.planner.methods import make_stepper
+from workbench.planner.drivers import make_stepper
 from workbench.planner.params import PRESETS, PlannerParams
 from workbench.planner.stepper import Stepper
 from workbench.planner.zigzag import ZigZagDetector
@@ -75,7 +75,7 @@ def test_cells_collide_by_the_steppers_per_pair_security_distance(trap):
     params = problem.params
     graph = LocalGraph(problem.world, problem.q_start, problem.q_goal, d_s_pair=st.d_s_pair)
     res = graph.search(st.q, params.replace(graph_time_budget_s=5.0))
-    from workbench.proximity import active_pairs
+    from workbench.collision.proximity import active_pairs
 
     checked = 0
     for c in res.cells:

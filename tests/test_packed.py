@@ -1,4 +1,4 @@
-"""The world's arrays in two buffers (``workbench._packed``): one copy, laid out as the compiled proximity call
+"""The world's arrays in two buffers (``workbench.collision._packed``): one copy, laid out as the compiled proximity call
 reads it, and following every obstacle move."""
 
 import os
@@ -7,10 +7,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from workbench import proximity as prox
-from workbench._packed import HEADER, Packed
+from workbench.collision import proximity as prox
+from workbench.collision._packed import HEADER, Packed
 from workbench.scene.model import Obstacle, Pose, Shape
-from workbench.world import World
+from workbench.collision.world import World
 
 
 def test_views_hold_the_arrays_in_the_two_buffers():
@@ -96,7 +96,7 @@ def test_the_world_packs_what_the_kernel_unpacks(panda):
         assert a.size == 0 or np.shares_memory(a, world.packed.F) or np.shares_memory(a, world.packed.I)
     if not _compiled():
         return
-    from workbench import _proximity_kernel as K
+    from workbench.collision import _proximity_kernel as K
 
     assert world.packed.signature == K.SIGNATURE
     chain, broad, narrow, j1, j2, mask = K.unpack(world.packed.F, world.packed.I)

@@ -234,7 +234,7 @@ def test_zigzag_detector_no_progress_test_is_the_one_with_min_over_the_window():
 
 def test_constraints_are_counted_per_body_not_per_geometry(u_trap):
     from workbench.planner.local_graph import count_constraints
-    from workbench.proximity import active_pairs
+    from workbench.collision.proximity import active_pairs
 
     world = u_trap.world
     st = Stepper(world, u_trap.q_start, u_trap.q_goal, params=u_trap.params, method="constraints")

@@ -46,7 +46,7 @@ def test_the_robot_is_named_and_embedded(exported: Path) -> None:
         "example_robot_data_loaders_version": metadata.version("example-robot-data-loaders")}
     assert "<robot" in r["urdf_text"] and 'type="continuous"' not in r["urdf_text"]
     assert r["srdf_text"] and "disable_collisions" in r["srdf_text"]
-    from workbench.robot import load_robot
+    from workbench.model.robot import load_robot
 
     robot = load_robot("panda")
     assert [g["name"] for g in r["collision"]] == [g.name for g in robot.collision_model.geometryObjects]

@@ -5,9 +5,9 @@ import pinocchio as pin
 import pytest
 
 from workbench.geometry.polytope import box_polytope, hull_polytope, prism_polytope
-from workbench.proximity import active_pairs, point_jacobians
+from workbench.collision.proximity import active_pairs, point_jacobians
 from workbench.scene.model import Obstacle, Payload, Pose, Shape
-from workbench.world import PAYLOAD_OBSTACLE, PAYLOAD_ROBOT, ROBOT_OBSTACLE, SELF, World
+from workbench.collision.world import PAYLOAD_OBSTACLE, PAYLOAD_ROBOT, ROBOT_OBSTACLE, SELF, World
 
 
 def _world(panda, payload=True):
@@ -238,6 +238,6 @@ def test_pairs_do_not_depend_on_the_state_of_pinocchios_data(panda, monkeypatch)
 
 
 def prox_compiled() -> bool:
-    from workbench import proximity
+    from workbench.collision import proximity
 
     return proximity._proximity_kernel is not None

@@ -8,7 +8,7 @@ import pytest
 
 from workbench._records import fast_frozen
 from workbench.planner.snapshot import Event, Snapshot
-from workbench.proximity import PairSet
+from workbench.collision.proximity import PairSet
 
 
 def _record(name: str) -> type:

@@ -20,10 +20,10 @@ import pinocchio as pin
 import pytest
 
 from workbench.errors import RobotError
-from workbench.robot import load_robot
-from workbench.self_collision import (ALWAYS_FRACTION, DEFAULT_MARGIN_M, SAMPLES, compute_decisions,
+from workbench.model.robot import load_robot
+from workbench.model.self_collision import (ALWAYS_FRACTION, DEFAULT_MARGIN_M, SAMPLES, compute_decisions,
                                       select_self_pairs)
-from workbench.world import World
+from workbench.collision.world import World
 
 from conftest import ROOT
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from workbench.planner._surface import PlanStepper
-from workbench.planner.methods import make_stepper
+from workbench.planner.drivers import make_stepper
 from workbench.planner.params import METHODS
 from workbench.problem import load_problem
 

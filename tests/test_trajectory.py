@@ -40,7 +40,7 @@ def test_verify_accepts_the_export_and_rejects_a_collision(exported, tmp_path):
     # Move an obstacle onto the middle of the path: the verifier must see the collision.
     mid = doc["joint_trajectory"]["points"][len(doc["joint_trajectory"]["points"]) // 2]["positions"]
     import pinocchio as pin
-    from workbench.robot import load_robot
+    from workbench.model.robot import load_robot
 
     robot = load_robot("panda")
     data = robot.model.createData()
@@ -84,7 +84,7 @@ def _bulging_document(exported, *, obstacle: bool = True) -> dict:
     the straight segment turns the base, the quintic a controller executes also lifts the shoulder by
     a T^2 / 32 = 0.21 rad (T = 1 s). A sphere sits where the hand is at mid-interval on the quintic."""
     import pinocchio as pin
-    from workbench.robot import load_robot
+    from workbench.model.robot import load_robot
 
     doc = json.loads(exported.read_text())
     robot = load_robot("panda")

@@ -4,6 +4,7 @@ missing); then every caller runs its numpy (or Python) reference form instead. S
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import os
 from types import ModuleType
 from typing import Any, Callable
@@ -14,6 +15,11 @@ ENV = "WORKBENCH_NO_NUMBA"
 def wanted() -> bool:
     """Whether compiled kernels are asked for (the environment does not switch them off)."""
     return not os.environ.get(ENV)
+
+
+def available() -> bool:
+    """Compiled kernels are asked for and numba is installed (found, not imported: importing it takes 0.3 s)."""
+    return wanted() and importlib.util.find_spec("numba") is not None
 
 
 def kernel_module(name: str) -> ModuleType | None:

@@ -12,11 +12,11 @@ from pathlib import Path
 import numpy as np
 
 from workbench.errors import InvalidProblem, RobotError, SceneError
-from workbench.ik import solve_ik
+from workbench.model.ik import solve_ik
 from workbench.paths import ASSETS_DIR, PROJECT_ROOT, SCENES_DIR, scene_path  # noqa: F401  (re-exported)
 from workbench.planner.params import PlannerParams
 from workbench.scene.model import Scene, Target
-from workbench.world import World
+from workbench.collision.world import World
 
 
 def load_scene(spec: str | Path) -> Scene:

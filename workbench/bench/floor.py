@@ -26,7 +26,7 @@ The level-1 graph evaluation (26 cells: IK, segment checks, proximity, cost) is 
 constraints method on each problem that has one: ``LocalGraph.search`` capped at level 1, ``GRAPH_REPEATS``
 runs, median and minimum.
 
-The proximity micro-benchmark times ``workbench.proximity.active_pairs`` (every pair within d_i with witness
+The proximity micro-benchmark times ``workbench.collision.proximity.active_pairs`` (every pair within d_i with witness
 points, normals and Jacobian rows) for the Panda among 10 box obstacles, median µs over collision-free
 configurations that have active pairs; the target is at most ``PROXIMITY_TARGET_US``.
 
@@ -190,7 +190,7 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
     from workbench.planner.limits import step_bounds
     from workbench.planner.task import goal_step
     from workbench.problem import load_problem
-    from workbench.proximity import active_pairs
+    from workbench.collision.proximity import active_pairs
 
     problem = load_problem(spec)
     path_part, _, frag = str(spec).partition("#")
@@ -291,9 +291,9 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
 
 def proximity_world(n_boxes: int = 10, seed: int = 0):
     """The Panda among ``n_boxes`` boxes placed around it (fixed seed): the micro-benchmark's world."""
-    from workbench.robot import load_robot
+    from workbench.model.robot import load_robot
     from workbench.scene.model import Obstacle, Pose, Shape
-    from workbench.world import World
+    from workbench.collision.world import World
 
     rng = np.random.default_rng(seed)
     obstacles = []
@@ -312,7 +312,7 @@ def proximity_world(n_boxes: int = 10, seed: int = 0):
 def proximity_microbenchmark(*, n_boxes: int = 10, d_i: float = 0.10, n_configs: int = 200, repeats: int = 20,
                              seed: int = 0) -> dict[str, Any]:
     """Median µs of ``active_pairs`` (all pairs within ``d_i`` with Jacobian rows) over configurations."""
-    from workbench.proximity import active_pairs
+    from workbench.collision.proximity import active_pairs
 
     world = proximity_world(n_boxes, seed)
     rng = np.random.default_rng(seed + 1)
@@ -442,7 +442,7 @@ def floor_markdown(floor: dict[str, Any]) -> str:
     if m:
         verdict = "meets" if m["meets_target"] else "misses"
         lines += ["", "## Proximity layer micro-benchmark", "",
-                  f"`workbench.proximity.active_pairs` (all pairs within d_i = {m['d_i_m']:g} m with witness points, "
+                  f"`workbench.collision.proximity.active_pairs` (all pairs within d_i = {m['d_i_m']:g} m with witness points, "
                   f"normals and Jacobian rows), Panda among {m['boxes']} boxes, {m['pairs_total']} pairs, "
                   f"{m['configurations']} collision-free configurations with active pairs (median "
                   f"{m['active_pairs_median']:.0f} active, max {m['active_pairs_max']}), median of {m['repeats']} "

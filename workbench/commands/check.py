@@ -79,7 +79,7 @@ def _target_dict(check: TargetCheck) -> dict[str, Any]:
 def summarize(problem: Problem, spec: str) -> dict[str, Any]:
     import numpy as np
 
-    from workbench.world import PAIR_KINDS
+    from workbench.collision.world import PAIR_KINDS
 
     """Everything ``check`` reports, as plain JSON-able values (lengths in metres, angles in radians)."""
     world = problem.world

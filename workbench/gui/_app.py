@@ -265,7 +265,7 @@ class Workbench:
         return self.planner.snapshot if self.planner is not None else None
 
     @property
-    def stepper(self):  # -> a stepper of workbench.planner.methods.make_stepper, or None
+    def stepper(self):  # -> a stepper of workbench.planner.drivers.make_stepper, or None
         return self.planner.stepper if self.planner is not None else None
 
     @property

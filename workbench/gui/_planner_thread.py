@@ -40,7 +40,7 @@ from workbench.gui._thread_fastforward import FastForwardCommands
 from workbench.gui._thread_ghosts import GhostCommands
 from workbench.gui._thread_runs import RunCommands
 from workbench.gui._thread_story import StoryCommands
-from workbench.planner.methods import make_stepper
+from workbench.planner.drivers import make_stepper
 from workbench.planner.params import METHODS, PlannerParams
 from workbench.planner.snapshot import REACHED, Event, GraphView, Snapshot
 from workbench.paths import SCENES_DIR, scene_path
@@ -108,7 +108,7 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
         self.params: PlannerParams | None = None
         self.scene_params: PlannerParams | None = None  # the scene's own (what "parameters changed" compares to)
         self.ghosts: dict[str, Ghost] = {}
-        self.stepper: Any = None  # made by workbench.planner.methods.make_stepper
+        self.stepper: Any = None  # made by workbench.planner.drivers.make_stepper
         self.running = False
         self.run = RunHistory()
         self.event_log: deque[Event] = deque(maxlen=EVENT_LOG_LENGTH)

@@ -18,7 +18,7 @@ import trimesh
 import viser
 
 from workbench.geometry.shapes import display_mesh, se3
-from workbench.robot import Robot
+from workbench.model.robot import Robot
 from workbench.scene.model import Obstacle, Payload
 
 START_RGB = (60, 190, 110)

@@ -12,7 +12,7 @@ from workbench.gui._commands import SetGhostJoint, SetGhostPose, SetObstaclePose
 from workbench.gui._frames import Frame, GhostFrame
 from workbench.gui._ghost import GHOSTS, Ghost
 from workbench.gui._scene_view import wxyz_from_se3
-from workbench.ik import solve_ik
+from workbench.model.ik import solve_ik
 from workbench.scene.model import Pose
 
 class GhostCommands:

@@ -14,7 +14,7 @@ from workbench.errors import ParameterError, WorkbenchError
 from workbench.gui._commands import Call, ClearRuns, CompareMethods
 from workbench.gui._frames import Frame
 from workbench.gui._runs import MAX_RUNS, CompareJob, summarise
-from workbench.planner.methods import make_stepper
+from workbench.planner.drivers import make_stepper
 from workbench.planner.params import METHODS
 from workbench.planner.snapshot import REACHED
 

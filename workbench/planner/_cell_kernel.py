@@ -24,9 +24,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from workbench import _broad_kernel as BK
-from workbench import _gjk_kernel as GK
-from workbench import _kinematics_kernel as KK
+from workbench.collision import _broad_kernel as BK
+from workbench.collision import _gjk_kernel as GK
+from workbench.model import _kinematics_kernel as KK
 from workbench._kernel_cache import flush_if_changed
 
 FREE, COLLISION, UNREACHABLE, UNDECIDED = 0, 1, 2, 3

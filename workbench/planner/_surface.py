@@ -45,7 +45,7 @@ class ParamsInbox:
 
 @runtime_checkable
 class PlanStepper(Protocol):
-    """What the command line, the benchmark and the page read of a stepper (``methods.make_stepper`` builds one
+    """What the command line, the benchmark and the page read of a stepper (``drivers.make_stepper`` builds one
     for every method). ``step()`` advances one iteration and returns an immutable ``Snapshot``."""
 
     world: Any

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from workbench.proximity import PairSet
+from workbench.collision.proximity import PairSet
 
 
 def apf_step(dq_att: np.ndarray, pairs: PairSet, *, eta: float, d_i: float, step_rad: float) -> np.ndarray:

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from workbench.proximity import PairSet
+from workbench.collision.proximity import PairSet
 
 
 def alpha(d: np.ndarray, d_s: float, d_i: float) -> np.ndarray:

@@ -26,8 +26,8 @@ from workbench.planner.apf import apf_step
 from workbench.planner.facet_switch import NO_VECTORS, FacetVectors, facet_displacement
 from workbench.planner.params import PlannerParams
 from workbench.planner.qp import StepQP, StepSolution
-from workbench.proximity import PairSet
-from workbench.world import World
+from workbench.collision.proximity import PairSet
+from workbench.collision.world import World
 
 _two = None  # _displacement_kernel.two_displacement: the whole facet-switch displacement in one compiled call
 _kernel = kernel_module("workbench.planner._displacement_kernel")  # None: the Python path alone

@@ -23,8 +23,8 @@ import numpy as np
 from workbench._numba import kernel_module
 from workbench._records import fast_frozen
 from workbench.planner.damper import alpha
-from workbench.proximity import PairSet
-from workbench.world import World
+from workbench.collision.proximity import PairSet
+from workbench.collision.world import World
 
 _kernels = None
 # Compiled kernels (numba, compiled at import); the numpy forms below are the fallback and the reference.

@@ -8,7 +8,7 @@ import numpy as np
 
 from workbench._numba import kernel_modules
 
-_kernel, _limit_kernel = kernel_modules("workbench._broad_kernel", "workbench.planner._limit_kernel")  # None: numpy
+_kernel, _limit_kernel = kernel_modules("workbench.collision._broad_kernel", "workbench.planner._limit_kernel")  # None: numpy
 
 
 @dataclass

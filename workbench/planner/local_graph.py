@@ -45,11 +45,11 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from workbench import proximity as _prox
-from workbench.ik import STALL_ITERATIONS, STALL_RATIO, frame_ik, solve_ik
+from workbench.collision import proximity as _prox
+from workbench.model.ik import STALL_ITERATIONS, STALL_RATIO, frame_ik, solve_ik
 from workbench.planner.params import PlannerParams
-from workbench.proximity import near_pairs
-from workbench.world import World
+from workbench.collision.proximity import near_pairs
+from workbench.collision.world import World
 
 MAX_IK_JUMP_RAD = 1.2  # a cell whose IK solution is this far (max joint) from its seed is not a neighbour
 IK_ITERATIONS = 25  # a reachable cell 6 cm away converges in 2-6 damped least-squares iterations

@@ -28,8 +28,8 @@ from workbench.planner.displacement import StepInput, StepOutput
 from workbench.planner.limits import JointLimitDamper, SweepLimit, step_bounds
 from workbench.planner.params import PlannerParams
 from workbench.planner.task import goal_step
-from workbench.proximity import PairSet, active_pairs
-from workbench.world import World
+from workbench.collision.proximity import PairSet, active_pairs
+from workbench.collision.world import World
 
 _NO_D_S = np.zeros(0)  # the security distances of no pair (never written)
 

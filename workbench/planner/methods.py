@@ -1,6 +1,7 @@
 """Methods as compositions of parts chosen once: a displacement (what the step QP is asked to follow) and an
-unblocking (what happens at a dead-lock). ``make_stepper`` is the one place that turns a method name into a
-stepper; the command line, the benchmark and the GUI all call it.
+unblocking (what happens at a dead-lock), run by a driver: the paper's loop (``stepper.Stepper``) or escape's
+tree of runs (``escape.EscapeStepper``). This registry is data only; ``drivers.make_stepper`` is the one place
+that turns a method name into a stepper, and the command line, the benchmark and the GUI all call it.
 
 | method      | displacement            | unblocking                      | source                         |
 |-------------|-------------------------|---------------------------------|--------------------------------|
@@ -16,7 +17,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 
 from workbench.errors import ParameterError
 
@@ -25,7 +25,7 @@ from workbench.errors import ParameterError
 class MethodSpec:
     name: str
     displacement: str  # "goal", "facet", "apf"
-    unblocking: str  # "none", "local_graph", "lookahead", or "tree" (a driver of its own)
+    unblocking: str  # "none", "local_graph", "lookahead", or "tree" (escape's runs and tree)
     paper: bool  # part of the paper's method (or its ablation), not an addition
     summary: str
 
@@ -54,15 +54,3 @@ def spec(method: str) -> MethodSpec:
         return REGISTRY[method]
     except KeyError:
         raise ParameterError(f"unknown method {method!r} (one of {', '.join(REGISTRY)})") from None
-
-
-def make_stepper(world, q_start: np.ndarray, q_goal: np.ndarray, *, params, method: str = "full"):
-    """A stepper for ``method``: ``step()`` -> Snapshot, ``run()``, ``path``, ``snapshot``, ``set_params``..."""
-    s = spec(method)
-    if s.unblocking == "tree":
-        from workbench.planner.escape import EscapeStepper
-
-        return EscapeStepper(world, q_start, q_goal, params=params, method=method)
-    from workbench.planner.stepper import Stepper
-
-    return Stepper(world, q_start, q_goal, params=params, method=method)

@@ -18,7 +18,7 @@ import numpy as np
 from workbench.errors import TrajectoryError
 from workbench.planner.params import PlannerParams
 from workbench.planner.snapshot import REACHED, Snapshot
-from workbench.planner.methods import make_stepper
+from workbench.planner.drivers import make_stepper
 from workbench.planner._surface import PlanStepper
 from workbench.problem import Problem
 from workbench.trajectory.export import build_document

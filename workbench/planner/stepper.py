@@ -1,6 +1,6 @@
 """The stepper: one ``step()`` is one planner iteration and returns an immutable ``Snapshot``.
 
-The command line, the benchmark and the GUI all drive this class (through ``methods.make_stepper``); nothing
+The command line, the benchmark and the GUI all drive this class (through ``drivers.make_stepper``); nothing
 else plans. Parameters are one ``PlannerParams`` object; ``set_params`` may be called from another thread and
 applies at the next step.
 
@@ -37,8 +37,8 @@ from workbench.planner.qp import prepare as prepare_qp
 from workbench.planner.unblocking import make_unblocking
 from workbench.planner.zigzag import ZigZagDetector
 from workbench.errors import NoSolutionFound, ParameterError
-from workbench.proximity import PairSet
-from workbench.world import PAIR_KINDS, World
+from workbench.collision.proximity import PairSet
+from workbench.collision.world import PAIR_KINDS, World
 
 
 class Stepper(StepperBase):
@@ -49,7 +49,7 @@ class Stepper(StepperBase):
                  method: str = "full"):
         self.spec = spec(method)
         if self.spec.unblocking == "tree":
-            raise ParameterError(f"method {method!r} has a driver of its own: build it with methods.make_stepper")
+            raise ParameterError(f"method {method!r} has a driver of its own: build it with drivers.make_stepper")
         super().__init__(world, q_start, q_goal, params=params, method=method)
         self._subgoal_queue: list[np.ndarray] = []  # the rest of the A* path, driven cell by cell
         self._subgoal_since = 0

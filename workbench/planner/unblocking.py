@@ -10,15 +10,19 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
 from workbench.planner import snapshot as S
+from workbench.planner._surface import PlanStepper
 from workbench.planner.local_graph import CENTRE, GraphSearch, LocalGraph
 
-if TYPE_CHECKING:
-    from workbench.planner.stepper import Stepper
+
+class DeadlockedStepper(PlanStepper, Protocol):
+    """What an unblocking reads of the stepper in a dead-lock: its surface and its per-pair security distances."""
+
+    d_s_pair: np.ndarray  # (n_pairs,) m
 
 
 @dataclass(frozen=True)
@@ -38,17 +42,17 @@ class Unblock:
 class NoUnblocking:
     ends_plan = True
 
-    def __init__(self, stepper: "Stepper"):
+    def __init__(self, stepper: DeadlockedStepper):
         del stepper
 
-    def unblock(self, stepper: "Stepper", verdict: str, deadline: float) -> Unblock:
+    def unblock(self, stepper: DeadlockedStepper, verdict: str, deadline: float) -> Unblock:
         return Unblock((), f"dead-lock ({verdict})")
 
 
 class LocalGraphUnblocking:
     ends_plan = False
 
-    def __init__(self, stepper: "Stepper", *, lookahead: bool = False):
+    def __init__(self, stepper: DeadlockedStepper, *, lookahead: bool = False):
         p = stepper.params
         self.graph = LocalGraph(stepper.world, stepper.q_start, stepper.q_goal, d_s_pair=stepper.d_s_pair,
                                 accept=(lambda cell: _lookahead_ok(stepper, cell)) if lookahead else None,
@@ -57,7 +61,7 @@ class LocalGraphUnblocking:
         self.tabu: list[np.ndarray] = []  # end-effector positions of earlier dead-locks and sub-goals, m
         self.deadlocks: list[np.ndarray] = []  # end-effector positions of earlier dead-locks, m
 
-    def unblock(self, stepper: "Stepper", verdict: str, deadline: float) -> Unblock:
+    def unblock(self, stepper: DeadlockedStepper, verdict: str, deadline: float) -> Unblock:
         # The stepper's own collision rule (per-pair d_s); "global" is the one d_s for every pair (the paper's), for the ablation.
         p = stepper.params
         self.graph.d_s_pair = stepper.d_s_pair if p.graph_collision_rule == "pair" else None
@@ -77,12 +81,11 @@ class LocalGraphUnblocking:
         return Unblock(tuple(np.array(c.q) for c in path), "found", view, result)
 
 
-def _lookahead_ok(stepper: "Stepper", cell) -> bool:
-    """A trial run of the constraints method from the cell toward q_f must make progress."""
-    from workbench.planner.stepper import Stepper
-
+def _lookahead_ok(stepper: DeadlockedStepper, cell) -> bool:
+    """A trial run of the constraints method from the cell toward q_f must make progress (a stepper of the same
+    driver as the one in the dead-lock)."""
     p = stepper.params
-    trial = Stepper(stepper.world, cell.q, stepper.q_goal, params=p.replace(max_iterations=p.lookahead_iterations),
+    trial = type(stepper)(stepper.world, cell.q, stepper.q_goal, params=p.replace(max_iterations=p.lookahead_iterations),
                     method="constraints")
     trial.run()
     if trial.snapshot.mode == S.REACHED:
@@ -105,7 +108,7 @@ def graph_view(result: GraphSearch, iteration: int) -> S.GraphView:
                        views, result.reason, result.elapsed_s * 1e3, iteration=iteration, extent_m=extent, path=path)
 
 
-def make_unblocking(kind: str, stepper: "Stepper"):
+def make_unblocking(kind: str, stepper: DeadlockedStepper):
     if kind == "none":
         return NoUnblocking(stepper)
     if kind == "local_graph":

@@ -24,7 +24,7 @@ from workbench.geometry.shapes import _mesh_hull_points
 from workbench.planner.params import PlannerParams
 from workbench.scene.model import Shape
 from workbench.trajectory.timing import EXECUTED_DEVIATION_BOUND_RAD, TimedPath, executable_timing
-from workbench.world import World
+from workbench.collision.world import World
 
 FORMAT = "planning-workbench/trajectory"
 VERSION = 2
@@ -74,7 +74,7 @@ def _example_robot_data(name: str) -> dict[str, Any] | None:
     """The example-robot-data package a known robot comes from: loader name and installed versions."""
     from importlib import metadata
 
-    from workbench.robot import KNOWN_ROBOTS
+    from workbench.model.robot import KNOWN_ROBOTS
 
     if name not in KNOWN_ROBOTS:
         return None
@@ -88,7 +88,7 @@ def _example_robot_data(name: str) -> dict[str, Any] | None:
 
 
 def _srdf_text(name: str) -> str | None:
-    from workbench.robot import KNOWN_ROBOTS, _erd_paths
+    from workbench.model.robot import KNOWN_ROBOTS, _erd_paths
 
     if name not in KNOWN_ROBOTS:
         return None
@@ -100,7 +100,7 @@ def _srdf_text(name: str) -> str | None:
 
 
 def robot_dict(robot) -> dict[str, Any]:
-    from workbench.robot import _patched_urdf
+    from workbench.model.robot import _patched_urdf
 
     model = robot.model
     collision = []

@@ -20,8 +20,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from workbench import proximity as _prox
-from workbench.proximity import pair_lower_bounds
+from workbench.collision import proximity as _prox
+from workbench.collision.proximity import pair_lower_bounds
 
 MIN_ADVANCE = 1e-4  # fraction of the segment: a pair this close to the margin counts as blocking
 

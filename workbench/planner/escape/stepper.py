@@ -30,7 +30,7 @@ from workbench.planner.escape.config import EscapeParams
 from workbench.planner.escape.connector import BLOCKED, REACHED, STALLED, Connector, Straight
 from workbench.planner.escape.shortcut import densify, path_length, shortcut
 from workbench.planner.escape.tree import DeadlockMemory, Tree
-from workbench.world import PAIR_KINDS
+from workbench.collision.world import PAIR_KINDS
 
 DIRECT, TREE, SHORTCUT, DONE = "direct", "tree", "shortcut", "done"
 MAX_SUBGOALS_SHOWN = 8

@@ -12,11 +12,11 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from workbench._packed import Packed
+from workbench.collision._packed import Packed
 from workbench.geometry.polytope import Polytope
 from workbench.geometry.shapes import collision_geometry, local_aabb_half, polytope, se3
-from workbench.kinematics import ChainKinematics, FrameIK, kinematics_compiled
-from workbench.robot import Robot, load_robot
+from workbench.model.kinematics import ChainKinematics, FrameIK, kinematics_compiled
+from workbench.model.robot import Robot, load_robot
 from workbench.scene.model import Obstacle, Payload, Pose, Scene
 
 ROBOT_OBSTACLE, PAYLOAD_OBSTACLE, PAYLOAD_ROBOT, SELF = 0, 1, 2, 3
@@ -336,7 +336,7 @@ class _NarrowPhase:
 
     @classmethod
     def build(cls, cm: pin.GeometryModel, pair_geoms: np.ndarray) -> "_NarrowPhase":
-        from workbench import _gjk_kernel as GK  # the kind constants only: importing it compiles nothing
+        from workbench.collision import _shape_kinds as shape_kinds
 
         kinds, halves, offs, cnts, verts, nbl = [], [], [], [], [], []
         n_verts = 0
@@ -347,18 +347,18 @@ class _NarrowPhase:
             nb = [[int(j) for j in geom.neighbors(i)] for i in range(len(pts))] if pts is not None else []
             if name in ("Box", "Cylinder", "Sphere"):
                 if name == "Box":
-                    kinds.append(GK.BOX)
+                    kinds.append(shape_kinds.BOX)
                     halves.append(np.array(geom.halfSide, dtype=float))
                 elif name == "Cylinder":
-                    kinds.append(GK.CYLINDER)
+                    kinds.append(shape_kinds.CYLINDER)
                     halves.append(np.array([geom.radius, geom.halfLength, 0.0]))
                 else:
-                    kinds.append(GK.SPHERE)
+                    kinds.append(shape_kinds.SPHERE)
                     halves.append(np.array([geom.radius, 0.0, 0.0]))
                 offs.append(0)
                 cnts.append(0)
-            elif pts is not None and len(pts) >= 1 and _climbable(nb, GK.SCAN_VERTICES):
-                kinds.append(GK.POINTS)
+            elif pts is not None and len(pts) >= 1 and _climbable(nb, shape_kinds.SCAN_VERTICES):
+                kinds.append(shape_kinds.POINTS)
                 halves.append(np.zeros(3))
                 offs.append(n_verts)
                 cnts.append(len(pts))
@@ -366,7 +366,7 @@ class _NarrowPhase:
                 nbl.extend([n_verts + j for j in x] for x in nb)
                 n_verts += len(pts)
             else:  # capsules, cones, meshes that are not hulls (or hulls without an adjacency): coal
-                kinds.append(GK.OTHER)
+                kinds.append(shape_kinds.OTHER)
                 halves.append(np.zeros(3))
                 offs.append(0)
                 cnts.append(0)

@@ -8,7 +8,7 @@ last digit. What GJK leaves to coal (another shape, contact, penetration, no con
 ``left``, and the rows are then built by the caller after coal, as in the Python form.
 
 ``active_rows_packed`` is the form the proximity layer calls: the world's arrays come in the two buffers of
-``World.packed`` (``workbench._packed``) and ``unpack`` takes them back as views, by position (``SIGNATURE``), so
+``World.packed`` (``workbench.collision._packed``) and ``unpack`` takes them back as views, by position (``SIGNATURE``), so
 numba unboxes four arrays per call instead of 36. (Returning the rows in one buffer as well was tried: the views
 Python then makes cost what the boxing saved.)
 """
@@ -18,9 +18,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from workbench import _broad_kernel as BK
-from workbench import _gjk_kernel as GK
-from workbench import _kinematics_kernel as KK
+from workbench.collision import _broad_kernel as BK
+from workbench.collision import _gjk_kernel as GK
+from workbench.model import _kinematics_kernel as KK
 from workbench._kernel_cache import flush_if_changed
 
 
@@ -46,7 +46,7 @@ def active_rows(q, chain, broad, narrow, d_i, J, pair_joint1, pair_joint2, suppo
     return H, keep, d, p1, n_raw, left, n, p2, J1, J2, grad, ok
 
 
-# The layout of ``World.packed`` (``workbench._packed``): entry codes, "f"/"i" for float64/int64 and the number of
+# The layout of ``World.packed`` (``workbench.collision._packed``): entry codes, "f"/"i" for float64/int64 and the number of
 # dimensions, in the order of the chain's kinematics (5), the broad phase (15 arrays and the pair count as a
 # 1-array), the narrow phase (11) and the rows (pair_joint1, pair_joint2, support_mask). ``World`` packs in
 # this order; a test checks the two agree.

@@ -21,9 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from workbench._kinematics_kernel import dls_step, position_step
-from workbench.kinematics import FrameIK, kinematics_compiled
-from workbench.robot import Robot
+from workbench.model.kinematics import FrameIK, kinematics_compiled
+from workbench.model.robot import Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 STALL_RATIO = 0.98  # an iteration whose error is above this fraction of the attempt's best makes no progress
@@ -41,6 +40,13 @@ class IKResult:
 
 _FRAME_IK: dict[tuple[int, int], tuple[pin.Model, FrameIK | None]] = {}
 _FRAME_IK_KEPT = 16  # models whose compiled IK is kept (the oldest is dropped first)
+
+
+def _steps():
+    """``_kinematics_kernel`` (its ``dls_step`` and ``position_step``), imported at the first IK solve."""
+    from workbench.model import _kinematics_kernel
+
+    return _kinematics_kernel
 
 
 def frame_ik(robot: Robot) -> FrameIK | None:
@@ -81,6 +87,7 @@ def solve_ik(robot: Robot, position: np.ndarray, quat_xyzw: np.ndarray | None = 
     best: IKResult | None = None
     fid = robot.ee_frame_id
     compiled = frame_ik(robot) if target_R is None else None
+    step = _steps()  # the damped least-squares steps of the iterations outside the compiled attempt
     for attempt in range(restarts + 1):
         if attempt == 0:
             q = q0.copy()
@@ -108,7 +115,7 @@ def solve_ik(robot: Robot, position: np.ndarray, quat_xyzw: np.ndarray | None = 
                 pin.computeJointJacobians(model, data, q)  # forward kinematics and every joint's Jacobian
                 p = pin.updateFramePlacement(model, data, fid).translation
                 J = pin.getFrameJacobian(model, data, fid, _LWA)
-                q_next, pe = position_step(J, p, target_p, q, q_ref, lower, upper, damping, float(posture_weight),
+                q_next, pe = step.position_step(J, p, target_p, q, q_ref, lower, upper, damping, float(posture_weight),
                                            step_limit_rad)
                 if pe < position_tol_m:
                     return IKResult(q, True, pe, 0.0, it)
@@ -130,7 +137,7 @@ def solve_ik(robot: Robot, position: np.ndarray, quat_xyzw: np.ndarray | None = 
                     break
                 prev = min(prev, pe + oe)
                 J = pin.getFrameJacobian(model, data, fid, _LWA)
-                q = dls_step(J, np.concatenate([ep, eo]), q, q_ref, lower, upper, damping, float(posture_weight),
+                q = step.dls_step(J, np.concatenate([ep, eo]), q, q_ref, lower, upper, damping, float(posture_weight),
                              step_limit_rad)
         pin.framesForwardKinematics(model, data, q)
         M = data.oMf[fid]

@@ -16,7 +16,7 @@ from workbench._arrays import writable
 from workbench._numba import kernel_modules
 from workbench._records import fast_frozen
 from workbench.geometry.polytope import Feature
-from workbench.world import PAYLOAD_OBSTACLE, ROBOT_OBSTACLE, World
+from workbench.collision.world import PAYLOAD_OBSTACLE, ROBOT_OBSTACLE, World
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -24,7 +24,7 @@ _broad_kernel = None
 _gjk_kernel = None
 _proximity_kernel = None
 _broad_kernel, _gjk_kernel, _proximity_kernel = kernel_modules(  # None: the numpy form and coal alone
-    "workbench._broad_kernel", "workbench._gjk_kernel", "workbench._proximity_kernel")
+    "workbench.collision._broad_kernel", "workbench.collision._gjk_kernel", "workbench.collision._proximity_kernel")
 
 
 @fast_frozen

@@ -14,23 +14,36 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from workbench import _kinematics_kernel as K
+from workbench import _numba
 from workbench._arrays import writable as _writable
+from workbench.model._joint_kinds import PRISMATIC, REVOLUTE
+
+_K = None  # _kinematics_kernel, imported (so compiled, or loaded from numba's cache) at the first evaluation
+
+
+def _kernel():
+    global _K
+    if _K is None:
+        from workbench.model import _kinematics_kernel
+
+        _K = _kinematics_kernel
+    return _K
 
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
 
 def kinematics_compiled() -> bool:
     """The kernels are compiled (numba present, ``WORKBENCH_NO_NUMBA`` unset). Uncompiled they are correct but
-    slower than pinocchio's own calls, so the world and the IK then keep pinocchio's."""
-    return K.COMPILED
+    slower than pinocchio's own calls, so the world and the IK then keep pinocchio's. Answered without importing
+    numba: the kernels compile at their first use."""
+    return _numba.available()
 
 
 @dataclass(frozen=True)
 class ChainKinematics:
     parent: np.ndarray  # (njoints,) parent joint id (row 0: the world)
     placement: np.ndarray  # (njoints, 4, 4) joint placement in its parent's frame
-    kind: np.ndarray  # (njoints,) K.REVOLUTE or K.PRISMATIC
+    kind: np.ndarray  # (njoints,) REVOLUTE or PRISMATIC
     axis: np.ndarray  # (njoints, 3) unit axis in the joint frame
     idx_q: np.ndarray  # (njoints,) configuration index of each joint
     idx_v: np.ndarray  # (njoints,) velocity index
@@ -48,11 +61,11 @@ class ChainKinematics:
                 return None
             name = jm.shortname().replace("JointModel", "")
             if name in ("RX", "RY", "RZ"):
-                kind[j], axis[j] = K.REVOLUTE, _AXES[name[1]]
+                kind[j], axis[j] = REVOLUTE, _AXES[name[1]]
             elif name in ("PX", "PY", "PZ"):
-                kind[j], axis[j] = K.PRISMATIC, _AXES[name[1]]
+                kind[j], axis[j] = PRISMATIC, _AXES[name[1]]
             elif name in ("RevoluteUnaligned", "PrismaticUnaligned"):
-                kind[j] = K.REVOLUTE if name.startswith("R") else K.PRISMATIC
+                kind[j] = REVOLUTE if name.startswith("R") else PRISMATIC
                 axis[j] = np.asarray(jm.extract().axis, dtype=float)
             else:
                 return None
@@ -74,11 +87,11 @@ class ChainKinematics:
 
     def placements(self, q: np.ndarray) -> np.ndarray:
         """(njoints, 4, 4) world placement of every joint at ``q`` (row 0: the world), pinocchio's ``oMi``."""
-        return K.forward(_writable(q), self.parent, self.placement, self.kind, self.axis, self.idx_q)
+        return _kernel().forward(_writable(q), self.parent, self.placement, self.kind, self.axis, self.idx_q)
 
     def world_jacobian(self, H: np.ndarray) -> np.ndarray:
         """(6, nv) every joint's motion subspace in the world frame at placements ``H`` (pinocchio's ``data.J``)."""
-        return K.world_jacobian(H, self.kind, self.axis, self.idx_v, self.nv)
+        return _kernel().world_jacobian(H, self.kind, self.axis, self.idx_v, self.nv)
 
 
 @dataclass(frozen=True)
@@ -102,7 +115,7 @@ class FrameIK:
     def position(self, q: np.ndarray) -> np.ndarray:
         """World position (m) of the frame at ``q``."""
         c = self.chain
-        return K.position_at(_writable(q), c.parent, c.placement, c.kind, c.axis, c.idx_q, self.joint, self.placement)
+        return _kernel().position_at(_writable(q), c.parent, c.placement, c.kind, c.axis, c.idx_q, self.joint, self.placement)
 
     def solve(self, q0: np.ndarray, target: np.ndarray, q_ref: np.ndarray, lower: np.ndarray, upper: np.ndarray, *,
               damping: float, posture_weight: float, step_limit_rad: float, tol_m: float, max_iterations: int,
@@ -110,7 +123,7 @@ class FrameIK:
         """One attempt from ``q0``: (q, position error m, iterations, converged)."""
         c = self.chain
         q0, target, q_ref = _writable(q0), _writable(np.asarray(target, dtype=float)), _writable(q_ref)
-        return K.solve_position(q0, target, q_ref, lower, upper, float(damping), float(posture_weight),
+        return _kernel().solve_position(q0, target, q_ref, lower, upper, float(damping), float(posture_weight),
                                 float(step_limit_rad), float(tol_m), int(max_iterations), float(stall_ratio),
                                 int(stall_iterations), c.parent, c.placement, c.kind, c.axis, c.idx_q, c.idx_v,
                                 self.joint, self.placement, self.mask)

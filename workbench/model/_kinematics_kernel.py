@@ -32,8 +32,7 @@ import math
 import numpy as np
 
 from workbench import _numba
-
-REVOLUTE, PRISMATIC = 0, 1
+from workbench.model._joint_kinds import PRISMATIC, REVOLUTE  # noqa: F401  (the kernels' globals)
 
 
 def _forward(q, parent, placement, kind, axis, idx_q):

@@ -28,9 +28,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-# geometry kinds: a vertex list (convex hull), an oriented box, anything else (coal), a cylinder along its z
-# axis (coal's: half extents row = radius, half length), a sphere (row = radius)
-POINTS, BOX, OTHER, CYLINDER, SPHERE = 0, 1, 2, 3, 4
+from workbench.collision._shape_kinds import BOX, CYLINDER, OTHER, POINTS, SCAN_VERTICES, SPHERE  # noqa: F401
+
 OK, FALLBACK, BEYOND = 0, 1, 2  # a pair's outcome: its distance, coal's, or not within d_i (not kept)
 MAX_ITERATIONS = 64
 # GJK's bounds at a support point w in the direction -v: v.w / |v| <= distance <= |v|. It stops when
@@ -41,7 +40,6 @@ REL_TOLERANCE = 1e-11
 ABS_TOLERANCE_M = 1e-10  # the rounding of the simplex's closest point; coal's own gjk_tolerance
 CONTACT_M = 1e-9
 NO_PROGRESS_REL = 1e-9  # the no-progress exit accepts |v| only within this relative gap (else coal)
-SCAN_VERTICES = 24  # hulls up to this size are scanned whole, larger ones climbed
 CONTACT_M2 = CONTACT_M * CONTACT_M
 
 

@@ -2,7 +2,7 @@
 
 Grippers are locked, collision geometry is replaced by convex hulls (signed distance, about 1 µs a pair; long
 non-convex links by one hull per slab), self-collision pairs follow MoveIt setup assistant's rules on those hulls
-with the SRDF winning pair by pair (workbench/self_collision.py, docs/scene-format.md "Robots").
+with the SRDF winning pair by pair (workbench/model/self_collision.py, docs/scene-format.md "Robots").
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import pinocchio as pin
 
 from workbench.errors import RobotError
 from workbench.scene.model import RobotSpec
-from workbench.self_collision import SelfCollisionModel, select_self_pairs
+from workbench.model.self_collision import SelfCollisionModel, select_self_pairs
 
 # name -> (example-robot-data loader, default tool frame, default finger opening m, accel limits rad/s^2)
 KNOWN_ROBOTS: dict[str, tuple[str, str, float, tuple[float, ...] | None]] = {

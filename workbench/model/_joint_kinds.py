@@ -1,0 +1,3 @@
+"""The joint kinds of ``ChainKinematics`` and its compiled kernels (a leaf both import)."""
+
+REVOLUTE, PRISMATIC = 0, 1
