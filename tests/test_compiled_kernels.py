@@ -9,7 +9,7 @@ import pytest
 
 import workbench.planner.limits as limits
 import workbench.collision.proximity as prox
-from workbench.model import _kinematics_kernel as _ik_kernel  # the IK step lives with the kinematics
+from workbench.model import _kinematics_kernel as kinematics_kernel
 from workbench.model.ik import solve_ik
 from workbench.collision.world import World
 from conftest import random_boxes
@@ -41,36 +41,10 @@ def test_the_compiled_kernels_are_in_use(world):
         return
     assert prox._broad_kernel is not None and prox._gjk_kernel is not None and prox._proximity_kernel is not None
     assert limits._kernel is not None and limits._limit_kernel is not None
-    assert _ik_kernel.COMPILED and world.chain is not None and frame_ik(world.robot) is not None
+    assert kinematics_kernel.COMPILED and world.chain is not None and frame_ik(world.robot) is not None
     sol = qp.StepQP(np.eye(7)[:1], np.array([0.01]), np.full(7, -0.05), np.full(7, 0.05),
                     solver="active_set").solve(np.full(7, 0.02))
     assert qp._project and sol.solver == "active_set"
-
-
-def test_broad_phase_kernel_matches_the_numpy_form(world):
-    for q in _free_configurations(world, 60):
-        H = world.update_placements(q)
-        np.testing.assert_allclose(H, world.joint_placements(), atol=1e-12)  # the chain's and pinocchio's
-        for d_i in (0.0, 0.05, 0.2):
-            assert np.array_equal(prox.broad_phase(world, d_i, H),
-                                  np.flatnonzero(prox.lower_bounds_numpy(world, H) < d_i))
-        np.testing.assert_allclose(prox.pair_lower_bounds(world, H), prox.lower_bounds_numpy(world, H), atol=1e-12)
-        np.testing.assert_allclose(prox.pair_lower_bounds(world), prox.lower_bounds_numpy(world, H), atol=1e-12)
-
-
-def test_active_pairs_kernel_matches_the_numpy_form(world, monkeypatch):
-    checked = 0
-    for q in _free_configurations(world, 60, seed=1):
-        fast = prox.active_pairs(world, q, 0.15, features=True)
-        with monkeypatch.context() as m:
-            m.setattr(prox, "_broad_kernel", None)
-            m.setattr(prox, "_proximity_kernel", None)  # it embeds the broad phase: off too
-            ref = prox.active_pairs(world, q, 0.15, features=True)
-        assert np.array_equal(fast.pair, ref.pair) and fast.names == ref.names and fast.features == ref.features
-        for field in ("d", "p1", "p2", "n", "J1", "J2", "grad"):
-            np.testing.assert_allclose(getattr(fast, field), getattr(ref, field), atol=1e-12, err_msg=field)
-        checked += len(fast)
-    assert checked > 50  # robot/obstacle and robot/robot pairs alike
 
 
 @pytest.mark.parametrize("problem", ["boxes", "tests/data/mbm/box.json#box/1", "scenes/paper_insertion.toml"])
@@ -122,17 +96,6 @@ def test_near_pairs_are_the_active_pairs_distances(world):
         pair, d = prox.near_pairs(world, q, 0.1)
         assert np.array_equal(pair, ps.pair)
         np.testing.assert_allclose(d, ps.d, atol=1e-12)
-
-
-def test_sweep_kernel_matches_the_reach_bound(world):
-    sweep = limits.SweepLimit(world)
-    rng = np.random.default_rng(3)
-    for q in _free_configurations(world, 30, seed=3):
-        H = world.update_placements(q)
-        dq = rng.normal(scale=0.05, size=world.model.nv)
-        dq[rng.integers(0, world.model.nv)] = 0.0
-        assert sweep.sweep_m(dq, H) == pytest.approx(float(np.abs(dq) @ sweep.reach_m(H)), rel=1e-12)
-        assert sweep.sweep_m(dq) == pytest.approx(float(np.abs(dq) @ sweep.reach_m()), rel=1e-12)
 
 
 def test_ik_compiled_attempt_matches_the_pinocchio_loop(panda, monkeypatch):
@@ -192,40 +155,10 @@ def test_ik_stops_early_on_a_target_out_of_reach(panda):
     assert res.iterations < 60  # the error stopped falling: no need to spend the 200 iterations
 
 
-def test_ik_kernel_matches_its_python_source():
-    """The compiled IK step and the same source run by the interpreter (the WORKBENCH_NO_NUMBA path) agree."""
-    if not _ik_kernel.COMPILED:
-        pytest.skip("numba disabled on purpose (WORKBENCH_NO_NUMBA): nothing to compare")
-    rng = np.random.default_rng(9)
-    lower, upper = -np.ones(7), np.ones(7)
-    for m in (3, 6):
-        for _ in range(50):
-            J = rng.normal(size=(m, 7))
-            q = rng.uniform(-1, 1, 7)
-            q[rng.integers(0, 7)] = upper[0]  # one joint on a limit
-            args = (J, rng.normal(scale=0.05, size=m), q, rng.uniform(-1, 1, 7), lower, upper, 1e-3, 0.3, 0.5)
-            np.testing.assert_allclose(_ik_kernel.dls_step(*args), _ik_kernel.dls_step.py_func(*args), atol=1e-12)
-
-
-
-def test_joint_limit_rows_kernel_matches_the_numpy_form(monkeypatch):
+def test_joint_limit_rows_appear_only_within_d_i_of_a_limit():
+    """Exactly at d_i from a limit (0.125 and -1.875 are exact in binary) there is no row, as the kernel's test
+    says, and one ulp closer there is (the rows' equivalence with numpy: test_kernel_equivalence.py)."""
     lo, hi = np.full(7, -2.0), np.full(7, 2.0)
-    rng = np.random.default_rng(9)
-    for d_s in (0.01, rng.uniform(0.0, 0.02, 7)):
-        damper = limits.JointLimitDamper(lo, hi, 0.02, 0.1, d_s)
-        sizes = []
-        for _ in range(200):
-            q = rng.uniform(-2.05, 2.05, 7)  # near the limits, and past them
-            G, h = damper.rows(q)
-            with monkeypatch.context() as m:
-                m.setattr(limits, "_limit_kernel", None)
-                G_ref, h_ref = damper.rows(q)
-            assert G.shape == (h.shape[0], 7)
-            assert np.array_equal(G, G_ref) and np.array_equal(h, h_ref)
-            sizes.append(h.shape[0])
-        # both sides of the Python test before the kernel's call: no joint near a limit, and some
-        assert sizes.count(0) >= 40 and sum(1 for k in sizes if k) >= 40
-    # exactly at d_i from a limit (0.125 and -1.875 are exact in binary): no row there, as the kernel says
     damper = limits.JointLimitDamper(lo, hi, 0.02, 0.125, 0.01)
     for q_edge in (np.full(7, -1.875), np.full(7, 1.875), np.array([-1.875, 0, 0, 0, 0, 0, 1.875])):
         G, h = damper.rows(q_edge)
@@ -234,9 +167,9 @@ def test_joint_limit_rows_kernel_matches_the_numpy_form(monkeypatch):
         assert G.shape[0] >= 1
 
 
-def test_step_bounds_kernel_matches_the_numpy_form(monkeypatch):
-    """The per-iteration bounds, compiled and in numpy, bit for bit: inside the limits, near them and past them
-    (where 0 stays allowed so the configuration can come back)."""
+def test_step_bounds_let_a_configuration_outside_its_limits_come_back():
+    """Inside the limits, near them and past them: |dq_j| <= step, and 0 stays allowed so a configuration
+    outside a limit can come back."""
     lo, hi = np.full(7, -2.0), np.full(7, 2.0)
     rng = np.random.default_rng(10)
     outside = 0
@@ -244,10 +177,9 @@ def test_step_bounds_kernel_matches_the_numpy_form(monkeypatch):
         q = rng.uniform(-2.1, 2.1, 7)
         step = float(rng.uniform(0.001, 0.2))
         lb, ub = limits.step_bounds(q, lo, hi, step)
-        with monkeypatch.context() as m:
-            m.setattr(limits, "_limit_kernel", None)
-            lb_ref, ub_ref = limits.step_bounds(q, lo, hi, step)
-        assert np.array_equal(lb, lb_ref) and np.array_equal(ub, ub_ref)
         assert np.all(lb <= 0.0) and np.all(ub >= 0.0) and np.all(lb >= -step) and np.all(ub <= step)
-        outside += int(np.any((q < lo) | (q > hi)))
+        inside = (q >= lo) & (q <= hi)
+        assert np.all(q[inside] + ub[inside] <= hi[inside] + 1e-12)
+        assert np.all(q[inside] + lb[inside] >= lo[inside] - 1e-12)
+        outside += int(np.any(~inside))
     assert outside > 50

@@ -9,7 +9,6 @@ from workbench.collision.world import World
 from conftest import random_boxes
 
 
-
 def _obstacle_pairs(world, rng, n: int = 150):
     """(pairs within 15 cm, rows of the obstacle pairs) at ``n`` random configurations that have any."""
     for _ in range(n):
@@ -25,33 +24,6 @@ def test_the_compiled_kernels_are_in_use():
     import os
 
     assert os.environ.get("WORKBENCH_NO_NUMBA") or fs._kernels is not None
-
-
-def test_kernels_match_the_numpy_forms(panda, monkeypatch):
-    rng = np.random.default_rng(4)
-    world = World(panda, random_boxes(rng) + (
-        Obstacle("cyl", Shape("cylinder", radius=0.05, length=0.4), Pose((0.4, 0.3, 0.3))),))
-    checked = 0
-    for ps, rows in _obstacle_pairs(world, rng):
-        dq_goal = rng.normal(scale=0.03, size=7)
-        fast = fs.facet_vectors(world, ps, rows)
-        steps = fs.facet_switch_steps(fast, ps, rows, 0.03, 1e-4, step_rad=0.05, dq_goal=dq_goal,
-                                      null_space_weight=1.0)
-        with monkeypatch.context() as m:
-            m.setattr(fs, "_kernels", None)
-            ref = fs.facet_vectors(world, ps, rows)
-            ref_steps = fs.facet_switch_steps(ref, ps, rows, 0.03, 1e-4, step_rad=0.05, dq_goal=dq_goal,
-                                              null_space_weight=1.0)
-        assert np.array_equal(fast.pair, ref.pair) and np.array_equal(fast.facet, ref.facet)
-        assert np.array_equal(fast.chosen, ref.chosen)
-        for a, b in ((fast.v, ref.v), (fast.v_robot, ref.v_robot), (fast.score, ref.score)):
-            assert np.allclose(a, b, atol=1e-12)
-        for a, b in zip(steps, ref_steps):
-            assert (a is None) == (b is None)
-            if a is not None:
-                assert np.allclose(a, b, atol=1e-9)
-        checked += len(fast)
-    assert checked > 100
 
 
 def test_the_one_call_facet_displacement_matches_the_piecewise_one(panda, monkeypatch):

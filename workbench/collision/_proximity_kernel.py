@@ -8,7 +8,7 @@ last digit. What GJK leaves to coal (another shape, contact, penetration, no con
 ``left``, and the rows are then built by the caller after coal, as in the Python form.
 
 ``active_rows_packed`` is the form the proximity layer calls: the world's arrays come in the two buffers of
-``World.packed`` (``workbench.collision._packed``) and ``unpack`` takes them back as views, by position (``SIGNATURE``), so
+``World.packed`` (``collision/_packed.py``) and ``unpack`` takes them back as views, by position (``SIGNATURE``), so
 numba unboxes four arrays per call instead of 36. (Returning the rows in one buffer as well was tried: the views
 Python then makes cost what the boxing saved.)
 """
@@ -18,9 +18,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from workbench.collision import _broad_kernel as BK
-from workbench.collision import _gjk_kernel as GK
-from workbench.model import _kinematics_kernel as KK
+from workbench.collision import _broad_kernel as broad_kernel
+from workbench.collision import _gjk_kernel as gjk_kernel
+from workbench.model import _kinematics_kernel as kinematics_kernel
+from workbench import _cholesky_kernel
 from workbench._kernel_cache import flush_if_changed
 
 
@@ -29,9 +30,9 @@ def active_rows(q, chain, broad, narrow, d_i, J, pair_joint1, pair_joint2, suppo
     """At configuration q (rad), with ``J`` pinocchio's world joint Jacobians at q: (joint placements H, kept
     pair indices, distances m, robot-side witness points, raw normals, pairs left to coal, and when nothing is
     left and every normal is sound (``ok``): unit normals, other-side witness points, J1, J2, dd/dq)."""
-    H = KK.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
-    cand = BK.candidates(H, *broad, d_i)
-    keep, d, p1, n_raw, left = GK.candidates_distances(H, cand, *narrow, d_i)
+    H = kinematics_kernel.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
+    cand = broad_kernel.candidates(H, *broad, d_i)
+    keep, d, p1, n_raw, left = gjk_kernel.candidates_distances(H, cand, *narrow, d_i)
     N = keep.shape[0]
     j1 = np.empty(N, np.int64)
     j2 = np.empty(N, np.int64)
@@ -42,11 +43,11 @@ def active_rows(q, chain, broad, narrow, d_i, J, pair_joint1, pair_joint2, suppo
         n_e = np.zeros((0, 3))
         J_e = np.zeros((0, 3, J.shape[1]))
         return H, keep, d, p1, n_raw, left, n_e, n_e, J_e, J_e, np.zeros((0, J.shape[1])), False
-    n, p2, J1, J2, grad, ok = BK.pair_rows(J, p1, n_raw, d, j1, j2, support_mask)
+    n, p2, J1, J2, grad, ok = broad_kernel.pair_rows(J, p1, n_raw, d, j1, j2, support_mask)
     return H, keep, d, p1, n_raw, left, n, p2, J1, J2, grad, ok
 
 
-# The layout of ``World.packed`` (``workbench.collision._packed``): entry codes, "f"/"i" for float64/int64 and the number of
+# The layout of ``World.packed`` (``collision/_packed.py``): entry codes, "f"/"i" for float64/int64 and the number of
 # dimensions, in the order of the chain's kinematics (5), the broad phase (15 arrays and the pair count as a
 # 1-array), the narrow phase (11) and the rows (pair_joint1, pair_joint2, support_mask). ``World`` packs in
 # this order; a test checks the two agree.
@@ -105,7 +106,8 @@ CACHED = (active_rows, active_rows_packed)  # the functions that embed kernels o
 
 
 def _flush_if_dependencies_changed() -> None:
-    flush_if_changed(CACHED, (BK, GK, KK, __file__), "_proximity_kernel.dependencies")
+    flush_if_changed(CACHED, (broad_kernel, gjk_kernel, kinematics_kernel, _cholesky_kernel, __file__),
+                     "_proximity_kernel.dependencies")
 
 
 _flush_if_dependencies_changed()

@@ -32,6 +32,7 @@ import math
 import numpy as np
 
 from workbench import _numba
+from workbench._cholesky_kernel import cholesky_into, cholesky_solve_into
 from workbench.model._joint_kinds import PRISMATIC, REVOLUTE  # noqa: F401  (the kernels' globals)
 
 
@@ -132,30 +133,12 @@ def _position_at(q, parent, placement, kind, axis, idx_q, frame_joint, frame_pla
 
 
 def _chol_solve(A, b):
-    """Solve A x = b for a small symmetric positive-definite A (Cholesky, in place on copies)."""
+    """Solve A x = b for a small symmetric positive-definite A (``_cholesky_kernel``)."""
     m = A.shape[0]
     L = np.zeros((m, m))
-    for i in range(m):
-        for j in range(i + 1):
-            s = A[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            if i == j:
-                L[i, i] = np.sqrt(max(s, 1e-300))
-            else:
-                L[i, j] = s / L[j, j]
-    y = np.zeros(m)
-    for i in range(m):
-        s = b[i]
-        for k in range(i):
-            s -= L[i, k] * y[k]
-        y[i] = s / L[i, i]
     x = np.zeros(m)
-    for i in range(m - 1, -1, -1):
-        s = y[i]
-        for k in range(i + 1, m):
-            s -= L[k, i] * x[k]
-        x[i] = s / L[i, i]
+    cholesky_into(A, L, m)
+    cholesky_solve_into(L, b, x, m)
     return x
 
 
@@ -327,4 +310,11 @@ if njit is not None:
         COMPILED = True
     except ImportError:  # pragma: no cover
         pass
+    else:
+        from workbench import _cholesky_kernel
+        from workbench._kernel_cache import flush_if_changed
+
+        # The cached step, attempt and solve embed the Cholesky of another file: flushed when it changes.
+        flush_if_changed((_chol_solve, dls_step, position_step, solve_position), (_cholesky_kernel, __file__),
+                         "_kinematics_kernel.dependencies")
 del njit

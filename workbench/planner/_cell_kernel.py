@@ -24,9 +24,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from workbench.collision import _broad_kernel as BK
-from workbench.collision import _gjk_kernel as GK
-from workbench.model import _kinematics_kernel as KK
+from workbench.collision import _broad_kernel as broad_kernel
+from workbench.collision import _gjk_kernel as gjk_kernel
+from workbench.model import _kinematics_kernel as kinematics_kernel
+from workbench import _cholesky_kernel
 from workbench._kernel_cache import flush_if_changed
 
 FREE, COLLISION, UNREACHABLE, UNDECIDED = 0, 1, 2, 3
@@ -39,15 +40,15 @@ _UNKNOWN, _CLEAR, _BLOCKED = 0, 1, 2
 def _contact(q, chain, broad, narrow):
     """At configuration q (rad): _CLEAR (every pair certified more than 1 nm apart), _BLOCKED (a pair in
     contact or intersecting) or _UNKNOWN (a pair GJK cannot decide)."""
-    H = KK.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
-    lower = BK.lower_bounds(H, *broad)
+    H = kinematics_kernel.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
+    lower = broad_kernel.lower_bounds(H, *broad)
     cand = np.nonzero(lower < CLEAR_M)[0]
     if cand.shape[0] == 0:
         return _CLEAR
     # the deepest bounds first, and the GJK loop ends at the first pair in contact: the answer is the same
     # for any order (BLOCKED when any pair is in contact), a blocked point costs one or two pairs
     cand = cand[np.argsort(lower[cand], kind="mergesort")]
-    _, _, _, _, left, left_hit = GK.pair_distances(H, cand, *narrow, CLEAR_M, True)
+    _, _, _, _, left, left_hit = gjk_kernel.pair_distances(H, cand, *narrow, CLEAR_M, True)
     out = _CLEAR
     for j in range(left.shape[0]):
         if left_hit[j]:
@@ -61,13 +62,13 @@ def _cell_test(q, d_i, d_s_pair, constraint_id, mark, chain, broad, narrow):
     """The cell's own test at q: (UNDECIDED or not, in collision, k active constraints, smallest distance m
     over the pairs GJK measured (inf when none), the pairs GJK certified in contact, whose signed distances
     need coal). ``mark`` is scratch, one slot per constraint id, left zeroed."""
-    H = KK.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
-    cand = BK.candidates(H, *broad, d_i)
-    keep, dist, _, _, left, left_hit = GK.pair_distances(H, cand, *narrow, d_i, False)
+    H = kinematics_kernel.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
+    cand = broad_kernel.candidates(H, *broad, d_i)
+    keep, dist, _, _, left, left_hit = gjk_kernel.pair_distances(H, cand, *narrow, d_i, False)
     colliding = False
     dmin = np.inf
     for j in range(left.shape[0]):
-        if not left_hit[j] or d_s_pair[left[j]] <= GK.CONTACT_M:
+        if not left_hit[j] or d_s_pair[left[j]] <= gjk_kernel.CONTACT_M:
             return True, False, 0, np.nan, left
         colliding = True
     k = 0
@@ -124,10 +125,10 @@ def neighbour_cells(seed_q, targets, postures, lower, upper, ik_tol_m, ik_iterat
     for c in range(m):
         have_fallback = False
         for p in range(postures.shape[0]):
-            q, _, _, ok = KK.solve_position(q0, targets[c], postures[p], lower, upper, damping, posture_weight,
-                                            step_limit_rad, ik_tol_m, ik_iterations, stall_ratio,
-                                            stall_iterations, chain[0], chain[1], chain[2], chain[3], chain[4],
-                                            chain[5], chain[6], chain[7], chain[8])
+            q, _, _, ok = kinematics_kernel.solve_position(
+                q0, targets[c], postures[p], lower, upper, damping, posture_weight, step_limit_rad, ik_tol_m,
+                ik_iterations, stall_ratio, stall_iterations, chain[0], chain[1], chain[2], chain[3], chain[4],
+                chain[5], chain[6], chain[7], chain[8])
             if not ok:
                 continue
             jump = 0.0
@@ -178,7 +179,8 @@ CACHED = (_contact, _cell_test, neighbour_cells)  # the functions that embed ker
 
 
 def _flush_if_dependencies_changed() -> None:
-    flush_if_changed(CACHED, (BK, GK, KK, __file__), "_cell_kernel.dependencies")
+    flush_if_changed(CACHED, (broad_kernel, gjk_kernel, kinematics_kernel, _cholesky_kernel, __file__),
+                     "_cell_kernel.dependencies")
 
 
 _flush_if_dependencies_changed()

@@ -19,9 +19,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from workbench import _cholesky_kernel
 from workbench._kernel_cache import flush_if_changed
-from workbench.planner import _facet_kernels as FK
-from workbench.planner import _projection_kernel as PK
+from workbench.planner import _facet_kernels as facet_kernels
+from workbench.planner import _projection_kernel as projection_kernel
 
 
 _SIG = ("Tuple((int64, float64[:], boolean[:], int64[:], int64[:], float64[:, :], float64[:, :], float64[:, :], "
@@ -48,7 +49,7 @@ def two_displacement(G, h, lb, ub, dq_goal, n_pairs, binding_tol, reading_bindin
     goal_solved = False
     candidates = np.ones(n_pairs, np.bool_)
     if reading_binding or n_pairs == 0:
-        x1, st, r1 = PK.solve_step(G, h, lb, ub, dq_goal, max_iterations)
+        x1, st, r1 = projection_kernel.solve_step(G, h, lb, ub, dq_goal, max_iterations)
         if st != 1:
             return 0, x1, eb, ei, ei, e3, e3, e3, ef, eb, no_switch, ef, False, x1, r1
         goal_solved = True
@@ -66,7 +67,7 @@ def two_displacement(G, h, lb, ub, dq_goal, n_pairs, binding_tol, reading_bindin
             count += 1
     if count == 0:  # no facet to switch: the goal step's solution
         if not goal_solved:
-            x1, st, r1 = PK.solve_step(G, h, lb, ub, dq_goal, max_iterations)
+            x1, st, r1 = projection_kernel.solve_step(G, h, lb, ub, dq_goal, max_iterations)
             if st != 1:
                 return 0, x1, eb, ei, ei, e3, e3, e3, ef, eb, no_switch, ef, False, x1, r1
             goal_solved = True
@@ -74,12 +75,12 @@ def two_displacement(G, h, lb, ub, dq_goal, n_pairs, binding_tol, reading_bindin
         for k in range(n_pairs):
             binding[k] = r1[k] > -binding_tol
         return 1, x1, binding, ei, ei, e3, e3, e3, ef, eb, no_switch, ef, True, x1, r1
-    pair, facet, origin, v, v_robot, score, chosen, dq_des, switched, vec_weight, solved = FK.facet_step(
+    pair, facet, origin, v, v_robot, score, chosen, dq_des, switched, vec_weight, solved = facet_kernels.facet_step(
         rows, n_pairs, d, d_s, d_i, p2, n, J1, obstacle, obs_R, obs_t, obs_half, obs_is_box, box_tol, min_norm,
         facet_step_m, damping, step_rad, dq_goal, null_space_weight, use_goal)
     if not solved:
         return 0, x1, eb, ei, ei, e3, e3, e3, ef, eb, no_switch, ef, goal_solved, x1, r1
-    x2, st, r2 = PK.solve_step(G, h, lb, ub, dq_des, max_iterations)
+    x2, st, r2 = projection_kernel.solve_step(G, h, lb, ub, dq_des, max_iterations)
     if st != 1:
         return 0, x2, eb, ei, ei, e3, e3, e3, ef, eb, no_switch, ef, goal_solved, x1, r1
     binding = np.empty(n_pairs, np.bool_)
@@ -92,7 +93,8 @@ CACHED = (two_displacement,)  # the functions that embed kernels of other files
 
 
 def _flush_if_dependencies_changed() -> None:
-    flush_if_changed(CACHED, (FK, PK, __file__), "_displacement_kernel.dependencies")
+    flush_if_changed(CACHED, (facet_kernels, projection_kernel, _cholesky_kernel, __file__),
+                     "_displacement_kernel.dependencies")
 
 
 _flush_if_dependencies_changed()

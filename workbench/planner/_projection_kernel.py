@@ -28,6 +28,10 @@ import math
 import numpy as np
 from numba import njit
 
+from workbench import _cholesky_kernel
+from workbench._cholesky_kernel import cholesky_into, cholesky_solve_into
+from workbench._kernel_cache import flush_if_changed
+
 _TOL = 1e-12  # m or rad: a row is violated beyond this
 _REL_TOL = 1e-10  # a primal direction with ||z||^2 below this fraction of ||a||^2 is zero (a dependent row)
 _FEAS_TOL = 1e-9  # m or rad: the final check of every row before status 1
@@ -111,25 +115,8 @@ def project(G, h, lb, ub, d, max_iterations):
                     for c in range(nv):
                         t += N[i, c] * N[k, c]
                     M[i, k] = t
-            for i in range(n_act):
-                for k in range(i + 1):
-                    s = M[i, k]
-                    for l in range(k):
-                        s -= L[i, l] * L[k, l]
-                    if i == k:
-                        L[i, i] = math.sqrt(max(s, 1e-300))
-                    else:
-                        L[i, k] = s / L[k, k]
-            for i in range(n_act):  # forward, then back substitution
-                s = w[i]
-                for l in range(i):
-                    s -= L[i, l] * r[l]
-                r[i] = s / L[i, i]
-            for i in range(n_act - 1, -1, -1):
-                s = r[i]
-                for l in range(i + 1, n_act):
-                    s -= L[l, i] * r[l]
-                r[i] = s / L[i, i]
+            cholesky_into(M, L, n_act)
+            cholesky_solve_into(L, w, r, n_act)
             zz = 0.0
             for c in range(nv):
                 s = a[c]
@@ -215,3 +202,7 @@ def solve_step(G, h, lb, ub, d, max_iterations):
             s += G[i, c] * x[c]
         residual[i] = s
     return x, status, residual
+
+
+# The cached projection embeds the Cholesky of another file: flushed when it changes.
+flush_if_changed((project, solve_step), (_cholesky_kernel, __file__), "_projection_kernel.dependencies")
