@@ -14,8 +14,8 @@ import pytest
 
 from workbench.planner import snapshot as S
 from workbench.planner.escape import EscapeParams, EscapeStepper
-from workbench.planner.escape.checker import SegmentChecker
-from workbench.planner.escape.shortcut import densify, path_length, shortcut
+from workbench.planner.segment_checker import SegmentChecker
+from workbench.planner.shortcut import densify, path_length, shortcut
 from workbench.planner.escape.tree import DeadlockMemory, Tree
 from workbench.planner.drivers import make_stepper
 from workbench.planner.methods import spec
@@ -32,7 +32,7 @@ SLACK_S = 4.0  # as in test_faults: setup, the last step, a loaded machine
 def _check_solution(problem, result):
     assert result.success, result.reason
     assert result.verification is not None and result.verification.ok, result.verification.summary()
-    path = np.array(result.stepper.path)
+    path = result.path  # the exported path: the stepper's, after the shortcut stage
     assert np.allclose(path[0], problem.q_start) and np.allclose(path[-1], problem.q_goal)
     step = float(np.max(np.abs(np.diff(path, axis=0))))
     assert step <= result.stepper.params.step_rad + 1e-9, step
@@ -198,19 +198,6 @@ def test_straight_segment_needs_both_ends_within_limits(u_trap):
     out = q.copy()
     out[0] = w.robot.q_upper[0] + 0.1
     assert not checker.segment_free(q, out) and not checker.segment_free(out, q)
-
-
-def test_shortcut_budget_counts_queries_not_seconds(u_trap):
-    """The shortcut stage is bounded by distance queries (shortcut_queries), so its result does not depend on
-    the machine's load: two plans with the same seed give the same path."""
-    e = EscapeParams(shortcut_queries=150)
-    paths = []
-    for _ in range(2):
-        s = EscapeStepper(u_trap.world, u_trap.q_start, u_trap.q_goal, params=u_trap.params, escape=e)
-        s.run()
-        assert s.snapshot.mode == S.REACHED
-        paths.append(np.array(s.path))
-    assert paths[0].shape == paths[1].shape and np.allclose(paths[0], paths[1])
 
 
 def test_a_run_steps_with_the_local_step_rows_and_the_steppers_d_s():

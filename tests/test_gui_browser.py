@@ -140,6 +140,30 @@ def test_plan_runs_to_reached_with_overlays(page, workbench):
     assert len(x) == snap.iteration + 1
     page.get_by_text("goal reached").first.wait_for()
     assert not workbench.panels.export.disabled
+    # The shortcut stage's path (what Export writes) is drawn beside the raw trace, and said so.
+    assert workbench.wait_for(lambda: ov.shortcut.count > 0, timeout=10)
+    assert ov.shortcut.visible and ov.shortcut.count < ov.trace.count  # shorter: fewer, straighter steps
+    page.get_by_text("shortcut stage:").first.wait_for()
+
+
+def test_the_exported_file_holds_the_shortened_path(page, workbench):
+    from workbench.planner.shortcut import path_length, shorten
+    from workbench.trajectory.verify import verify_file
+
+    ensure_reached(page, workbench)
+    stepper = workbench.planner.stepper
+    short = shorten(stepper.world, np.array(stepper.path), stepper.params, q_start=stepper.q_start,
+                    q_goal=stepper.q_goal)
+    assert short.length_rad < short.raw_length_rad
+    before = workbench.planner.last_export
+    workbench.export()
+    assert workbench.wait_for(lambda: workbench.planner.last_export not in (None, before), timeout=30)
+    import json
+
+    doc = json.loads(Path(workbench.planner.last_export).read_text())
+    positions = np.array([pt["positions"] for pt in doc["joint_trajectory"]["points"]])
+    assert path_length(positions) == pytest.approx(short.length_rad, rel=1e-3)
+    assert verify_file(workbench.planner.last_export).ok
 
 
 def test_slider_change_reaches_running_planner(page, workbench):

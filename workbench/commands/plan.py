@@ -69,7 +69,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"  iterations {s['iterations']}, dead-locks {s['deadlocks']}, sub-goals {s['subgoals']}, "
               f"relaxed QPs {s['relaxed_qps']}")
         print(f"  plan time {s['plan_time_s'] * 1e3:.1f} ms, median iteration {s['iteration_time_ms_median']:.3f} ms")
-        print(f"  path length {s['path_length_rad']:.3f} rad, min clearance {s['min_clearance_m'] * 1e3:.1f} mm")
+        raw = s.get("raw_path_length_rad")
+        shortened = (f" (shortcut stage: from {raw:.3f} rad in {s['shortcut_time_s'] * 1e3:.1f} ms; "
+                     "--set shortcut=off exports the planner's own path)") if raw is not None else ""
+        print(f"  path length {s['path_length_rad']:.3f} rad{shortened}, min clearance "
+              f"{s['min_clearance_m'] * 1e3:.1f} mm")
         if "duration_s" in s:
             print(f"  trajectory duration {s['duration_s']:.2f} s (TOPP-RA), {s.get('points', '?')} points")
         if s.get("executed_clearance_m") is not None:

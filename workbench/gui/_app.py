@@ -444,7 +444,8 @@ class Workbench:
                 self.overlays.render(snapshot=frame.snapshot, trace=frame.trace, graph=frame.graph,
                                      graph_iteration=frame.graph_iteration, selected_cell=frame.selected_cell,
                                      subgoal=frame.subgoal, toggles=toggles, escape_subgoals=frame.escape_subgoals,
-                                     camera=camera, cell_labels=frame.cell_labels)
+                                     camera=camera, cell_labels=frame.cell_labels,
+                                     shortcut_trace=frame.shortcut_trace)
                 self.overlays.runs.set(self.runs, self._run_visibility(), toggles.runs)
             if frame.inspector is not None:
                 p.inspector.content = inspector_html(frame.inspector)

@@ -68,6 +68,7 @@ class Frame:
     ghosts: Mapping[str, GhostFrame] | None = None
     snapshot: Snapshot | None = None  # the inspected iteration (the newest one while it runs)
     trace: np.ndarray | None = None
+    shortcut_trace: np.ndarray | None = None  # (K, 3) end-effector positions of the shortened path, once reached
     graph: GraphView | None = None  # the graph in force at that iteration
     graph_iteration: int = 0  # the iteration that searched it
     selected_cell: int | None = None

@@ -221,6 +221,7 @@ def legend_html() -> str:
         (_swatch(C.VECTOR), "V_i of a switched pair"),
         (_swatch(C.VECTOR_CHOSEN), "the chosen V_i"),
         (_swatch(C.TRACE_LIVE), "end-effector trace of the run in progress"),
+        (_swatch(C.TRACE_SHORTCUT), "the reached path after the shortcut stage: what Export writes"),
         (_swatch((31, 119, 180)) + _swatch((255, 127, 14)), "earlier runs, one colour each (Runs table)"),
         (_swatch(C.SUBGOAL), "chosen cell, its A* path and the sub-goal"),
         (grad(C.F_LOW, C.F_HIGH), "free cell by F: lowest to highest"),

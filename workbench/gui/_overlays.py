@@ -334,6 +334,8 @@ class Overlays:
         self.vectors_chosen = _Segments(server, "/overlays/vectors_chosen", capacity=24, thickness=6.0,
                                         rgb=C.VECTOR_CHOSEN)
         self.trace = _Trace(server, "/overlays/trace", thickness=2.0, rgb=C.TRACE_LIVE)
+        self.shortcut = _Trace(server, "/overlays/shortcut", thickness=4.0, rgb=C.TRACE_SHORTCUT)
+        self._shortcut_points: np.ndarray | None = None  # the array drawn (a new one redraws the line)
         self.runs = RunTraces(server)
         self.graph = _GraphView3D(server, on_click=on_cell_click)
         self.subgoal: viser.IcosphereHandle = server.scene.add_icosphere(
@@ -447,7 +449,8 @@ class Overlays:
     def render(self, *, snapshot: Snapshot | None, trace: np.ndarray | None, graph: GraphView | None,
                graph_iteration: int = 0, selected_cell: int | None = None, subgoal: np.ndarray | None,
                toggles: OverlayToggles, escape_subgoals: np.ndarray | None = None,
-               camera: CameraView | None = None, cell_labels: bool = False) -> None:
+               camera: CameraView | None = None, cell_labels: bool = False,
+               shortcut_trace: np.ndarray | None = None) -> None:
         """Draw one inspected iteration. ``cell_labels``: F on every first-level cell and F = g + h on the chosen
         one (while paused: labels cost a running page frames); ``camera`` lays labels out without overlap."""
         if snapshot is None:
@@ -465,6 +468,11 @@ class Overlays:
         if trace is not None:
             self.trace.set(trace)
         self.trace.set_visible(toggles.trace)
+        if shortcut_trace is not None and shortcut_trace is not self._shortcut_points:
+            self.shortcut.clear()
+            self.shortcut.set(shortcut_trace)
+            self._shortcut_points = shortcut_trace
+        self.shortcut.set_visible(toggles.trace)
         self._render_escape(snapshot.escape, escape_subgoals)
         if subgoal is not None:
             self.subgoal.position = subgoal
@@ -492,6 +500,8 @@ class Overlays:
         self.vectors.hide()
         self.vectors_chosen.hide()
         self.trace.clear()
+        self.shortcut.clear()
+        self._shortcut_points = None
         self.subgoal.visible = False
         self.graph.clear()
         self.escape_tree.hide()

@@ -15,6 +15,7 @@ PAIR_FAR: Rgb = (215, 130, 0)  # alpha 1: at the influence distance d_i
 VECTOR: Rgb = (90, 90, 90)  # V_i not chosen
 VECTOR_CHOSEN: Rgb = (0, 130, 60)  # the chosen V_i
 TRACE_LIVE: Rgb = (20, 20, 20)  # the run in progress
+TRACE_SHORTCUT: Rgb = (0, 100, 200)  # the reached path after the shortcut stage: what Export writes
 SUBGOAL: Rgb = (220, 0, 140)  # the chosen cell, its A* path and the sub-goal sphere (outside the F scale)
 F_LOW: Rgb = (8, 48, 140)  # lowest F of a graph
 F_HIGH: Rgb = (105, 155, 210)  # highest F

@@ -59,6 +59,7 @@ SUMMARY_PARAMS = ("xi_m", "d_i_m", "d_s_m", "zeta", "step_rad", "graph_cell_m")
 # 2 a second still only 30 %, 1.5 about 45 %).
 # On a machine with a GPU, ``workbench serve --redraw-hz 20`` is smooth.
 RUN_RENDER_HZ = 1.0
+_NO_TRACE = np.zeros((0, 3))  # no shortened path to draw (never written)
 
 
 def shipped_scene(spec: str) -> bool:
@@ -150,6 +151,7 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
         self._timing_pool = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="wb-timing")
         self._loads = 0  # scenes loaded (a late trajectory duration of an earlier scene's run is dropped)
         self._held_timing: list[tuple] = []  # runs to time once Compare methods is done
+        self._shortcut_cache: tuple[Any, np.ndarray] | None = None  # (the reached stepper, its shortened EE path)
 
     # -------------------------------------------------------------------------------------------- public
     def start(self) -> None:
@@ -640,6 +642,7 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
         if events:
             self._events_dirty = False
         return Frame(robot=placements, ghosts=ghosts, snapshot=snap, trace=self.run.trace_array(),
+                     shortcut_trace=self._shortcut_trace(),
                      graph=span.graph if span is not None else None,
                      graph_iteration=span.start if span is not None else 0,
                      selected_cell=self.selected_cell, subgoal=subgoal, escape_subgoals=escape_subgoals,
@@ -649,6 +652,26 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
                      events=tuple(self.event_log) if events else None, runs=tuple(self.runs) if runs else None,
                      clear_plan=snap is None, camera=camera, restore_camera=restore_camera, story=story,
                      cell_labels=not self.running and self.fast is None)
+
+    def _shortcut_trace(self) -> np.ndarray | None:
+        """End-effector positions (K, 3) of the reached path after the shortcut stage (``planner/shortcut.py``,
+        what Export writes), computed once per reached stepper; an empty array when there is none to draw."""
+        stepper = self.stepper
+        if stepper is None or self._placements is None or stepper.snapshot.mode != REACHED:
+            return _NO_TRACE
+        if stepper.params.shortcut != "on":
+            return _NO_TRACE
+        if self._shortcut_cache is None or self._shortcut_cache[0] is not stepper:
+            from workbench.planner.shortcut import shorten
+
+            short = shorten(stepper.world, np.array(stepper.path), stepper.params, q_start=stepper.q_start,
+                            q_goal=stepper.q_goal)
+            ee = np.array([self._placements.ee_pose(q).translation for q in short.path])
+            self._shortcut_cache = (stepper, ee)
+            self.sink.message(f"shortcut stage: {short.raw_length_rad:.2f} rad -> {short.length_rad:.2f} rad "
+                              f"({short.waypoints} corners, {short.time_s * 1e3:.0f} ms): the blue line, what "
+                              "Export writes")
+        return self._shortcut_cache[1]
 
     def _plot(self) -> tuple[np.ndarray, ...]:
         snap = self._inspected()

@@ -14,9 +14,9 @@ METHODS = method_names()  # the registry of workbench/planner/methods.py
 QP_SOLVERS = ("active_set", "daqp", "piqp")
 FACET_READINGS = ("binding", "active")
 CHOICES = {"facet_reading": FACET_READINGS, "graph_collision_rule": ("pair", "global"),
-           "subgoal_path": ("cells", "last")}
+           "subgoal_path": ("cells", "last"), "shortcut": ("on", "off")}
 # Integer parameters for which 0 means "switched off".
-ZERO_IS_OFF = ("escape_shortcut_attempts", "escape_shortcut_queries", "graph_max_cells", "graph_recurrence_levels", "graph_segment_checks", "same_constraints_window", "progress_window", "graph_max_level", "subgoal_max_iterations",
+ZERO_IS_OFF = ("shortcut_attempts", "shortcut_queries", "shortcut_seed", "graph_max_cells", "graph_recurrence_levels", "graph_segment_checks", "same_constraints_window", "progress_window", "graph_max_level", "subgoal_max_iterations",
                "max_deadlocks")
 
 # Presets: named groups of parameter values (``--set preset=paper``, the GUI's preset dropdown).
@@ -87,8 +87,12 @@ class PlannerParams:
     escape_connect_iterations: int = 60  # a run from the other tree toward the new node
     escape_stall_window: int = 5  # a run is stalled when it progressed too little over this many iterations
     escape_deadlock_bias: float = 0.35  # probability of sampling around a remembered dead-lock
-    escape_shortcut_attempts: int = 80  # random straight-segment shortcuts of the final path (0: none)
-    escape_shortcut_queries: int = 200  # distance queries the whole shortcut stage may spend (0: unbounded)
+    # The shortcut stage (shortcut.py): every method's path before export, certified straight segments
+    shortcut: str = "on"  # "off": export the planner's own path
+    shortcut_attempts: int = 80  # random shortcuts between two points of the path, after the whole-path segment
+    shortcut_queries: int = 200  # distance queries the whole stage may spend (0: unbounded)
+    shortcut_margin_m: float = 0.003  # every new segment keeps at least this clearance (certified), m
+    shortcut_seed: int = 1  # the random shortcuts' generator
     # APF (Khatib) baseline
     apf_eta: float = 0.002  # repulsive gain, m^3 per iteration
     # Solver
@@ -191,7 +195,9 @@ class PlannerParams:
 
 
 ALIASES = {"xi": "xi_m", "d_i": "d_i_m", "d_s": "d_s_m", "step": "step_rad", "cell": "graph_cell_m",
-           "time_budget": "time_budget_s", "iterations": "max_iterations"}
+           "time_budget": "time_budget_s", "iterations": "max_iterations",
+           # the shortcut stage's budgets were escape's before the stage served every method
+           "escape_shortcut_attempts": "shortcut_attempts", "escape_shortcut_queries": "shortcut_queries"}
 
 
 def _fill_default_preset() -> None:

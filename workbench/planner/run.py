@@ -3,8 +3,10 @@
 A plan counts as a success only when the stepper reached the goal *and* the independent dense verifier
 (``workbench.trajectory.verify``) accepts the time-parameterised trajectory: the motion a ROS
 joint_trajectory_controller executes from it (the quintic of each interval) and the straight segments.
-``finish`` is the single path from a reached stepper to a document; the benchmark's RRTConnect peer uses the
-same ``build_document`` + ``verify_document`` pair.
+``finish`` is the single path from a reached stepper to a document: the shortcut stage (``shortcut.py``, unless
+``shortcut = "off"``), the time parameterisation, the verifier. The stage's time counts as planning time, as a
+sampling planner's simplification does. The benchmark's RRTConnect peer uses the same ``build_document`` +
+``verify_document`` pair.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from workbench.errors import TrajectoryError
 from workbench.planner.params import PlannerParams
 from workbench.planner.snapshot import REACHED, Snapshot
 from workbench.planner.drivers import make_stepper
+from workbench.planner.shortcut import shorten
 from workbench.planner._surface import PlanStepper
 from workbench.problem import Problem
 from workbench.trajectory.export import build_document
@@ -33,6 +36,12 @@ class PlanResult:
     document: dict[str, Any] | None
     verification: Verification | None
     stepper: PlanStepper
+    path: np.ndarray | None = None  # the exported path (rad): the stepper's, shortened unless shortcut = "off"
+
+    @property
+    def raw_path(self) -> np.ndarray:
+        """The planner's own path (rad), before the shortcut stage."""
+        return np.array(self.stepper.path)
 
 
 def statistics(stepper: PlanStepper) -> dict[str, Any]:
@@ -84,16 +93,24 @@ def finish(problem: Problem, stepper: PlanStepper, *, method: str, verify: bool 
     document = None
     verification = None
     reason = snap.reason
+    path = np.array(stepper.path)
+    if reached and stepper.params.shortcut == "on":
+        short = shorten(problem.world, path, stepper.params, q_start=problem.q_start, q_goal=problem.q_goal)
+        path = short.path
+        stats.update(raw_path_length_rad=short.raw_length_rad, path_length_rad=short.length_rad,
+                     waypoints=len(path), shortcut_time_s=short.time_s, shortcut_queries=short.queries,
+                     plan_time_s=stats["plan_time_s"] + short.time_s)
+        stats["min_clearance_m"] = min(problem.world.clearance(q)[0] for q in path)  # of the exported path, m
     if reached:
         t0 = time.perf_counter()
         try:
-            document = build_document(world=problem.world, path=np.array(stepper.path), method=method,
+            document = build_document(world=problem.world, path=path, method=method,
                                       params=stepper.params, source=problem.scene.source, q_start=problem.q_start,
                                       q_goal=problem.q_goal, events=stepper.events, statistics=stats)
         except TrajectoryError as exc:  # no timing whose executed motion follows the path: not a success
             reason = f"reached, but no executable trajectory: {exc}"
             stats.update(success=False, reason=reason)
-            return PlanResult(False, reason, stats, None, None, stepper)
+            return PlanResult(False, reason, stats, None, None, stepper, path)
         stats["time_parameterization_s"] = time.perf_counter() - t0
         traj_points = document["joint_trajectory"]["points"]
         last = traj_points[-1]["time_from_start"]
@@ -110,4 +127,4 @@ def finish(problem: Problem, stepper: PlanStepper, *, method: str, verify: bool 
     success = reached and (verification.ok if verification is not None else not verify)
     stats["success"] = success
     stats["reason"] = reason
-    return PlanResult(success, reason, stats, document, verification, stepper)
+    return PlanResult(success, reason, stats, document, verification, stepper, path)

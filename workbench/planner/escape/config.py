@@ -38,15 +38,8 @@ class EscapeParams:
     deadlock_radius_growth: float = 1.5  # the radius grows by this factor each time that dead-lock is used
     deadlock_merge_rad: float = 0.15  # a new dead-lock this close (max |dq|) to a remembered one is the same one
     max_total_iterations: int = 200_000  # whole plan (the time budget usually ends it first)
-    # Stage 3: shortcut of the joined path (straight joint segments, certified); budgets count checks, not seconds
-    shortcut_greedy: bool = False  # deterministic pass first: each vertex to the farthest one it reaches
-    shortcut_refine: int = 2  # bisection steps of the greedy pass toward the farthest failure
-    # then this many random shortcuts between points anywhere on the path
-    shortcut_attempts: int = _planner_default("shortcut_attempts")
-    check_margin_m: float = 0.003  # a shortcut segment keeps at least this clearance everywhere (certified)
+    check_margin_m: float = 0.003  # a certified straight segment keeps at least this clearance everywhere
     certify_queries: int = 0  # > 0: a segment whose certification needs more distance queries counts as blocked
-    # distance queries the whole shortcut stage may spend (0: unbounded)
-    shortcut_queries: int = _planner_default("shortcut_queries")
     qp_solver: str = ""  # the runs' QP solver ("": PlannerParams.qp_solver, the compiled projection)
     facet: bool = False  # use the paper's eq. 7-8 two-displacement step inside runs
     seed: int = 1

@@ -38,7 +38,7 @@ class Straight:
     straight = True
 
     def __init__(self, q_from: np.ndarray, q_to: np.ndarray, step_rad: float):
-        from workbench.planner.escape.shortcut import densify
+        from workbench.planner.shortcut import densify
 
         self.q = np.array(q_to, float)
         self.target = self.q

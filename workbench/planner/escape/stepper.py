@@ -8,9 +8,9 @@ Stages, each escalation logged as an event that says why:
             growing radius around a remembered dead-lock), a node every few iterations; connect: a run from the
             nearest node of the other tree toward the new node; joined when it reaches it. The trees swap roles
             after each extension. The damper lets runs slide along obstacles, so an edge goes much further than
-            a straight segment that stops at the first contact. Every stalled run is a remembered dead-lock;
-  shortcut  the joined path is shortened by straight joint segments that a dense checker (with a clearance
-            margin) clears, then resampled at step_rad per joint.
+            a straight segment that stops at the first contact. Every stalled run is a remembered dead-lock.
+The joined path is resampled at step_rad per joint; like every method's, it is then shortened by the shortcut
+stage (``planner/shortcut.py``) before export.
 
 ``EscapeStepper`` offers the surface of ``Stepper``: ``step()`` is one iteration of the current local run and
 returns an immutable ``Snapshot`` (with ``escape``: sub-goals, dead-locks, the trees as end-effector positions).
@@ -25,19 +25,19 @@ import numpy as np
 from workbench.planner._surface import StepperBase
 from workbench.planner import snapshot as S
 from workbench.planner.damper import alpha
-from workbench.planner.escape.checker import SegmentChecker
+from workbench.planner.segment_checker import SegmentChecker
 from workbench.planner.escape.config import EscapeParams
 from workbench.planner.escape.connector import BLOCKED, REACHED, STALLED, Connector, Straight
-from workbench.planner.escape.shortcut import densify, path_length, shortcut
+from workbench.planner.shortcut import densify, path_length
 from workbench.planner.escape.tree import DeadlockMemory, Tree
 from workbench.collision.world import PAIR_KINDS
 
-DIRECT, TREE, SHORTCUT, DONE = "direct", "tree", "shortcut", "done"
+DIRECT, TREE, DONE = "direct", "tree", "done"
 MAX_SUBGOALS_SHOWN = 8
 
 
 class EscapeStepper(StepperBase):
-    timing_parts = ("proximity", "facet", "qp", "displacement", "graph", "shortcut")
+    timing_parts = ("proximity", "facet", "qp", "displacement", "graph")
 
     def __init__(self, world, q_start: np.ndarray, q_goal: np.ndarray, *, params, method: str = "escape",
                  escape: EscapeParams | None = None):
@@ -266,29 +266,16 @@ class EscapeStepper(StepperBase):
 
     # ------------------------------------------------------------------------------------------ the end
     def _finish_success(self, joined: np.ndarray, events, t0, pairs, timings) -> S.Snapshot:
-        p, e = self._params, self.escape
-        ts = time.perf_counter()
-        self.stage = SHORTCUT
-        # Bounded by counts (greedy pass + shortcut_attempts), not by a clock: the path does not depend on the
-        # machine's load. The plan's own time budget still guards it.
-        deadline = self._t_start + p.time_budget_s
-        raw_len = path_length(joined)
-        self.checker.budget = e.shortcut_queries if e.shortcut_queries > 0 else None
-        short = shortcut(joined, self.checker, self.rng, attempts=e.shortcut_attempts, greedy=e.shortcut_greedy,
-                         refine=e.shortcut_refine, deadline=deadline)
-        self.checker.budget = None
-        final = densify(short, p.step_rad)
+        """The joined path, resampled at step_rad per joint; the shortcut stage (``planner/shortcut.py``, applied
+        to every method's path before export) shortens it."""
+        final = densify(joined, self._params.step_rad)
         final[0], final[-1] = self.q_start, self.q_goal
-        timings["shortcut"] = (time.perf_counter() - ts) * 1e3
-        self.timing_totals_ms["shortcut"] += timings["shortcut"]
-        events.append(S.Event(self.iteration, "shortcut",
-                              f"path shortened from {raw_len:.2f} to {path_length(final):.2f} rad "
-                              f"({len(short)} waypoints, {timings['shortcut']:.1f} ms)", None))
         self.path = [q.copy() for q in final]
         self.q = self.q_goal.copy()
         self.subgoal = None
         self.stage = DONE
-        events.append(S.Event(self.iteration, "reached", "goal reached", self._ee()))
+        events.append(S.Event(self.iteration, "reached", f"goal reached: a path of {path_length(final):.2f} rad "
+                              f"through {self.runs} runs", self._ee()))
         snap = self._record(S.REACHED, pairs, events, 0.0, timings, t0, "goal reached")
         self.min_clearance_m = min(self.min_clearance_m, min(self.world.clearance(q)[0] for q in final))
         return snap
@@ -313,7 +300,7 @@ class EscapeStepper(StepperBase):
         timings["total"] = elapsed
         self.iteration_times_ms.append(elapsed)
         for k in self.timing_totals_ms:
-            self.timing_totals_ms[k] += timings.get(k, 0.0) if k != "shortcut" else 0.0
+            self.timing_totals_ms[k] += timings.get(k, 0.0)
         self.plan_time_s = time.perf_counter() - (self._t_start or t0)
         self.events += events
         self.snapshot = self._snapshot(mode, pairs, events, step, timings, reason)

@@ -1,5 +1,7 @@
-"""Shortening a joined path, with budgets counted in checks (never in seconds, so the result does not depend on
-the machine's load):
+"""The shortcut stage: every method's path, before export, shortened by straight joint segments that a
+conservative-advancement checker certifies (``segment_checker.py``), with budgets counted in checks (never in
+seconds, so the result does not depend on the machine's load). ``shorten`` is the stage (``run.finish`` calls it
+unless ``shortcut = "off"``); ``shortcut`` is the algorithm:
 
 1. the whole path as one straight segment;
 2. a deterministic greedy pass over the path's vertices: from the current vertex i, the farthest vertex j first,
@@ -15,6 +17,7 @@ more than ``max_step_rad`` between two points (the exporter's grid).
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -136,3 +139,33 @@ def densify(path: np.ndarray, max_step_rad: float) -> np.ndarray:
         for s in range(1, n + 1):
             out.append(a + (b - a) * (s / n))
     return np.array(out)
+
+
+@dataclass(frozen=True)
+class Shortened:
+    """The stage's outcome: the exported path and what it cost."""
+
+    path: np.ndarray  # (N, nv) rad: the shortened path resampled at step_rad per joint, start and goal exact
+    raw_length_rad: float  # the planner's path, joint-space length
+    length_rad: float  # the shortened one
+    waypoints: int  # the shortened path's corners, before resampling
+    queries: int  # distance queries the checker spent
+    time_s: float
+
+
+def shorten(world, path: np.ndarray, params, *, q_start: np.ndarray, q_goal: np.ndarray) -> Shortened:
+    """The planner's ``path`` (rad) shortened under ``params`` (``shortcut_attempts`` random shortcuts after the
+    whole-path segment, ``shortcut_queries`` distance queries at most, ``shortcut_margin_m`` of certified
+    clearance on every new segment; the random draws seeded by ``shortcut_seed``), resampled at ``step_rad``."""
+    from workbench.planner.segment_checker import SegmentChecker
+
+    t0 = time.perf_counter()
+    raw = np.array(path, float)
+    checker = SegmentChecker(world, margin_m=params.shortcut_margin_m)
+    checker.budget = params.shortcut_queries if params.shortcut_queries > 0 else None
+    short = shortcut(raw, checker, np.random.default_rng(params.shortcut_seed), attempts=params.shortcut_attempts,
+                     greedy=False)
+    final = densify(short, params.step_rad) if len(short) > 1 else raw.copy()
+    final[0], final[-1] = q_start, q_goal
+    return Shortened(final, path_length(raw), path_length(final), len(short), checker.queries,
+                     time.perf_counter() - t0)
