@@ -313,9 +313,9 @@ def test_degenerate_proximity_never_gives_nan(monkeypatch, u_trap, mode, method)
 def test_infeasible_qp_is_relaxed_and_recorded(monkeypatch, u_trap, method):
     """Two rows that pull joint 1 apart (dq_1 <= -1 and dq_1 >= 1, beyond the 0.05 rad step bound): infeasible
     every step. The QP is relaxed, each step records a qp_relaxed event, and q stays finite."""
-    import workbench.planner.stepper as stepper_mod
+    import workbench.planner.local_step as step_mod  # the one local step stacks the rows
 
-    real_stack = stepper_mod.stack
+    real_stack = step_mod.stack
 
     def stack(sources, q, nv):
         G, h, names = real_stack(sources, q, nv)
@@ -323,7 +323,7 @@ def test_infeasible_qp_is_relaxed_and_recorded(monkeypatch, u_trap, method):
         extra[0, 0], extra[1, 0] = 1.0, -1.0
         return np.vstack([G, extra]), np.concatenate([h, [-1.0, -1.0]]), list(names) + ["pull+", "pull-"]
 
-    monkeypatch.setattr(stepper_mod, "stack", stack)
+    monkeypatch.setattr(step_mod, "stack", stack)
     problem = u_trap[0]
     stepper = Stepper(problem.world, problem.q_start, problem.q_goal,
                       params=problem.params.replace(time_budget_s=BUDGET_S, max_iterations=60), method=method)
