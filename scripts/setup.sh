@@ -7,7 +7,7 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -e '.[test,pyroboplan]'
+.venv/bin/python -m pip install --quiet -e '.[test,pyroboplan,roboplan]'
 # The pyroboplan benchmark peer pins pin==4.0.0; its planners run on our pinocchio, so it goes in without its pins.
 .venv/bin/python -m pip install --quiet --no-deps pyroboplan==1.3.1
 # numba compiles the planner's kernels into their disk cache (workbench/**/__pycache__) on first use: a few

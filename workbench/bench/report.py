@@ -38,7 +38,7 @@ def _value(row: dict[str, Any], key: str) -> Any:
     if key in row or key not in EXECUTED:
         return row.get(key)
     return (row.get("extra") or {}).get(key)
-METHOD_ORDER = ("full", "lookahead", "constraints", "apf", "rrtconnect")
+METHOD_ORDER = ("full", "lookahead", "constraints", "apf", "rrtconnect", "roboplan")
 
 
 # ---------------------------------------------------------------------------------------------- files
@@ -272,7 +272,7 @@ def summary_markdown(summary: dict[str, Any], *, floor_md: str | None = None) ->
 
 
 # ---------------------------------------------------------------------------------------------- plots
-_COLORS = {"full": "#1f77b4", "lookahead": "#9467bd", "constraints": "#ff7f0e", "apf": "#2ca02c", "rrtconnect": "#d62728"}
+_COLORS = {"full": "#1f77b4", "lookahead": "#9467bd", "constraints": "#ff7f0e", "apf": "#2ca02c", "rrtconnect": "#d62728", "roboplan": "#8c564b"}
 
 
 def _savefig(fig, path: Path) -> None:

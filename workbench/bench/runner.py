@@ -30,7 +30,7 @@ from workbench.errors import WorkbenchError
 
 from workbench.planner.params import METHODS as PLANNER_METHODS
 
-PEER_METHODS = ("rrtconnect", "rrtconnect_coarse", "pyroboplan_rrtconnect")
+PEER_METHODS = ("rrtconnect", "rrtconnect_coarse", "roboplan", "pyroboplan_rrtconnect")
 METHODS = PLANNER_METHODS + PEER_METHODS
 OUR_METHODS = PLANNER_METHODS
 SCENE_FAMILY = "scenes"  # the family of problems given as single scene files
@@ -227,6 +227,11 @@ def _run_method(task: Task, problem, row: dict[str, Any]) -> None:
                               resolution=COARSE_RESOLUTION_FRACTION if base == "rrtconnect_coarse" else None,
                               method=base)
         success, reason, stats = res.success, res.reason, res.stats
+    elif base == "roboplan":
+        from workbench.bench.roboplan_peer import plan_roboplan
+
+        res = plan_roboplan(problem, time_limit_s=task.time_limit_s, params=params, seed=task.seed)
+        success, reason, stats = res.success, res.reason, res.stats
     elif base == "pyroboplan_rrtconnect":
         from workbench.bench.pyroboplan_peer import plan_pyroboplan_rrtconnect
 
@@ -248,7 +253,8 @@ def _run_method(task: Task, problem, row: dict[str, Any]) -> None:
     row["min_clearance_m"] = _num(stats.get("min_clearance_m"))
     keep = ("iteration_time_ms_median", "time_per_iteration_ms", "relaxed_qps", "waypoints", "duration_s",
             "time_parameterization_s", "verify_time_s", "solve_time_s", "simplify_time_s", "validity_checks",
-            "ompl_status", "graph_search_ms_median", "mode", "motion_check_step_rad", "motion_resolution_fraction",
+            "ompl_status", "graph_search_ms_median", "setup_time_s", "raw_waypoints", "mode", "motion_check_step_rad",
+            "motion_resolution_fraction",
             "motion_bound_m",
             "executed_deviation_rad", "executed_deviation_m", "executed_clearance_m")  # the verifier's figures
     row["extra"].update({k: stats[k] for k in keep if k in stats})
@@ -496,6 +502,10 @@ def peer_settings(methods: Sequence[str]) -> dict[str, Any]:
         for m in ("rrtconnect", "rrtconnect_coarse"):
             if m in bases:
                 out[m] = dict(SETTINGS[m], ompl_version=ompl_version)
+    if "roboplan" in bases:
+        from workbench.bench.roboplan_peer import SETTINGS as RS, available as roboplan_available
+
+        out["roboplan"] = dict(RS, installed=roboplan_available())
     if "pyroboplan_rrtconnect" in bases:
         from workbench.bench.pyroboplan_peer import SETTINGS as PS, available
 
