@@ -82,7 +82,7 @@ def test_mbm_bad_fragments(fragment: str, message: str) -> None:
 
 def test_toml_scene_rejects_a_fragment(tmp_path: Path) -> None:
     (tmp_path / "s.toml").write_text("")
-    with pytest.raises(SceneError, match="only applies to MotionBenchMaker"):
+    with pytest.raises(SceneError, match="applies to MotionBenchMaker .json files and to folders"):
         load_scene(f"{tmp_path / 's.toml'}#box/1")
 
 
@@ -494,11 +494,11 @@ def test_moveit_missing_counterpart_and_odd_names(tmp_path: Path) -> None:
     assert info.value.file == str(rp)
     other = tmp_path / "plain.yaml"
     other.write_text(yaml.safe_dump(scene))
-    with pytest.raises(SceneError, match="has no '_scene'"):
+    with pytest.raises(SceneError, match="neither sceneNNNN.yaml / requestNNNN.yaml nor has '_scene'"):
         load_moveit_problem(other, "")
     neither = tmp_path / "x_scene0001.yaml"
     neither.write_text("foo: 1\n")
     with pytest.raises(SceneError, match="neither a MoveIt PlanningScene"):
         load_moveit_problem(neither, "")
-    with pytest.raises(SceneError, match="only applies to MotionBenchMaker"):
+    with pytest.raises(SceneError, match="applies to MotionBenchMaker .json files and to folders"):
         load_moveit_problem(sp, "box/1")

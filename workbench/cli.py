@@ -1,4 +1,4 @@
-"""The ``workbench`` command: serve, check, plan, verify, bench.
+"""The ``workbench`` command: serve, check, plan, verify, bench, unpack.
 
 Exit status, the same meaning for every command (``workbench.errors.EXIT_CODES``): 0 ok, 1 invalid problem
 (start or goal in collision, outside joint limits, unreachable by IK), 2 bad input (malformed file, unknown
@@ -22,6 +22,7 @@ COMMANDS = {
     "plan": "Plan a problem with one method and print (or write) the result.",
     "verify": "Densely re-check an exported trajectory JSON; non-zero exit on any collision or violation.",
     "bench": "Benchmark methods over many problems (CSV, JSON, Markdown, plots).",
+    "unpack": "Unpack a MotionBenchMaker problem archive (problems.tar.bz2) into one folder per family.",
 }
 
 

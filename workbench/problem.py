@@ -1,7 +1,8 @@
 """A problem: a scene loaded from a PROBLEM name, its world, and the start and goal as joint values.
 
-PROBLEM is ``PATH`` (a scene file: .toml, or a MoveIt scene .yaml) or ``PATH#FAMILY/INDEX`` (one problem of a
-MotionBenchMaker JSON file).
+PROBLEM is ``PATH`` (a scene file: .toml, or a MoveIt scene .yaml), ``PATH#FAMILY/INDEX`` (one problem of a
+MotionBenchMaker JSON file, or of a folder or archive of MoveIt problems in MotionBenchMaker's layout), or
+``FOLDER#INDEX`` (one problem of a family folder): see ``workbench.scene.mbm_layout``.
 """
 
 from __future__ import annotations
@@ -26,12 +27,17 @@ def load_scene(spec: str | Path) -> Scene:
     path = scene_path(path_part)
     if not path.exists():
         raise SceneError(path_part, "", "file does not exist")
-    if path.is_dir():
-        raise SceneError(path_part, "", "is a directory, not a scene file")
+    from workbench.scene import mbm_layout
+
+    if path.is_dir() or mbm_layout.is_archive(path):  # MotionBenchMaker's MoveIt layout: FOLDER#INDEX, ...
+        pair = mbm_layout.resolve(path, fragment)
+        from workbench.scene.moveit import load_moveit_problem
+        return load_moveit_problem(pair.scene, request=pair.request, source=text, name=f"{pair.family}#{pair.index}")
     suffix = path.suffix.lower()
     if suffix == ".toml":
         if fragment:
-            raise SceneError(text, "", "a #FAMILY/INDEX suffix only applies to MotionBenchMaker .json files")
+            raise SceneError(text, "", "a #FAMILY/INDEX suffix applies to MotionBenchMaker .json files and to folders or "
+                             "archives of MoveIt problems, not to a .toml scene")
         from workbench.scene.toml_format import load_scene_toml
         return load_scene_toml(path, assets_root=ASSETS_DIR)
     if suffix == ".json":

@@ -69,8 +69,6 @@ def _resolve_path(text: str) -> Path:
         path = SCENES_DIR / path
     if not path.exists():
         raise WorkbenchError(f"{text}: file does not exist")
-    if path.is_dir():
-        raise WorkbenchError(f"{text}: is a directory (give scene .toml files or MotionBenchMaker .json files)")
     return path.resolve()
 
 
@@ -81,6 +79,7 @@ def expand_problems(problems: Sequence[str], *, families: Sequence[str] | None =
     ``families`` filters the problems of MBM files (a family missing from every given file is an error);
     ``limit`` keeps the first N problems of each family (scene files form the family ``scenes``).
     """
+    from workbench.scene import mbm_layout
     from workbench.scene.mbm import list_mbm_problems
 
     if limit is not None and limit < 1:
@@ -92,13 +91,21 @@ def expand_problems(problems: Sequence[str], *, families: Sequence[str] | None =
         path_part, sep, fragment = str(text).partition("#")
         path = _resolve_path(path_part)
         suffix = path.suffix.lower()
+        layout = path.is_dir() or mbm_layout.is_archive(path)  # MoveIt problems in MotionBenchMaker's layout
         if sep:
             family, slash, index = fragment.rpartition("/")
+            if layout and not slash and index.strip():  # FOLDER#INDEX: the family is the folder
+                family, slash = path.name, "/"
             if not slash or not family or not index:
-                raise WorkbenchError(f"{text}: expected PATH#FAMILY/INDEX")
+                raise WorkbenchError(f"{text}: expected PATH#FAMILY/INDEX" + (" or FOLDER#INDEX" if layout else ""))
             refs.append(ProblemRef(f"{path}#{family}/{index.strip()}", family, index.strip()))
             continue
-        if suffix == ".json":
+        if layout:
+            for spec, family, index in mbm_layout.list_problems(path):
+                seen_families.add(family)
+                if wanted is None or family in wanted:
+                    refs.append(ProblemRef(spec, family, index))
+        elif suffix == ".json":
             for spec in list_mbm_problems(path):
                 family, _, index = spec.rpartition("#")[2].rpartition("/")
                 seen_families.add(family)
@@ -107,8 +114,8 @@ def expand_problems(problems: Sequence[str], *, families: Sequence[str] | None =
         elif suffix in (".toml", ".yaml", ".yml"):
             refs.append(ProblemRef(str(path), SCENE_FAMILY, path.stem))
         else:
-            raise WorkbenchError(f"{text}: unknown problem file type {suffix!r} (expected .toml, .json, .yaml "
-                                 "or PATH#FAMILY/INDEX)")
+            raise WorkbenchError(f"{text}: unknown problem file type {suffix!r} (expected .toml, .json, .yaml, "
+                                 "a folder or archive of MoveIt problems, or PATH#FAMILY/INDEX)")
     if wanted is not None:
         missing = [f for f in wanted if f not in seen_families]
         if missing:

@@ -75,13 +75,13 @@ def _is_scene(data: Any) -> bool:
     return isinstance(data, dict) and any(k in data for k in ("world", "robot_state", "robot_model_name"))
 
 
-def _counterpart(path: Path, token: str, other: str, what: str) -> Path:
-    name = path.name
-    at = name.rfind(token)
-    if at < 0:
-        raise SceneError(path, "", f"cannot find the matching {what}: the file name has no {token!r} to replace "
-                         f"by {other!r}")
-    candidate = path.with_name(name[:at] + other + name[at + len(token):])
+def _counterpart(path: Path, what: str) -> Path:
+    from workbench.scene.mbm_layout import counterpart
+
+    candidate = counterpart(path)
+    if candidate is None:
+        raise SceneError(path, "", f"cannot find the matching {what}: the file name is neither sceneNNNN.yaml / "
+                         "requestNNNN.yaml nor has '_scene' / '_request' in it")
     if not candidate.is_file():
         raise SceneError(candidate, "", f"the {what} matching {path.name} does not exist")
     return candidate
@@ -303,20 +303,27 @@ def _fixed_frames(root: Fields) -> tuple[str, dict[str, Frame]]:
 
 
 # ---------------------------------------------------------------------------------------------- public API
-def load_moveit_problem(path: str | Path, fragment: str) -> Scene:
-    """A MoveIt PlanningScene + MotionPlanRequest pair as a workbench scene (either file may be given)."""
+def load_moveit_problem(path: str | Path, fragment: str = "", *, request: str | Path | None = None,
+                        source: str | None = None, name: str | None = None) -> Scene:
+    """A MoveIt PlanningScene + MotionPlanRequest pair as a workbench scene: either file (the other is found by
+    its name), or the scene with ``request`` given."""
     path = Path(path)
+    scene_name = name
     if fragment:
-        raise SceneError(f"{path}#{fragment}", "", "a #FAMILY/INDEX suffix only applies to MotionBenchMaker .json "
-                         "files")
+        raise SceneError(f"{path}#{fragment}", "", "a #FAMILY/INDEX suffix applies to MotionBenchMaker .json files "
+                         "and to folders or archives of MoveIt problems, not to one .yaml file")
     data = _load_yaml(path)
-    if _is_request(data):
+    if request is not None:
+        scene_path, scene_data = path, data
+        request_path = Path(request)
+        request_data = _load_yaml(request_path)
+    elif _is_request(data):
         request_path, request_data = path, data
-        scene_path = _counterpart(path, "_request", "_scene", "PlanningScene")
+        scene_path = _counterpart(path, "PlanningScene")
         scene_data = _load_yaml(scene_path)
     elif _is_scene(data):
         scene_path, scene_data = path, data
-        request_path = _counterpart(path, "_scene", "_request", "MotionPlanRequest")
+        request_path = _counterpart(path, "MotionPlanRequest")
         request_data = _load_yaml(request_path)
     else:
         found = sorted(map(str, data))[:6] if isinstance(data, dict) else type(data).__name__
@@ -391,7 +398,7 @@ def load_moveit_problem(path: str | Path, fragment: str) -> Scene:
     if len(goals) > 1:
         description += f" (goal 1 of {len(goals)})"
     return Scene(
-        name=scene_path.stem, source=str(path),
+        name=scene_name or scene_path.stem, source=source or str(path),
         robot=RobotSpec(name="panda", gripper_opening_m=opening), obstacles=tuple(obstacles),
         start=Target(joints=tuple(start)), goal=Target(joints=goal), params=dict(MBM_PARAMS),
         description=description,
