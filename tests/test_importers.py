@@ -411,7 +411,7 @@ W0 = ("world", "collision_objects", 0)
     ("scene", W0 + ("pose",), {"position": [0, 0, 0], "orientation": [0, 0, 0, 3]},
      "world.collision_objects[0].pose.orientation", "not unit length"),
     ("scene", ("world", "collision_objects"), {"id": "x"}, "world.collision_objects", "expected a list of tables"),
-    ("scene", ("robot_model_name",), "ur5", "robot_model_name", "only the Panda"),
+    ("scene", ("robot_model_name",), "ur5", "robot_model_name", "not a known arm: give its URDF and SRDF"),
     ("request", ("goal_constraints",), [], "goal_constraints", "at least one goal"),
     ("request", ("goal_constraints", 0, "joint_constraints", 3), _DELETE, "goal_constraints[0].joint_constraints",
      "panda_joint4"),

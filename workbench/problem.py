@@ -16,12 +16,13 @@ from workbench.errors import InvalidProblem, RobotError, SceneError
 from workbench.model.ik import solve_ik
 from workbench.paths import ASSETS_DIR, PROJECT_ROOT, SCENES_DIR, scene_path  # noqa: F401  (re-exported)
 from workbench.planner.params import PlannerParams
-from workbench.scene.model import Scene, Target
+from workbench.scene.model import RobotFiles, Scene, Target
 from workbench.collision.world import World
 
 
-def load_scene(spec: str | Path) -> Scene:
-    """Read a scene from a PROBLEM name (see module docstring)."""
+def load_scene(spec: str | Path, *, robot_files: RobotFiles | None = None) -> Scene:
+    """Read a scene from a PROBLEM name (see module docstring). ``robot_files`` (a URDF, an SRDF, mesh folders)
+    give the robot of MoveIt problems whose arm is not a known one."""
     text = str(spec)
     path_part, _, fragment = text.partition("#")
     path = scene_path(path_part)
@@ -32,8 +33,12 @@ def load_scene(spec: str | Path) -> Scene:
     if path.is_dir() or mbm_layout.is_archive(path):  # MotionBenchMaker's MoveIt layout: FOLDER#INDEX, ...
         pair = mbm_layout.resolve(path, fragment)
         from workbench.scene.moveit import load_moveit_problem
-        return load_moveit_problem(pair.scene, request=pair.request, source=text, name=f"{pair.family}#{pair.index}")
+        return load_moveit_problem(pair.scene, request=pair.request, source=text, name=f"{pair.family}#{pair.index}",
+                                   robot_files=robot_files)
     suffix = path.suffix.lower()
+    if robot_files and suffix in (".toml", ".json"):
+        raise SceneError(text, "", "--urdf / --srdf / --package-dir apply to MoveIt problems (.yaml, folders, "
+                         "archives); a .toml scene names its robot in [robot]")
     if suffix == ".toml":
         if fragment:
             raise SceneError(text, "", "a #FAMILY/INDEX suffix applies to MotionBenchMaker .json files and to folders or "
@@ -45,7 +50,7 @@ def load_scene(spec: str | Path) -> Scene:
         return load_mbm_problem(path, fragment)
     if suffix in (".yaml", ".yml"):
         from workbench.scene.moveit import load_moveit_problem
-        return load_moveit_problem(path, fragment)
+        return load_moveit_problem(path, fragment, robot_files=robot_files)
     raise SceneError(path, "", f"unknown scene file type {suffix!r} (expected .toml, .json or .yaml)")
 
 
@@ -123,10 +128,12 @@ def resolve_target(world: World, target: Target, label: str, source: str,
                        closest_pair=pair, ik_error=ik_error, limit_violations=violations)
 
 
-def load_problem(spec: str | Path, *, params: PlannerParams | None = None, scene: Scene | None = None) -> Problem:
+def load_problem(spec: str | Path, *, params: PlannerParams | None = None, scene: Scene | None = None,
+                 robot_files: RobotFiles | None = None) -> Problem:
     """Load a problem and resolve start and goal (IK for pose targets). Never raises for an invalid start or
-    goal: the returned checks say what is wrong (``require_valid`` raises ``InvalidProblem``)."""
-    scene = scene or load_scene(spec)
+    goal: the returned checks say what is wrong (``require_valid`` raises ``InvalidProblem``). ``robot_files``:
+    the robot of MoveIt problems of an arm that is not a known one (see ``load_scene``)."""
+    scene = scene or load_scene(spec, robot_files=robot_files)
     try:
         world = World.from_scene(scene)
     except RobotError as exc:  # the robot a scene names: report it against the scene's file and field

@@ -54,6 +54,7 @@ class Task:
     time_limit_s: float
     assignments: tuple[str, ...] = ()
     seed: int = 1  # RRTConnect's seed: a function of (base seed, family, index), the same on every executor
+    robot_files: Any = None  # workbench.scene.model.RobotFiles: the arm of MoveIt problems (--urdf, --srdf)
 
 
 def task_seed(base: int, family: str, index: str) -> int:
@@ -134,13 +135,13 @@ def expand_problems(problems: Sequence[str], *, families: Sequence[str] | None =
 
 
 def make_tasks(refs: Sequence[ProblemRef], methods: Sequence[str], *, time_limit_s: float,
-               assignments: Sequence[str] = (), seed: int = 1) -> list[Task]:
+               assignments: Sequence[str] = (), seed: int = 1, robot_files: Any = None) -> list[Task]:
     """Problem-major order (all methods of a problem next to each other: one load per worker)."""
     tasks = []
     for r in refs:
         for m in methods:
             tasks.append(Task(len(tasks), r.spec, r.family, r.index, m, float(time_limit_s), tuple(assignments),
-                              task_seed(seed, r.family, r.index)))
+                              task_seed(seed, r.family, r.index), robot_files))
     return tasks
 
 
@@ -148,17 +149,18 @@ def make_tasks(refs: Sequence[ProblemRef], methods: Sequence[str], *, time_limit
 _local = threading.local()
 
 
-def _load(spec: str):
+def _load(spec: str, robot_files: Any = None):
     from workbench.problem import load_problem
 
     cache: OrderedDict | None = getattr(_local, "cache", None)
     if cache is None:
         cache = _local.cache = OrderedDict()
-    if spec in cache:
-        cache.move_to_end(spec)
-        return cache[spec]
-    problem = load_problem(spec)
-    cache[spec] = problem
+    key = (spec, robot_files)
+    if key in cache:
+        cache.move_to_end(key)
+        return cache[key]
+    problem = load_problem(spec, robot_files=robot_files)
+    cache[key] = problem
     while len(cache) > _PROBLEM_CACHE_SIZE:
         cache.popitem(last=False)
     return problem
@@ -190,7 +192,7 @@ def run_task(task: Task) -> dict[str, Any]:
     row = _base_row(task)
     try:
         try:
-            problem = _load(task.spec)
+            problem = _load(task.spec, task.robot_files)
         except Exception as exc:  # noqa: BLE001
             row["reason"] = f"error loading the problem: {_error_text(exc)}"
             return row

@@ -11,6 +11,8 @@ results.jsonl (every row with its details), summary.json, summary.md, success_ra
 from __future__ import annotations
 
 import argparse
+
+from workbench.commands import _robot_files
 import shlex
 import sys
 import time
@@ -54,6 +56,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="measure the floor (implies --floor) and write floor.json / floor.md, run no tasks")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.add_argument("--no-plots", action="store_true", help=argparse.SUPPRESS)
+    _robot_files.add_arguments(parser)
 
 
 def _split(text: str | None) -> list[str]:
@@ -127,7 +130,13 @@ def run(args: argparse.Namespace) -> int:
     refs = expand_problems(args.problems, families=_split(args.families) or None, limit=args.limit)
     if not refs:
         raise WorkbenchError("no problems to run")
-    tasks = make_tasks(refs, methods, time_limit_s=args.time_limit, assignments=args.assignments, seed=args.seed)
+    robot_files = _robot_files.from_args(args)
+    if robot_files is not None:  # a bad URDF or SRDF fails here, once, and the self-collision cache is made once
+        from workbench.problem import load_problem
+
+        load_problem(refs[0].spec, robot_files=robot_files)
+    tasks = make_tasks(refs, methods, time_limit_s=args.time_limit, assignments=args.assignments, seed=args.seed,
+                       robot_files=robot_files)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")

@@ -8,6 +8,8 @@ IK; ``plan`` exits 1 for the same problem), 2 when the file is malformed (one li
 from __future__ import annotations
 
 import argparse
+
+from workbench.commands import _robot_files
 import json
 import math
 from typing import TYPE_CHECKING, Any
@@ -24,12 +26,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="a scene file (.toml, MoveIt scene .yaml) or PATH#FAMILY/INDEX of a MotionBenchMaker "
                              ".json file")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
+    _robot_files.add_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     from workbench.problem import load_problem
 
-    problem = load_problem(args.problem)
+    problem = load_problem(args.problem, robot_files=_robot_files.from_args(args))
     summary = summarize(problem, str(args.problem))
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -98,6 +101,8 @@ def summarize(problem: Problem, spec: str) -> dict[str, Any]:
         "payload": None if payload is None else _obstacle_dict(payload),
         "pairs": pairs,
         "self_pairs_source": robot.self_collision.source if robot.self_collision is not None else "",
+        "robot_origins": {what: where for what, where in problem.scene.robot.origins},
+        "locked_joints": {name: float(v) for name, v in robot.locked.items()},
         "start": _target_dict(problem.start),
         "goal": _target_dict(problem.goal),
     }
@@ -126,8 +131,12 @@ def format_summary(s: dict[str, Any]) -> str:
         f"problem    {s['problem']}",
         f"robot      {s['robot']}, {s['dof']} dof, ee frame {s['ee_frame']}",
         f"joints     {', '.join(s['joint_names'])}",
-        f"obstacles  {len(s['obstacles'])}",
     ]
+    for what, where in s["robot_origins"].items():  # a MoveIt problem of any arm: where each part came from
+        lines.append(f"  {what}: {where}")
+    if s["robot_origins"] and s["locked_joints"]:
+        lines.append("  locked at: " + ", ".join(f"{k} {v:.4g}" for k, v in s["locked_joints"].items()))
+    lines.append(f"obstacles  {len(s['obstacles'])}")
     width = max((len(o["name"]) for o in s["obstacles"]), default=0)
     for o in s["obstacles"]:
         lines.append(f"  {o['name']:<{width}}  {o['shape']:<8}  {_size_text(o)}  at {_position_text(o)}")

@@ -7,6 +7,8 @@ Exit status: 0 a plan whose executed motion verified (and, with --out, the file 
 from __future__ import annotations
 
 import argparse
+
+from workbench.commands import _robot_files
 import sys
 
 from typing import TYPE_CHECKING
@@ -26,6 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="FILE.json", help="write the trajectory JSON (only on success)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a summary")
     parser.add_argument("--no-verify", action="store_true", help=argparse.SUPPRESS)
+    _robot_files.add_arguments(parser)
 
 
 def apply_assignments(params: PlannerParams, assignments: list[str]) -> PlannerParams:
@@ -53,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     from workbench.problem import load_problem
     from workbench.trajectory.export import dumps, write_atomic
 
-    problem = load_problem(args.problem)
+    problem = load_problem(args.problem, robot_files=_robot_files.from_args(args))
     params = apply_assignments(problem.params, args.assignments)
     problem.require_valid()
     result = plan(problem, method=args.method, params=params, verify=not args.no_verify)

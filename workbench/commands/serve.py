@@ -6,6 +6,8 @@ file; the page opens others (a text field, a family/index picker, uploads)."""
 from __future__ import annotations
 
 import argparse
+
+from workbench.commands import _robot_files
 import sys
 
 
@@ -25,6 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "stays responsive; 10-30 is smooth on a machine with one)")
     parser.add_argument("--export-dir", default="exports", metavar="DIR",
                         help="where Export, Save scene and uploads write files (default ./exports)")
+    _robot_files.add_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -35,5 +38,5 @@ def run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 2
     serve(scene=args.scene, host=args.host, port=args.port, export_dir=args.export_dir, speed=args.speed,
-          redraw_hz=args.redraw_hz)
+          redraw_hz=args.redraw_hz, robot_files=_robot_files.from_args(args))
     return 0

@@ -10,6 +10,7 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from workbench.gui._app import Workbench, default_scene, scene_files
 
@@ -19,12 +20,12 @@ __all__ = ["Workbench", "serve", "default_scene", "scene_files", "LOOPBACK_HOSTS
 
 
 def serve(*, scene: str | None, host: str, port: int, export_dir: str | Path = "exports",
-          speed: float | None = None, redraw_hz: float | None = None) -> None:
+          speed: float | None = None, redraw_hz: float | None = None, robot_files: Any = None) -> None:
     """Serve the workbench until interrupted (Ctrl-C). Prints which port is used and the URL once usable."""
     if host not in LOOPBACK_HOSTS:
         print(f"workbench serve: warning: listening on {host}: anyone who can reach this address can drive the "
               f"planner and write files under {export_dir} (there is no authentication)", file=sys.stderr)
-    wb = Workbench(scene=scene, host=host, port=port, export_dir=export_dir,
+    wb = Workbench(scene=scene, host=host, port=port, export_dir=export_dir, robot_files=robot_files,
                    **({"speed": float(speed)} if speed is not None else {}),
                    **({"max_render_hz": float(redraw_hz)} if redraw_hz is not None else {}))
     wb.start()

@@ -30,6 +30,7 @@ from workbench.gui._runs import RunRecord, runs_html
 from workbench.gui._scene_view import DEFAULT_VIEW_DIRECTION, SceneView, fit_camera, fit_distance_m
 from workbench.planner.params import PlannerParams
 from workbench.planner.snapshot import Snapshot
+from workbench.scene.model import RobotFiles
 from workbench.paths import SCENES_DIR
 
 DEFAULT_SCENES = ("paper_insertion.toml", "u_trap.toml")
@@ -64,8 +65,10 @@ class Workbench:
 
     def __init__(self, *, scene: str | None = None, host: str = "127.0.0.1", port: int = 8080,
                  export_dir: str | Path = "exports", max_render_hz: float = P.RUN_RENDER_HZ,
-                 speed: float = SPEED_DEFAULT, story: bool | None = None, verbose: bool = False):
+                 speed: float = SPEED_DEFAULT, story: bool | None = None, verbose: bool = False,
+                 robot_files: RobotFiles | None = None):
         self.requested_scene = scene
+        self.robot_files = robot_files  # the arm of MoveIt problems that are not of a known arm
         self.host = host
         self.requested_port = port
         self.export_dir = Path(export_dir)
@@ -125,7 +128,8 @@ class Workbench:
             self.panels.problem.value = spec
         W.wire_panels(self, self.panels)
         self.planner = P.PlannerThread(sink=self, spec=spec, export_dir=self.export_dir, label=label,
-                                       max_render_hz=self.max_render_hz, speed=float(self.initial_speed))
+                                       max_render_hz=self.max_render_hz, speed=float(self.initial_speed),
+                                       robot_files=self.robot_files)
         self.planner.story_choice = self.initial_story
 
         @server.on_client_connect

@@ -45,6 +45,7 @@ from workbench.planner.params import METHODS, PlannerParams
 from workbench.planner.snapshot import REACHED, Event, GraphView, Snapshot
 from workbench.paths import SCENES_DIR, scene_path
 from workbench.problem import Problem, load_problem
+from workbench.scene.model import RobotFiles
 
 log = logging.getLogger("workbench.gui")
 
@@ -91,8 +92,9 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
     (``_thread_runs``), story mode (``_thread_story``), Next event and Finish (``_thread_fastforward``)."""
 
     def __init__(self, *, sink: Sink, spec: str, export_dir: Path, label: str | None = None,
-                 max_render_hz: float = RUN_RENDER_HZ, speed: float = 40.0):
+                 max_render_hz: float = RUN_RENDER_HZ, speed: float = 40.0, robot_files: RobotFiles | None = None):
         self.sink = sink
+        self.robot_files = robot_files  # every problem the page opens is loaded with them
         self.export_dir = Path(export_dir)
         self.max_render_hz = max_render_hz
         self.speed = speed
@@ -260,7 +262,7 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
 
     # -------------------------------------------------------------------------------------------- scene
     def _load(self, spec: str, label: str) -> None:
-        problem = load_problem(spec)
+        problem = load_problem(spec, robot_files=self.robot_files)
         robot = problem.world.robot
         geometries = robot_visuals(robot)
         if problem.world.payload is not None:

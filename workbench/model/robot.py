@@ -20,6 +20,7 @@ import pinocchio as pin
 from workbench.errors import RobotError
 from workbench.scene.model import RobotSpec
 from workbench.model.self_collision import SelfCollisionModel, select_self_pairs
+from workbench.model.srdf import read_urdf_tree
 
 # name -> (example-robot-data loader, default tool frame, default finger opening m, accel limits rad/s^2)
 KNOWN_ROBOTS: dict[str, tuple[str, str, float, tuple[float, ...] | None]] = {
@@ -116,8 +117,18 @@ def _erd_paths(loader_name: str) -> tuple[str, str | None, str]:
 
 
 def _patched_urdf(urdf_path: str) -> str:
-    """Read a URDF, turning continuous joints into revolute ones with +-pi limits (keeps nq == nv)."""
+    """Read a URDF, turning continuous joints into revolute ones with +-pi limits (keeps nq == nv), and mesh
+    file names relative to the URDF's folder into absolute ones (the URDF is parsed from a string)."""
     text = Path(urdf_path).read_text(encoding="utf-8")
+    folder = Path(urdf_path).resolve().parent
+
+    def absolute(match: re.Match[str]) -> str:
+        name = match.group(2)
+        if "://" in name or os.path.isabs(name):
+            return match.group(0)
+        return f"{match.group(1)}{folder / name}{match.group(3)}"
+
+    text = re.sub(r'(filename=")([^"]+)(")', absolute, text)
 
     def fix(match: re.Match[str]) -> str:
         block = match.group(0).replace('type="continuous"', 'type="revolute"')
@@ -243,6 +254,7 @@ def _load_robot_cached(spec: RobotSpec) -> Robot:
         urdf_path, srdf_path = spec.urdf, spec.srdf
         package_dirs = [str(Path(urdf_path).parent), str(Path(urdf_path).parent.parent)]
         default_ee, default_opening = "", 0.0
+    package_dirs = [*spec.package_dirs, *package_dirs]
     try:
         xml = _patched_urdf(urdf_path)
         model = pin.buildModelFromXML(xml)
@@ -259,13 +271,22 @@ def _load_robot_cached(spec: RobotSpec) -> Robot:
         raise RobotError(f"robot {spec.name!r} has no frame {ee_frame!r}")
     ee_joint = model.frames[model.getFrameId(ee_frame)].parentJoint
 
-    # The arm: joints on the chain from the root to the end-effector; everything else (fingers) is locked.
+    # The arm: the given joints (a MoveIt group), else the chain from the root to the end-effector. Every other
+    # joint is locked: at its given value, else as the joint it mimics, else fingers at the opening, else zero.
     chain = set()
-    j = ee_joint
-    while j > 0:
-        chain.add(j)
-        j = model.parents[j]
+    if spec.arm_joints is not None:
+        for name in spec.arm_joints:
+            if not model.existJointName(name):
+                raise RobotError(f"{urdf_path}: no joint {name!r} (the arm's joints: {', '.join(spec.arm_joints)})")
+            chain.add(int(model.getJointId(name)))
+    else:
+        j = ee_joint
+        while j > 0:
+            chain.add(j)
+            j = model.parents[j]
     opening = default_opening if spec.gripper_opening_m is None else spec.gripper_opening_m
+    given = dict(spec.joint_values)
+    mimic = read_urdf_tree(urdf_path, xml).mimic if spec.arm_joints is not None else {}
     q_ref = pin.neutral(model)
     locked_ids, locked = [], {}
     for jid in range(1, model.njoints):
@@ -273,7 +294,13 @@ def _load_robot_cached(spec: RobotSpec) -> Robot:
             continue
         name = model.names[jid]
         idx = model.joints[jid].idx_q
-        value = opening if GRIPPER_PATTERN.search(name) else float(q_ref[idx])
+        if name in given:
+            value = float(given[name])
+        elif name in mimic and mimic[name][0] in given:
+            master, multiplier, offset = mimic[name]
+            value = multiplier * float(given[master]) + offset
+        else:
+            value = opening if GRIPPER_PATTERN.search(name) else float(q_ref[idx])
         if model.joints[jid].nq == 1:
             q_ref[idx] = value
         locked_ids.append(jid)
@@ -305,9 +332,12 @@ def _load_robot_cached(spec: RobotSpec) -> Robot:
     home = _home_posture(spec.name if spec.urdf is None else "", nq, lower, upper)
     # Self-collision pairs: MoveIt setup assistant's rules on our hulls (cached), then the SRDF pair by pair.
     srdf_label = "user SRDF" if spec.srdf is not None else "example-robot-data SRDF"
+    matrix = {frozenset((a, b)): checked for a, b, checked in spec.collision_matrix
+              if a in link_names and b in link_names}  # entries for world objects are not robot pairs
     selfc = select_self_pairs(rmodel, rcmodel, robot_name=spec.name, urdf_text=xml, link_of_geom=link_of_geom,
                               link_names=link_names, q_home=home, q_lower=lower, q_upper=upper,
-                              srdf_path=srdf_path, srdf_label=srdf_label)
+                              srdf_path=srdf_path, srdf_label=srdf_label, matrix=matrix,
+                              matrix_label="scene's allowed collision matrix")
     pairs = selfc.pairs
     return Robot(
         name=spec.name, model=rmodel, collision_model=rcmodel, visual_model=rvmodel, ee_frame=ee_frame,

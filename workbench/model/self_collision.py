@@ -51,8 +51,8 @@ DEFAULT_MARGIN_M = 0.005  # "default": closer than 5 mm at the home posture (a v
 NEVER_MARGIN_M = 0.05  # "never": no collision in any sample and never closer than 5 cm
 CACHE_ENV = "WORKBENCH_CACHE_DIR"
 
-OFF_REASONS = ("adjacent", "default", "always", "never", "srdf-disabled")
-ON_REASONS = ("checked", "srdf-enabled")
+OFF_REASONS = ("adjacent", "default", "always", "never", "srdf-disabled", "matrix-disabled")
+ON_REASONS = ("checked", "srdf-enabled", "matrix-enabled")
 
 
 @dataclass(frozen=True)
@@ -237,11 +237,26 @@ def _read_cache(path: Path, key: str, expected: set[frozenset[str]]) -> list[Pai
     return out
 
 
+def _override(decisions, entries: dict[frozenset[str], bool], link_of_geom: dict[str, str], label: str) -> list:
+    out = []
+    for d in decisions:
+        enabled = entries.get(frozenset((link_of_geom[d.a], link_of_geom[d.b])))
+        if enabled is None or enabled == d.checked:
+            out.append(d)  # no entry, or the entry agrees: the earlier reason stays
+        else:
+            out.append(PairDecision(d.a, d.b, f"{label}-enabled" if enabled else f"{label}-disabled",
+                                    d.collision_fraction, d.min_distance_m))
+    return out
+
+
 def select_self_pairs(model: pin.Model, cmodel: pin.GeometryModel, *, robot_name: str, urdf_text: str,
                       link_of_geom: dict[str, str], link_names: set[str], q_home: np.ndarray, q_lower: np.ndarray,
                       q_upper: np.ndarray, srdf_path: str | None = None, srdf_label: str = "SRDF",
-                      samples: int = SAMPLES, cache: Path | None | bool = True) -> SelfCollisionModel:
-    """Computed (or cached) decisions, then the SRDF's entries pair by pair.
+                      samples: int = SAMPLES, cache: Path | None | bool = True,
+                      matrix: dict[frozenset[str], bool] | None = None,
+                      matrix_label: str = "allowed collision matrix") -> SelfCollisionModel:
+    """Computed (or cached) decisions, then the SRDF's entries pair by pair, then ``matrix`` (a MoveIt scene's
+    allowed collision matrix, ``{frozenset({link1, link2}): checked}``) pair by pair over both.
 
     ``cache``: True for the default folder, a path for another one, False/None to neither read nor write.
     """
@@ -266,16 +281,9 @@ def select_self_pairs(model: pin.Model, cmodel: pin.GeometryModel, *, robot_name
                 path = None
 
     if srdf_path:
-        entries = read_srdf(srdf_path, link_names)
-        merged = []
-        for d in decisions:
-            enabled = entries.get(frozenset((link_of_geom[d.a], link_of_geom[d.b])))
-            if enabled is None or enabled == d.checked:
-                merged.append(d)  # no entry, or the SRDF agrees with the rules: the rule's reason stays
-            else:
-                merged.append(PairDecision(d.a, d.b, "srdf-enabled" if enabled else "srdf-disabled",
-                                           d.collision_fraction, d.min_distance_m))
-        decisions = merged
+        decisions = _override(decisions, read_srdf(srdf_path, link_names), link_of_geom, "srdf")
+    if matrix:
+        decisions = _override(decisions, matrix, link_of_geom, "matrix")
     model_ = SelfCollisionModel(tuple(decisions), "", None if path is None else str(path))
     counts = ", ".join(f"{r} {model_.count(r)}" for r in ("adjacent", "default", "always", "never"))
     text = f"{len(model_.pairs)} checked, {origin} from {samples} random samples on the convex hulls (off: {counts}"
@@ -284,6 +292,9 @@ def select_self_pairs(model: pin.Model, cmodel: pin.GeometryModel, *, robot_name
                  f"{model_.count('srdf-enabled')} on)")
     else:
         text += "; no SRDF)"
+    if matrix:
+        text += (f"; the {matrix_label} turns {model_.count('matrix-disabled')} off and "
+                 f"{model_.count('matrix-enabled')} on")
     if path is not None:
         text += f", cache {path}"
     return SelfCollisionModel(tuple(decisions), text, model_.cache_file)

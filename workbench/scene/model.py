@@ -73,6 +73,27 @@ class RobotSpec:
     srdf: str | None = None
     ee_frame: str | None = None  # None: the robot's default tool frame
     gripper_opening_m: float | None = None  # value of every locked finger joint; None: robot default
+    # A MoveIt problem of any arm (workbench.scene.moveit): the arm's joints (None: the chain from the root to
+    # ee_frame), the value (rad or m) of every other joint, the scene's allowed collision matrix as
+    # (link1, link2, checked) entries, extra folders for package:// meshes, and where each came from.
+    arm_joints: tuple[str, ...] | None = None
+    joint_values: tuple[tuple[str, float], ...] = ()
+    collision_matrix: tuple[tuple[str, str, bool], ...] = ()
+    package_dirs: tuple[str, ...] = ()
+    origins: tuple[tuple[str, str], ...] = ()  # (what, where it came from), for `workbench check`
+
+
+@dataclass(frozen=True)
+class RobotFiles:
+    """The robot of MoveIt problems whose ``robot_model_name`` is not a known arm (``--urdf``, ``--srdf``,
+    ``--package-dir`` of the commands)."""
+
+    urdf: str | None = None
+    srdf: str | None = None
+    package_dirs: tuple[str, ...] = ()
+
+    def __bool__(self) -> bool:
+        return self.urdf is not None or self.srdf is not None or bool(self.package_dirs)
 
 
 def _frozen(mapping: Mapping[str, float] | None) -> Mapping[str, float]:

@@ -24,7 +24,7 @@ from workbench.errors import SceneError
 from workbench.scene._fields import MAX_ABS_COORD_M, MAX_SIZE_M, Fields, check_number, check_vector, normalized_quat
 from workbench.scene.mbm import (MBM_PARAMS, PANDA_ARM_JOINTS, PANDA_FINGER_JOINTS, MAX_JOINT_ABS_RAD,
                                  unique_name)
-from workbench.scene.model import Obstacle, Pose, RobotSpec, Scene, Shape, Target
+from workbench.scene.model import Obstacle, Pose, RobotFiles, RobotSpec, Scene, Shape, Target
 from workbench.scene.toml_format import MAX_FILE_BYTES, read_text_capped
 
 Vec3 = tuple[float, float, float]
@@ -302,9 +302,142 @@ def _fixed_frames(root: Fields) -> tuple[str, dict[str, Frame]]:
     return planning, frames
 
 
+def _panda(rf: Fields, state: _State, g0: Fields) -> tuple[RobotSpec, list[float], tuple[float, ...]]:
+    """The Panda of example-robot-data: its 7 arm joints, both fingers locked at the state's opening."""
+    start = []
+    for j in PANDA_ARM_JOINTS:
+        if j not in state.joints:
+            raise SceneError(rf.file, "start_state.joint_state.name", f"no value for arm joint {j} (in the request "
+                             f"or the scene's robot_state)")
+        value, file, field = state.joints[j]
+        start.append(check_number(value, file, field, lo=-MAX_JOINT_ABS_RAD, hi=MAX_JOINT_ABS_RAD))
+    fingers = [state.joints[j] for j in PANDA_FINGER_JOINTS if j in state.joints]
+    opening = None
+    if fingers:
+        value, file, field = fingers[0]
+        opening = check_number(value, file, field, nonnegative=True, hi=1.0)
+        for v, file2, field2 in fingers[1:]:
+            if abs(v - opening) > FINGER_MISMATCH_TOL_M:
+                raise SceneError(file2, field2, f"both fingers must have the same opening ({opening!r} m for "
+                                 f"{PANDA_FINGER_JOINTS[0]})", v)
+
+    constraints = g0.tables("joint_constraints", max_count=1000)
+    if not constraints:
+        others = [k for k in ("position_constraints", "orientation_constraints", "visibility_constraints")
+                  if g0.raw(k, [])]
+        raise g0.error("joint_constraints", "only joint-space goals are supported" +
+                       (f" (found {', '.join(others)})" if others else ""))
+    goal_values: dict[str, float] = {}
+    for cf in constraints:
+        name = cf.string("joint_name")
+        if name not in PANDA_ARM_JOINTS and name not in PANDA_FINGER_JOINTS:
+            raise cf.error("joint_name", "not a Panda joint", name)
+        if name in goal_values:
+            raise cf.error("joint_name", "duplicate joint constraint", name)
+        goal_values[name] = cf.number("position", lo=-MAX_JOINT_ABS_RAD, hi=MAX_JOINT_ABS_RAD)
+    missing = [j for j in PANDA_ARM_JOINTS if j not in goal_values]
+    if missing:
+        raise g0.error("joint_constraints", f"no constraint for arm joint(s) {', '.join(missing)}")
+    goal = tuple(goal_values[j] for j in PANDA_ARM_JOINTS)  # finger constraints: the fingers stay locked
+    return RobotSpec(name="panda", gripper_opening_m=opening), start, goal
+
+
+def _any_arm(sf: Fields, rf: Fields, robot_name: str, files: RobotFiles, state: _State,
+             g0: Fields) -> tuple[RobotSpec, list[float], tuple[float, ...], str]:
+    """Any arm from its URDF and SRDF: the request's group_name is the arm (an SRDF group); every other joint,
+    mimic joints included, is locked at the scene's robot_state; the scene's allowed collision matrix wins
+    pair by pair over the SRDF."""
+    from workbench.errors import RobotError
+    from workbench.model.srdf import read_group, read_urdf_tree
+
+    urdf = str(Path(files.urdf).resolve())
+    if not Path(urdf).is_file():
+        raise SceneError(files.urdf, "", "URDF file does not exist")
+    if files.srdf is None:
+        raise SceneError(rf.file, "group_name", "an SRDF is needed to read the arm's group (--srdf FILE)")
+    srdf = str(Path(files.srdf).resolve())
+    if not Path(srdf).is_file():
+        raise SceneError(files.srdf, "", "SRDF file does not exist")
+    tree = read_urdf_tree(urdf)
+    group_name = rf.string("group_name", "")
+    if not group_name:
+        raise rf.error("group_name", "needed: the SRDF group that is the arm")
+    try:
+        group = read_group(srdf, group_name, tree, urdf)
+    except RobotError as exc:
+        raise SceneError(srdf, "", str(exc).removeprefix(f"{srdf}: ")) from None
+    for joint, (_, file, field) in state.joints.items():
+        if joint not in tree.joints:
+            raise SceneError(file, field, f"joint {joint!r} is not a joint of {urdf}")
+    start = []
+    for j in group.joints:
+        if j not in state.joints:
+            raise SceneError(rf.file, "start_state.joint_state.name", f"no value for arm joint {j} (in the request "
+                             "or the scene's robot_state)")
+        value, file, field = state.joints[j]
+        start.append(check_number(value, file, field, lo=-MAX_JOINT_ABS_RAD, hi=MAX_JOINT_ABS_RAD))
+    constraints = g0.tables("joint_constraints", max_count=1000)
+    if not constraints:
+        raise g0.error("joint_constraints", "only joint-space goals are supported")
+    goal_values: dict[str, float] = {}
+    for cf in constraints:
+        joint = cf.string("joint_name")
+        if joint not in tree.joints:
+            raise cf.error("joint_name", f"not a joint of {urdf}", joint)
+        if joint in goal_values:
+            raise cf.error("joint_name", "duplicate joint constraint", joint)
+        goal_values[joint] = cf.number("position", lo=-MAX_JOINT_ABS_RAD, hi=MAX_JOINT_ABS_RAD)
+    missing = [j for j in group.joints if j not in goal_values]
+    if missing:
+        raise g0.error("joint_constraints", f"no constraint for arm joint(s) {', '.join(missing)}")
+    goal = tuple(goal_values[j] for j in group.joints)  # constraints on other joints: those joints stay locked
+    locked = tuple((j, float(v)) for j, (v, _, _) in state.joints.items()
+                   if j not in group.joints and tree.joints[j][0] != "fixed")
+    fixed = [j for j in state.joints if tree.joints[j][0] == "fixed"]
+    matrix = _collision_matrix(sf)
+    mimics = [j for j in tree.joints if j in tree.mimic and j not in group.joints and j not in state.joints]
+    origins = [("arm", f"{group.description}: {', '.join(group.joints)}; tool frame {group.tip_link}"),
+               ("locked joints", f"{len(locked)} at the scene's robot_state / the request's start_state"
+                + (f", {len(mimics)} mimic joints from their master" if mimics else "")
+                + (f"; {len(fixed)} state values name joints fixed in the URDF (ignored)" if fixed else "")),
+               ("URDF", urdf), ("SRDF", srdf)]
+    if matrix:
+        origins.append(("collision matrix", f"{len(matrix)} link pairs from {sf.file} allowed_collision_matrix"))
+    spec = RobotSpec(name=robot_name, urdf=urdf, srdf=srdf, ee_frame=group.tip_link, arm_joints=group.joints,
+                     joint_values=locked, collision_matrix=matrix,
+                     package_dirs=tuple(str(Path(d).resolve()) for d in files.package_dirs), origins=tuple(origins))
+    return spec, start, goal, tree.root
+
+
+def _collision_matrix(sf: Fields) -> tuple[tuple[str, str, bool], ...]:
+    """(link1, link2, checked) from a scene's allowed_collision_matrix: entry_values[i][j] true allows the
+    collision (the pair is not checked)."""
+    acm = sf.table("allowed_collision_matrix", None)
+    if acm is None:
+        return ()
+    names = acm.raw("entry_names", [])
+    values = acm.raw("entry_values", [])
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise acm.error("entry_names", "expected a list of names", names)
+    if not isinstance(values, list) or len(values) != len(names):
+        raise acm.error("entry_values", f"expected {len(names)} rows, one per entry name",
+                        len(values) if isinstance(values, list) else values)
+    out = []
+    for i, row in enumerate(values):
+        if isinstance(row, dict) and "enabled" in row:  # moveit_msgs/AllowedCollisionEntry as a mapping
+            row = row["enabled"]
+        if not isinstance(row, list) or len(row) != len(names) or not all(isinstance(v, bool) for v in row):
+            raise SceneError(acm.file, f"{acm.name('entry_values')}[{i}]",
+                             f"expected {len(names)} true/false values", row)
+        for j in range(i + 1, len(names)):
+            out.append((names[i], names[j], not row[j]))
+    return tuple(out)
+
+
 # ---------------------------------------------------------------------------------------------- public API
 def load_moveit_problem(path: str | Path, fragment: str = "", *, request: str | Path | None = None,
-                        source: str | None = None, name: str | None = None) -> Scene:
+                        source: str | None = None, name: str | None = None,
+                        robot_files: RobotFiles | None = None) -> Scene:
     """A MoveIt PlanningScene + MotionPlanRequest pair as a workbench scene: either file (the other is found by
     its name), or the scene with ``request`` given."""
     path = Path(path)
@@ -337,9 +470,6 @@ def load_moveit_problem(path: str | Path, fragment: str = "", *, request: str | 
     rf = Fields(request_data, file=str(request_path))
 
     robot_name = sf.string("robot_model_name", "panda") or "panda"
-    if robot_name != "panda":
-        raise sf.error("robot_model_name", "only the Panda is supported for MoveIt problems", robot_name)
-
     state = _State()
     state.read(sf.table("robot_state", None))
     scene_base = state.base
@@ -347,51 +477,24 @@ def load_moveit_problem(path: str | Path, fragment: str = "", *, request: str | 
     request_state.read(rf.table("start_state", None))
     state.joints.update(request_state.joints)  # the request's start state overrides the scene's robot state
     base = request_state.base or scene_base or IDENTITY
-
-    start = []
-    for j in PANDA_ARM_JOINTS:
-        if j not in state.joints:
-            raise SceneError(rf.file, "start_state.joint_state.name", f"no value for arm joint {j} (in the request "
-                             f"or the scene's robot_state)")
-        value, file, field = state.joints[j]
-        start.append(check_number(value, file, field, lo=-MAX_JOINT_ABS_RAD, hi=MAX_JOINT_ABS_RAD))
-    fingers = [state.joints[j] for j in PANDA_FINGER_JOINTS if j in state.joints]
-    opening = None
-    if fingers:
-        value, file, field = fingers[0]
-        opening = check_number(value, file, field, nonnegative=True, hi=1.0)
-        for v, file2, field2 in fingers[1:]:
-            if abs(v - opening) > FINGER_MISMATCH_TOL_M:
-                raise SceneError(file2, field2, f"both fingers must have the same opening ({opening!r} m for "
-                                 f"{PANDA_FINGER_JOINTS[0]})", v)
-
     goals = rf.tables("goal_constraints", max_count=10_000)
     if not goals:
         raise rf.error("goal_constraints", "needs at least one goal")
-    g0 = goals[0]
-    constraints = g0.tables("joint_constraints", max_count=1000)
-    if not constraints:
-        others = [k for k in ("position_constraints", "orientation_constraints", "visibility_constraints")
-                  if g0.raw(k, [])]
-        raise g0.error("joint_constraints", "only joint-space goals are supported" +
-                       (f" (found {', '.join(others)})" if others else ""))
-    goal_values: dict[str, float] = {}
-    for cf in constraints:
-        name = cf.string("joint_name")
-        if name not in PANDA_ARM_JOINTS and name not in PANDA_FINGER_JOINTS:
-            raise cf.error("joint_name", "not a Panda joint", name)
-        if name in goal_values:
-            raise cf.error("joint_name", "duplicate joint constraint", name)
-        goal_values[name] = cf.number("position", lo=-MAX_JOINT_ABS_RAD, hi=MAX_JOINT_ABS_RAD)
-    missing = [j for j in PANDA_ARM_JOINTS if j not in goal_values]
-    if missing:
-        raise g0.error("joint_constraints", f"no constraint for arm joint(s) {', '.join(missing)}")
-    goal = tuple(goal_values[j] for j in PANDA_ARM_JOINTS)  # finger constraints: the fingers stay locked
+    if robot_files is not None and robot_files.urdf is not None:
+        robot, start, goal, root_link = _any_arm(sf, rf, robot_name, robot_files, state, goals[0])
+    elif robot_files is not None and robot_files.srdf is not None:
+        raise SceneError(robot_files.srdf, "", "an SRDF was given without its URDF (--urdf FILE)")
+    elif robot_name == "panda":
+        robot, start, goal = _panda(rf, state, goals[0])
+        root_link = ROBOT_ROOT_LINK
+    else:
+        raise sf.error("robot_model_name", "not a known arm: give its URDF and SRDF (--urdf FILE --srdf FILE; "
+                       "the known arm of MoveIt problems is 'panda')", robot_name)
 
     planning_frame, fixed = _fixed_frames(sf)
-    if planning_frame != ROBOT_ROOT_LINK:
-        fixed.setdefault(ROBOT_ROOT_LINK, base)
-    root_from_planning = IDENTITY if planning_frame == ROBOT_ROOT_LINK else _inverse(base)
+    if planning_frame != root_link:
+        fixed.setdefault(root_link, base)
+    root_from_planning = IDENTITY if planning_frame == root_link else _inverse(base)
     obstacles = _obstacles(sf.table("world", None), fixed, root_from_planning, planning_frame)
 
     description = f"MoveIt PlanningScene {scene_path.name} with MotionPlanRequest {request_path.name}"
@@ -399,7 +502,7 @@ def load_moveit_problem(path: str | Path, fragment: str = "", *, request: str | 
         description += f" (goal 1 of {len(goals)})"
     return Scene(
         name=scene_name or scene_path.stem, source=source or str(path),
-        robot=RobotSpec(name="panda", gripper_opening_m=opening), obstacles=tuple(obstacles),
+        robot=robot, obstacles=tuple(obstacles),
         start=Target(joints=tuple(start)), goal=Target(joints=goal), params=dict(MBM_PARAMS),
         description=description,
     )
