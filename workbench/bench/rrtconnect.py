@@ -110,6 +110,21 @@ def densify(path: np.ndarray, max_step_rad: float) -> np.ndarray:
     return np.array(out)
 
 
+def settings(method: str) -> dict[str, Any]:
+    """What ``method`` (rrtconnect or rrtconnect_coarse) runs with, for summary.json."""
+    try:
+        from importlib.metadata import version
+        ompl_version = version("ompl")
+    except Exception:  # noqa: BLE001
+        ompl_version = None
+    return dict(SETTINGS[method], ompl_version=ompl_version)
+
+
+def plan_rrtconnect_coarse(problem: Problem, **kwargs) -> RRTResult:
+    """RRTConnect at the coarse motion-check resolution (``COARSE_RESOLUTION_FRACTION`` of the extent)."""
+    return plan_rrtconnect(problem, resolution=COARSE_RESOLUTION_FRACTION, method="rrtconnect_coarse", **kwargs)
+
+
 def plan_rrtconnect(problem: Problem, *, time_limit_s: float, params: PlannerParams | None = None,
                     verify: bool = True, seed: int | None = None,
                     resolution: float | None = None, method: str = "rrtconnect") -> RRTResult:

@@ -28,9 +28,10 @@ from typing import Any, Callable, Iterable, Sequence
 
 from workbench.errors import WorkbenchError
 
+from workbench.bench.peers import PEERS, run_peer, settings as peer_settings_of
 from workbench.planner.params import METHODS as PLANNER_METHODS
 
-PEER_METHODS = ("rrtconnect", "rrtconnect_coarse", "roboplan", "pyroboplan_rrtconnect")
+PEER_METHODS = tuple(PEERS)
 METHODS = PLANNER_METHODS + PEER_METHODS
 OUR_METHODS = PLANNER_METHODS
 SCENE_FAMILY = "scenes"  # the family of problems given as single scene files
@@ -229,22 +230,8 @@ def _run_method(task: Task, problem, row: dict[str, Any]) -> None:
     assignments = list(task.assignments) + variant
     params = problem.params.with_strings(assignments) if assignments else problem.params
     params = params.replace(time_budget_s=float(task.time_limit_s))
-    if base in ("rrtconnect", "rrtconnect_coarse"):
-        from workbench.bench.rrtconnect import COARSE_RESOLUTION_FRACTION, plan_rrtconnect
-
-        res = plan_rrtconnect(problem, time_limit_s=task.time_limit_s, params=params, seed=task.seed,
-                              resolution=COARSE_RESOLUTION_FRACTION if base == "rrtconnect_coarse" else None,
-                              method=base)
-        success, reason, stats = res.success, res.reason, res.stats
-    elif base == "roboplan":
-        from workbench.bench.roboplan_peer import plan_roboplan
-
-        res = plan_roboplan(problem, time_limit_s=task.time_limit_s, params=params, seed=task.seed)
-        success, reason, stats = res.success, res.reason, res.stats
-    elif base == "pyroboplan_rrtconnect":
-        from workbench.bench.pyroboplan_peer import plan_pyroboplan_rrtconnect
-
-        res = plan_pyroboplan_rrtconnect(problem, time_limit_s=task.time_limit_s, params=params, seed=task.seed)
+    if base in PEERS:
+        res = run_peer(base, problem, time_limit_s=task.time_limit_s, params=params, seed=task.seed)
         success, reason, stats = res.success, res.reason, res.stats
     elif base in OUR_METHODS:
         from workbench.planner.run import plan
@@ -262,9 +249,8 @@ def _run_method(task: Task, problem, row: dict[str, Any]) -> None:
     row["min_clearance_m"] = _num(stats.get("min_clearance_m"))
     keep = ("iteration_time_ms_median", "time_per_iteration_ms", "relaxed_qps", "waypoints", "duration_s",
             "time_parameterization_s", "verify_time_s", "solve_time_s", "simplify_time_s", "validity_checks",
-            "ompl_status", "graph_search_ms_median", "setup_time_s", "raw_waypoints", "mode", "motion_check_step_rad",
-            "motion_resolution_fraction",
-            "motion_bound_m",
+            "ompl_status", "graph_search_ms_median", "setup_time_s", "raw_waypoints", "vamp_solved", "mode",
+            "motion_check_step_rad", "motion_resolution_fraction", "motion_bound_m",
             "executed_deviation_rad", "executed_deviation_m", "executed_clearance_m")  # the verifier's figures
     row["extra"].update({k: stats[k] for k in keep if k in stats})
 
@@ -498,25 +484,5 @@ def describe(tasks: Iterable[Task]) -> str:
 
 def peer_settings(methods: Sequence[str]) -> dict[str, Any]:
     """What each sampling-based peer among ``methods`` was run with (written into summary.json)."""
-    out: dict[str, Any] = {}
-    bases = [split_variant(m)[0] for m in methods]
-    if any(m in ("rrtconnect", "rrtconnect_coarse") for m in bases):
-        from workbench.bench.rrtconnect import SETTINGS
-
-        try:
-            from importlib.metadata import version
-            ompl_version = version("ompl")
-        except Exception:  # noqa: BLE001
-            ompl_version = None
-        for m in ("rrtconnect", "rrtconnect_coarse"):
-            if m in bases:
-                out[m] = dict(SETTINGS[m], ompl_version=ompl_version)
-    if "roboplan" in bases:
-        from workbench.bench.roboplan_peer import SETTINGS as RS, available as roboplan_available
-
-        out["roboplan"] = dict(RS, installed=roboplan_available())
-    if "pyroboplan_rrtconnect" in bases:
-        from workbench.bench.pyroboplan_peer import SETTINGS as PS, available
-
-        out["pyroboplan_rrtconnect"] = dict(PS, installed=available())
-    return out
+    bases = dict.fromkeys(split_variant(m)[0] for m in methods)
+    return {m: peer_settings_of(m) for m in bases if m in PEERS}

@@ -80,7 +80,9 @@ class RobotSpec:
     joint_values: tuple[tuple[str, float], ...] = ()
     collision_matrix: tuple[tuple[str, str, bool], ...] = ()
     package_dirs: tuple[str, ...] = ()
-    origins: tuple[tuple[str, str], ...] = ()  # (what, where it came from), for `workbench check`
+    # (what, where it came from), for `workbench check`; not part of the robot's identity (the loaded robot is
+    # cached by spec, and problems of one family name their own files)
+    origins: tuple[tuple[str, str], ...] = field(default=(), compare=False)
 
 
 @dataclass(frozen=True)
