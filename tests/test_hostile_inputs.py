@@ -68,13 +68,18 @@ def _mutate_lines(lines: list[str], data) -> list[str]:
     return lines
 
 
-@settings(max_examples=500, deadline=None, suppress_health_check=list(HealthCheck))
-@given(st.data())
-def test_mutated_toml_scenes(tmp_path_factory, data):
-    path = tmp_path_factory.mktemp("toml") / "scene.toml"
-    path.write_text("\n".join(_mutate_lines(TOML_TEXT.splitlines(), data)), encoding="utf-8")
-    _expect_clean_failure(path, str(path))
-    COUNTS["toml"] += 1
+def test_mutated_toml_scenes(tmp_path_factory):
+    @settings(max_examples=500, deadline=None, suppress_health_check=list(HealthCheck))
+    @given(st.data())
+    def case(data):
+        path = tmp_path_factory.mktemp("toml") / "scene.toml"
+        path.write_text("\n".join(_mutate_lines(TOML_TEXT.splitlines(), data)), encoding="utf-8")
+        _expect_clean_failure(path, str(path))
+        COUNTS["toml"] += 1
+
+    before = COUNTS["toml"]
+    case()
+    assert COUNTS["toml"] - before >= 450, COUNTS  # the generated inputs were all tried
 
 
 def _mutate_json(obj, data, depth=0):
@@ -107,32 +112,42 @@ def _mutate_json(obj, data, depth=0):
     return data.draw(st.sampled_from(HOSTILE_JSON))
 
 
-@settings(max_examples=400, deadline=None, suppress_health_check=list(HealthCheck))
-@given(st.data())
-def test_mutated_motionbenchmaker_json(tmp_path_factory, data):
-    path = tmp_path_factory.mktemp("json") / "fam.json"
-    doc = MBM_ONE
-    for _ in range(data.draw(st.integers(1, 3))):
-        doc = _mutate_json(doc, data)
-    path.write_text(json.dumps(doc, allow_nan=True), encoding="utf-8")
-    _expect_clean_failure(path, f"{path}#box/1")
-    COUNTS["json"] += 1
+def test_mutated_motionbenchmaker_json(tmp_path_factory):
+    @settings(max_examples=400, deadline=None, suppress_health_check=list(HealthCheck))
+    @given(st.data())
+    def case(data):
+        path = tmp_path_factory.mktemp("json") / "fam.json"
+        doc = MBM_ONE
+        for _ in range(data.draw(st.integers(1, 3))):
+            doc = _mutate_json(doc, data)
+        path.write_text(json.dumps(doc, allow_nan=True), encoding="utf-8")
+        _expect_clean_failure(path, f"{path}#box/1")
+        COUNTS["json"] += 1
+
+    before = COUNTS["json"]
+    case()
+    assert COUNTS["json"] - before >= 360, COUNTS  # the generated inputs were all tried
 
 
-@settings(max_examples=200, deadline=None, suppress_health_check=list(HealthCheck))
-@given(st.data())
-def test_mutated_moveit_yaml(tmp_path_factory, data):
-    folder = tmp_path_factory.mktemp("yaml")
-    which = data.draw(st.sampled_from(["scene", "request"]))
-    scene, request = YAML_SCENE, YAML_REQUEST
-    if which == "scene":
-        scene = "\n".join(_mutate_lines(scene.splitlines(), data))
-    else:
-        request = "\n".join(_mutate_lines(request.splitlines(), data))
-    (folder / "p_scene0001.yaml").write_text(scene, encoding="utf-8")
-    (folder / "p_request0001.yaml").write_text(request, encoding="utf-8")
-    _expect_clean_failure(folder / "p_scene0001.yaml", str(folder / "p_scene0001.yaml"))
-    COUNTS["yaml"] += 1
+def test_mutated_moveit_yaml(tmp_path_factory):
+    @settings(max_examples=200, deadline=None, suppress_health_check=list(HealthCheck))
+    @given(st.data())
+    def case(data):
+        folder = tmp_path_factory.mktemp("yaml")
+        which = data.draw(st.sampled_from(["scene", "request"]))
+        scene, request = YAML_SCENE, YAML_REQUEST
+        if which == "scene":
+            scene = "\n".join(_mutate_lines(scene.splitlines(), data))
+        else:
+            request = "\n".join(_mutate_lines(request.splitlines(), data))
+        (folder / "p_scene0001.yaml").write_text(scene, encoding="utf-8")
+        (folder / "p_request0001.yaml").write_text(request, encoding="utf-8")
+        _expect_clean_failure(folder / "p_scene0001.yaml", str(folder / "p_scene0001.yaml"))
+        COUNTS["yaml"] += 1
+
+    before = COUNTS["yaml"]
+    case()
+    assert COUNTS["yaml"] - before >= 180, COUNTS  # the generated inputs were all tried
 
 
 def test_hundred_megabyte_file_is_refused_before_parsing(tmp_path):
@@ -153,9 +168,3 @@ def test_cli_exits_2_without_partial_output(tmp_path):
                           capture_output=True, text=True)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr and not out.exists()
     assert "obstacles[0].size[1]" in proc.stderr and "nan" in proc.stderr
-
-
-def test_zz_report_the_count():
-    total = sum(COUNTS.values())
-    print(f"\nhostile inputs tried: {COUNTS} (total {total})")
-    assert total >= 1000, COUNTS
