@@ -141,3 +141,37 @@ def test_layout_errors_name_the_file(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert message in err and len(err.strip().splitlines()) == 1, err
     with pytest.raises(SceneError):
         load_problem(spec)
+
+
+def test_an_archive_with_its_pairs_at_the_top_is_one_family_named_after_it(tmp_path: Path, cache: Path,
+                                                                            capsys: pytest.CaptureFixture[str]) -> None:
+    folder = _family(tmp_path / "src")
+    archive = tmp_path / "boxes.tar.gz"
+    with tarfile.open(archive, "w:gz") as tar:
+        for f in sorted(folder.iterdir()):
+            tar.add(f, arcname=f.name)
+    refs = expand_problems([str(archive)])
+    assert [(r.family, r.index) for r in refs] == [("boxes", "1"), ("boxes", "2")]
+    (one,) = expand_problems([f"{archive}#2"])  # ARCHIVE#INDEX: its one family
+    assert one.family == "boxes" and load_problem(one.spec).scene.name == "boxes#2"
+    out = tmp_path / "unpacked"
+    assert main(["unpack", str(archive), "--out", str(out)]) == 0
+    assert "unpacked: 2 problems" in capsys.readouterr().out
+    assert oct((out).stat().st_mode & 0o777) != oct(0o700)
+
+
+def test_unpack_onto_a_file_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    archive = _archive(tmp_path)
+    target = tmp_path / "a_file"
+    target.write_text("x")
+    assert main(["unpack", str(archive), "--out", str(target)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "exists and is not a folder" in err and str(target) in err and len(err.splitlines()) == 1
+
+
+def test_two_files_of_one_number_name_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    folder = _family(tmp_path)
+    shutil.copy(folder / "scene0001.yaml", folder / "scene1.yaml")
+    assert main(["check", f"{folder}#1"]) == 2
+    err = capsys.readouterr().err
+    assert "scene1.yaml" in err and "same number as scene0001.yaml" in err

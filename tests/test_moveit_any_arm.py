@@ -208,3 +208,20 @@ def test_bad_robot_input_is_one_line_naming_file_and_name(arm, capsys: pytest.Ca
     err = capsys.readouterr().err.strip()
     assert needle in err and expect_file in err, err
     assert len(err.splitlines()) == 1, err
+
+
+def test_the_arm_follows_the_model_order_whatever_the_srdf_order(arm) -> None:
+    """A group listing its joints tip first: start and goal still go to the right joints, the tool frame is the
+    child link of the deepest joint."""
+    arm["srdf"].write_text(SRDF.replace('<group name="arm"><chain base_link="base_link" tip_link="tool"/></group>',
+                                        '<group name="arm"><joint name="j3"/><joint name="j2"/><joint name="j1"/>'
+                                        '</group>'))
+    problem = load_problem(f"{arm['family']}#1", robot_files=_files(arm))
+    assert problem.world.robot.joint_names == ("j1", "j2", "j3")
+    assert np.allclose(problem.q_start, [-1.2, 0.3, 0.6]) and np.allclose(problem.q_goal, [1.2, 0.3, 0.6])
+    assert problem.world.robot.ee_frame == "link3"
+
+
+def test_robot_files_leave_a_toml_scene_its_own_robot(arm) -> None:
+    problem = load_problem(Path(__file__).resolve().parents[1] / "scenes" / "u_trap.toml", robot_files=_files(arm))
+    assert problem.world.robot.name == "panda" and problem.valid

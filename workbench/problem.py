@@ -36,9 +36,7 @@ def load_scene(spec: str | Path, *, robot_files: RobotFiles | None = None) -> Sc
         return load_moveit_problem(pair.scene, request=pair.request, source=text, name=f"{pair.family}#{pair.index}",
                                    robot_files=robot_files)
     suffix = path.suffix.lower()
-    if robot_files and suffix in (".toml", ".json"):
-        raise SceneError(text, "", "--urdf / --srdf / --package-dir apply to MoveIt problems (.yaml, folders, "
-                         "archives); a .toml scene names its robot in [robot]")
+    # (robot_files apply to MoveIt problems only: a .toml scene names its robot, MotionBenchMaker JSON is the Panda)
     if suffix == ".toml":
         if fragment:
             raise SceneError(text, "", "a #FAMILY/INDEX suffix applies to MotionBenchMaker .json files and to folders or "

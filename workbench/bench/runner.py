@@ -96,8 +96,12 @@ def expand_problems(problems: Sequence[str], *, families: Sequence[str] | None =
         layout = path.is_dir() or mbm_layout.is_archive(path)  # MoveIt problems in MotionBenchMaker's layout
         if sep:
             family, slash, index = fragment.rpartition("/")
-            if layout and not slash and index.strip():  # FOLDER#INDEX: the family is the folder
-                family, slash = path.name, "/"
+            if layout and not slash and index.strip():  # FOLDER#INDEX, ARCHIVE#INDEX: its one family
+                found = mbm_layout.families(path)
+                if len(found) != 1:
+                    raise WorkbenchError(f"{text}: {len(found)} families here: give PATH#FAMILY/INDEX "
+                                         f"(families: {', '.join(found)})")
+                family, slash = next(iter(found)), "/"
             if not slash or not family or not index:
                 raise WorkbenchError(f"{text}: expected PATH#FAMILY/INDEX" + (" or FOLDER#INDEX" if layout else ""))
             refs.append(ProblemRef(f"{path}#{family}/{index.strip()}", family, index.strip()))

@@ -28,10 +28,8 @@ def run(args: argparse.Namespace) -> int:
     if not mbm_layout.is_archive(archive):
         raise SceneError(archive, "", f"not a problem archive (expected {', '.join(mbm_layout.ARCHIVE_SUFFIXES)})")
     out = Path(args.out)
-    names = mbm_layout.unpack(archive, out)
-    found = mbm_layout.families(out)
-    for name in names:
-        pairs = found[name]
+    mbm_layout.unpack(archive, out)
+    for name, pairs in mbm_layout.families(out).items():
         folder = pairs[0].scene.parent
         print(f"{folder}: {len(pairs)} problems ({name}#{pairs[0].index} ... {name}#{pairs[-1].index})")
     return EXIT_OK

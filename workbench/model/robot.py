@@ -329,6 +329,9 @@ def _load_robot_cached(spec: RobotSpec) -> Robot:
     vmax = np.where((vmax > 0) & np.isfinite(vmax), vmax, 2.0)
     amax = np.array(accel, dtype=float) if accel is not None and len(accel) == nq else 3.0 * vmax
     joint_names = tuple(rmodel.names[i] for i in range(1, rmodel.njoints))
+    if spec.arm_joints is not None and joint_names != tuple(spec.arm_joints):  # start and goal follow this order
+        raise RobotError(f"{urdf_path}: the model's joints are ({', '.join(joint_names)}), not the arm's "
+                         f"({', '.join(spec.arm_joints)})")
     home = _home_posture(spec.name if spec.urdf is None else "", nq, lower, upper)
     # Self-collision pairs: MoveIt setup assistant's rules on our hulls (cached), then the SRDF pair by pair.
     srdf_label = "user SRDF" if spec.srdf is not None else "example-robot-data SRDF"

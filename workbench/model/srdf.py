@@ -37,6 +37,25 @@ class UrdfTree:
     def movable(self, names) -> list[str]:
         return [n for n in names if self.joints[n][0] in MOVABLE]
 
+    def tree_order(self) -> dict[str, int]:
+        """Joint -> its position in a depth-first walk from the root, a link's child joints by name (urdfdom keeps
+        them in a sorted map): the order in which pinocchio numbers the joints of the model it builds."""
+        children: dict[str, list[str]] = {}
+        for name, (_, parent, _) in self.joints.items():
+            children.setdefault(parent, []).append(name)
+        order: dict[str, int] = {}
+        stack = [self.root]
+        seen: set[str] = set()
+        while stack:
+            link = stack.pop()
+            if link in seen:
+                continue
+            seen.add(link)
+            order[f"\0{link}"] = len(order)  # links in walk order; joints take their child link's place
+            for name in sorted(children.get(link, []), reverse=True):
+                stack.append(self.joints[name][2])
+        return {name: order.get(f"\0{child}", len(order)) for name, (_, _, child) in self.joints.items()}
+
 
 @dataclass(frozen=True)
 class Group:
@@ -97,7 +116,7 @@ def read_group(srdf_path: str | Path, group: str, tree: UrdfTree, urdf_path: str
                 chain, link = [], tip_link
                 while link != base:
                     j = tree.parent_joint(link)
-                    if j is None:
+                    if j is None or j in chain:
                         raise RobotError(f"{srdf_path}: group {name!r}: {tip_link!r} does not descend from "
                                          f"{base!r} in {urdf_path}")
                     chain.append(j)
@@ -127,9 +146,11 @@ def read_group(srdf_path: str | Path, group: str, tree: UrdfTree, urdf_path: str
         return joints, tip, what
 
     joints, tip, what = resolve(group, ())
-    movable = list(dict.fromkeys(tree.movable(joints)))
+    order = tree.tree_order()
+    # The model's joint order, whatever the order of the group's entries (start and goal follow it).
+    movable = sorted(dict.fromkeys(tree.movable(joints)), key=lambda j: order.get(j, len(order)))
     if not movable:
         raise RobotError(f"{srdf_path}: group {group!r} has no movable joint")
     if tip is None:
-        tip = tree.joints[movable[-1]][2]
+        tip = tree.joints[movable[-1]][2]  # the child link of the deepest joint
     return Group(group, tuple(movable), tip, f"SRDF group {group!r} ({', '.join(what)}) in {srdf_path}")

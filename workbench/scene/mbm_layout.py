@@ -42,6 +42,14 @@ class MoveItPair:
     request: Path
 
 
+def archive_stem(path: Path) -> str:
+    name = path.name
+    for suffix in ARCHIVE_SUFFIXES:
+        if name.lower().endswith(suffix):
+            return name[: -len(suffix)]
+    return path.stem
+
+
 def is_archive(path: Path) -> bool:
     name = path.name.lower()
     return any(name.endswith(s) for s in ARCHIVE_SUFFIXES)
@@ -62,9 +70,10 @@ def counterpart(path: Path) -> Path | None:
     return None
 
 
-def family_pairs(folder: Path) -> list[MoveItPair]:
-    """The complete scene/request pairs of one family folder, by index. A scene without its request (or the
-    reverse) is an error naming the file."""
+def family_pairs(folder: Path, name: str | None = None) -> list[MoveItPair]:
+    """The complete scene/request pairs of one family folder (family ``name``, default the folder's name), by
+    index. A scene without its request (or the reverse), or two files of one number, is an error naming the
+    file."""
     scenes: dict[tuple[str, int], Path] = {}
     requests: dict[tuple[str, int], Path] = {}
     for entry in sorted(folder.iterdir()):
@@ -72,15 +81,20 @@ def family_pairs(folder: Path) -> list[MoveItPair]:
         if not m or not entry.is_file():
             continue
         key = (m["prefix"], int(m["number"]))
-        (scenes if m["kind"].lower() == "scene" else requests)[key] = entry
+        table = scenes if m["kind"].lower() == "scene" else requests
+        if key in table:
+            raise SceneError(entry, "", f"has the same number as {table[key].name} ({key[1]})")
+        table[key] = entry
     for key, path in {**scenes, **requests}.items():
         if key not in scenes or key not in requests:
             missing = "MotionPlanRequest" if key not in requests else "PlanningScene"
             raise SceneError(path, "", f"the {missing} of this problem is missing from {folder}")
-    pairs = [MoveItPair(folder.name, key[1], scenes[key], requests[key]) for key in sorted(scenes, key=lambda k: k[1])]
-    indices = [p.index for p in pairs]
-    if len(set(indices)) != len(indices):
-        raise SceneError(folder, "", "two problems have the same number (different file name prefixes)")
+    pairs = [MoveItPair(name or folder.name, key[1], scenes[key], requests[key])
+             for key in sorted(scenes, key=lambda k: k[1])]
+    for a, b in zip(pairs, pairs[1:]):
+        if a.index == b.index:
+            raise SceneError(b.scene, "", f"has the same number as {a.scene.name} ({a.index}): one family folder "
+                             "holds one problem per number")
     return pairs
 
 
@@ -89,9 +103,9 @@ def families(path: Path) -> dict[str, list[MoveItPair]]:
     folder = unpacked(path) if is_archive(path) else path
     if not folder.is_dir():
         raise SceneError(path, "", "not a folder of MoveIt problems nor a problem archive")
-    own = family_pairs(folder)
-    if own:
-        return {folder.name: own}
+    own = family_pairs(folder, archive_stem(path) if is_archive(path) else None)
+    if own:  # a family folder; an archive with its pairs at the top is one family named after the archive
+        return {own[0].family: own}
     found: dict[str, list[MoveItPair]] = {}
     for sub in sorted(p for p in folder.rglob("*") if p.is_dir()):
         pairs = family_pairs(sub)
@@ -167,19 +181,24 @@ def unpacked(archive: Path) -> Path:
 
 def unpack(archive: Path, out: Path) -> list[str]:
     """Extract the YAML files of a problem archive into ``out`` (written whole or not at all); returns the
-    family names. Only regular ``.yaml`` files are taken, with paths kept inside ``out``."""
+    family names (a family at the archive's top is named after ``out``). Only regular ``.yaml`` files are taken, with paths kept inside ``out``."""
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise SceneError(out, "", "exists and is not a folder")
     if out.exists() and any(out.iterdir()):
         raise SceneError(out, "", "the output folder exists and is not empty")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    except OSError as exc:
+        raise SceneError(out, "", f"cannot create the output folder: {exc.strerror or exc}") from None
     try:
         try:
             with tarfile.open(archive) as tar:
                 members, total = [], 0
-                for m in tar:
-                    if len(members) >= MAX_ARCHIVE_MEMBERS:
-                        raise SceneError(archive, "", f"more than {MAX_ARCHIVE_MEMBERS} files")
+                for count, m in enumerate(tar):
+                    if count >= MAX_ARCHIVE_MEMBERS:
+                        raise SceneError(archive, "", f"more than {MAX_ARCHIVE_MEMBERS} entries")
                     if not m.isfile() or not m.name.lower().endswith((".yaml", ".yml")):
                         continue
                     total += m.size
@@ -190,11 +209,14 @@ def unpack(archive: Path, out: Path) -> list[str]:
         except (tarfile.TarError, EOFError, OSError) as exc:
             first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             raise SceneError(archive, "", f"not a readable problem archive ({first})") from None
-        found = families(tmp)
+        families(tmp)  # holds problems, every pair complete
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)  # mkdtemp made it private
         if out.exists():
             out.rmdir()
         os.replace(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return list(found)
+    return list(families(out))

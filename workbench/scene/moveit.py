@@ -395,14 +395,20 @@ def _any_arm(sf: Fields, rf: Fields, robot_name: str, files: RobotFiles, state: 
                    if j not in group.joints and tree.joints[j][0] != "fixed")
     fixed = [j for j in state.joints if tree.joints[j][0] == "fixed"]
     matrix = _collision_matrix(sf)
-    mimics = [j for j in tree.joints if j in tree.mimic and j not in group.joints and j not in state.joints]
+    mimics = [j for j in tree.joints if j in tree.mimic and j not in group.joints and j not in state.joints
+              and tree.mimic[j][0] in state.joints and tree.mimic[j][0] not in group.joints]
     origins = [("arm", f"{group.description}: {', '.join(group.joints)}; tool frame {group.tip_link}"),
                ("locked joints", f"{len(locked)} at the scene's robot_state / the request's start_state"
                 + (f", {len(mimics)} mimic joints from their master" if mimics else "")
                 + (f"; {len(fixed)} state values name joints fixed in the URDF (ignored)" if fixed else "")),
                ("URDF", urdf), ("SRDF", srdf)]
     if matrix:
-        origins.append(("collision matrix", f"{len(matrix)} link pairs from {sf.file} allowed_collision_matrix"))
+        links = set(tree.links)
+        robot_pairs = sum(1 for a, b, _ in matrix if a in links and b in links)
+        others = len(matrix) - robot_pairs
+        origins.append(("collision matrix", f"{robot_pairs} link pairs from {sf.file} allowed_collision_matrix"
+                        + (f" ({others} entries with world objects not used: every robot/obstacle pair is checked)"
+                           if others else "")))
     spec = RobotSpec(name=robot_name, urdf=urdf, srdf=srdf, ee_frame=group.tip_link, arm_joints=group.joints,
                      joint_values=locked, collision_matrix=matrix,
                      package_dirs=tuple(str(Path(d).resolve()) for d in files.package_dirs), origins=tuple(origins))
