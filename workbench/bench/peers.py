@@ -1,8 +1,9 @@
 """The benchmark's peers, one entry each: the module that plans, its planning function and its settings.
 
 Every peer's function takes ``(problem, *, time_limit_s, params, seed)`` and returns an ``RRTResult`` whose path
-went through the dense verifier (``rrtconnect.finish_path``); every peer module has ``settings(method)``, what
-``summary.json`` records of it. A new peer adds a module and a line here, not a branch in the runner.
+went through the dense verifier (``rrtconnect.finish_path``). What ``summary.json`` records of a peer is its
+module's ``settings(method)`` where it has one (OMPL's two settings), else its ``SETTINGS`` and whether
+``available()`` (the peer is installed). A new peer adds a module and a line here, not a branch in the runner.
 """
 
 from __future__ import annotations
@@ -34,4 +35,7 @@ def run_peer(method: str, problem, *, time_limit_s: float, params, seed: int):
 
 
 def settings(method: str) -> dict[str, Any]:
-    return importlib.import_module(PEERS[method].module).settings(method)
+    module = importlib.import_module(PEERS[method].module)
+    if hasattr(module, "settings"):
+        return module.settings(method)
+    return dict(module.SETTINGS, installed=module.available())

@@ -54,12 +54,6 @@ SETTINGS = {
 }
 
 
-def settings(method: str) -> dict:
-    """What the peer runs with, for summary.json."""
-    del method
-    return dict(SETTINGS, installed=available())
-
-
 def available() -> bool:
     try:
         import pyroboplan.planning.rrt  # noqa: F401

@@ -63,12 +63,6 @@ _JOINTS = {
 }
 
 
-def settings(method: str) -> dict:
-    """What the peer runs with, for summary.json."""
-    del method
-    return dict(SETTINGS, installed=available())
-
-
 def available() -> bool:
     try:
         import roboplan.core  # noqa: F401

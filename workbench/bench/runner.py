@@ -97,11 +97,7 @@ def expand_problems(problems: Sequence[str], *, families: Sequence[str] | None =
         if sep:
             family, slash, index = fragment.rpartition("/")
             if layout and not slash and index.strip():  # FOLDER#INDEX, ARCHIVE#INDEX: its one family
-                found = mbm_layout.families(path)
-                if len(found) != 1:
-                    raise WorkbenchError(f"{text}: {len(found)} families here: give PATH#FAMILY/INDEX "
-                                         f"(families: {', '.join(found)})")
-                family, slash = next(iter(found)), "/"
+                family, slash = mbm_layout.sole_family(mbm_layout.families(path), text), "/"
             if not slash or not family or not index:
                 raise WorkbenchError(f"{text}: expected PATH#FAMILY/INDEX" + (" or FOLDER#INDEX" if layout else ""))
             refs.append(ProblemRef(f"{path}#{family}/{index.strip()}", family, index.strip()))

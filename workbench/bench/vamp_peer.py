@@ -38,12 +38,6 @@ SETTINGS = {
 }
 
 
-def settings(method: str) -> dict:
-    """What the peer runs with, for summary.json."""
-    del method
-    return dict(SETTINGS, installed=available())
-
-
 def available() -> bool:
     try:
         import vamp  # noqa: F401

@@ -127,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
         raise WorkbenchError("--limit must be a positive integer")
     apply_assignments(PlannerParams(), args.assignments)  # a bad --set fails here, not in every task
 
-    if any(m.partition("[")[0] == "vamp" for m in methods):  # an optional peer: fail here when it is missing
+    if any(split_variant(m)[0] == "vamp" for m in methods):  # an optional peer: fail here when it is missing
         from workbench.bench.vamp_peer import require
 
         require()

@@ -24,6 +24,7 @@ import shutil
 import tarfile
 import tempfile
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 from workbench.errors import SceneError
@@ -118,6 +119,13 @@ def families(path: Path) -> dict[str, list[MoveItPair]]:
     return found
 
 
+def sole_family(found: dict[str, list[MoveItPair]], spec: str) -> str:
+    """The one family of a problem set named ``spec`` (``PATH#INDEX``), or an error naming them all."""
+    if len(found) != 1:
+        raise SceneError(spec, "", f"{len(found)} families here: give #FAMILY/INDEX (families: {', '.join(found)})")
+    return next(iter(found))
+
+
 def resolve(path: Path, fragment: str) -> MoveItPair:
     """The pair ``PATH#INDEX`` (a family folder) or ``PATH#FAMILY/INDEX`` names."""
     spec = f"{path}#{fragment}"
@@ -134,10 +142,7 @@ def resolve(path: Path, fragment: str) -> MoveItPair:
                          index_text) from None
     found = families(path)
     if not family:
-        if len(found) != 1:
-            raise SceneError(spec, "", f"{len(found)} families here: give #FAMILY/INDEX "
-                             f"(families: {', '.join(found)})")
-        family = next(iter(found))
+        family = sole_family(found, spec)
     if family not in found:
         raise SceneError(spec, "", f"no family {family!r} (families: {', '.join(found)})")
     for pair in found[family]:
@@ -162,14 +167,12 @@ def cache_dir() -> Path:
 
 def unpacked(archive: Path) -> Path:
     """The archive's contents in the cache (unpacked on first use, keyed by the archive's SHA-256)."""
-    digest = hashlib.sha256()
     try:
-        with open(archive, "rb") as fh:
-            for block in iter(lambda: fh.read(1 << 20), b""):
-                digest.update(block)
+        st = archive.stat()
+        digest = _digest(str(archive.resolve()), st.st_size, st.st_mtime_ns)
     except OSError as exc:
         raise SceneError(archive, "", f"cannot read the archive: {exc.strerror or exc}") from None
-    target = cache_dir() / digest.hexdigest()[:16]
+    target = cache_dir() / digest[:16]
     if not target.is_dir():
         try:
             unpack(archive, target)
@@ -177,6 +180,17 @@ def unpacked(archive: Path) -> Path:
             if not target.is_dir():  # not another process that unpacked it first
                 raise
     return target
+
+
+@lru_cache(maxsize=16)
+def _digest(path: str, size: int, mtime_ns: int) -> str:
+    """SHA-256 of a file, once per (path, size, mtime): every problem of an archive names the archive."""
+    del size, mtime_ns  # the cache key: a rewritten archive is hashed again
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def unpack(archive: Path, out: Path) -> list[str]:
