@@ -28,7 +28,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from workbench.collision._shape_kinds import BOX, CYLINDER, OTHER, POINTS, SCAN_VERTICES, SPHERE  # noqa: F401
+from workbench.collision._shape_kinds import BOX, CLOUD, CYLINDER, DOP_DIRECTIONS, OTHER, POINTS, SCAN_VERTICES, SPHERE  # noqa: F401
+
+DOP = np.array(DOP_DIRECTIONS)  # (26, 3), a global: numba freezes it into the compiled code
 
 OK, FALLBACK, BEYOND = 0, 1, 2  # a pair's outcome: its distance, coal's, or not within d_i (not kept)
 MAX_ITERATIONS = 64
@@ -46,7 +48,7 @@ CONTACT_M2 = CONTACT_M * CONTACT_M
 # Explicit signatures: compiled (or loaded from numba's disk cache) at import, like the other kernels, so that
 # no plan's clock runs while the GJK compiles (tens of seconds from scratch).
 _ARGS = ("float64[:, :, :], int64[:], int64[:], int64[:], int64[:], float64[:, :, :], int64[:], float64[:, :], "
-         "float64[:, :], int64[:], int64[:], int64[:], int64[:], float64")
+         "float64[:, :], int64[:], int64[:], int64[:], int64[:], float64[:, :], float64[:, :], int64[:], float64")
 _SIG_PAIRS = ("Tuple((int64[:], float64[:], float64[:, :], float64[:, :], int64[:], boolean[:]))(" + _ARGS
               + ", boolean)")
 _SIG_CANDIDATES = "Tuple((int64[:], float64[:], float64[:, :], float64[:, :], int64[:]))(" + _ARGS + ")"
@@ -54,7 +56,7 @@ _SIG_CANDIDATES = "Tuple((int64[:], float64[:], float64[:, :], float64[:, :], in
 
 @njit(_SIG_PAIRS, cache=True)
 def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geom_half, verts, nb_off, nbrs,
-                   vert_off, vert_cnt, d_i, first_contact):
+                   vert_off, vert_cnt, dop, block, block_start, d_i, first_contact):
     """``candidates_distances`` and, aligned with the pairs left to coal, whether GJK certified each one in
     contact (``left_hit``: the origin inside a simplex of A - B, or within ``CONTACT_M`` of one: the two
     shapes are closer than 1 nm or intersect). A boolean collision test (``_cell_kernel``) needs no more;
@@ -81,6 +83,12 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
     T = np.empty((2, 3))
     gs = np.empty(2, np.int64)
     hint = np.empty(2, np.int64)
+    W = np.empty((2, 6))  # a pair's answer: robot-side witness point, unit normal
+    A = np.empty((3, 3))  # a cloud pair: shape 1's frame from the tile's
+    bt = np.empty(3)
+    cube = np.empty(26)  # a cloud pair: a voxel cube's support along each DOP direction, in shape 1's frame
+    no_slack = np.zeros(26)
+    tile = np.empty(26)  # a cloud pair: the tile's box support along each DOP direction, in shape 1's frame
 
     def support(side, dx, dy, dz, row):
         """The point of the pair's shape ``side`` (world frame, m) furthest along the world direction d, into
@@ -91,7 +99,7 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
         ly = R[side, 0, 1] * dx + R[side, 1, 1] * dy + R[side, 2, 1] * dz
         lz = R[side, 0, 2] * dx + R[side, 1, 2] * dy + R[side, 2, 2] * dz
         kind = geom_kind[g]
-        if kind == BOX:
+        if kind == BOX or kind == CLOUD:  # a cloud: the voxel cube at T (its half edge in geom_half)
             sx = geom_half[g, 0] if lx >= 0.0 else -geom_half[g, 0]
             sy = geom_half[g, 1] if ly >= 0.0 else -geom_half[g, 1]
             sz = geom_half[g, 2] if lz >= 0.0 else -geom_half[g, 2]
@@ -240,26 +248,11 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
                         L[4 + r] = L[8 + r]
         return -1.0 if best == np.inf else best
 
-    nk = 0
-    nl = 0
-    for c in range(N):
-        k = cand[c]
-        gs[0], gs[1] = pair_g1[k], pair_g2[k]
-        if geom_kind[gs[0]] == OTHER or geom_kind[gs[1]] == OTHER:
-            left[nl] = k
-            nl += 1
-            continue
-        for side in range(2):  # R, T = H[joint] @ M: the joint's world placement times the geometry's in it
-            g = gs[side]
-            j = geom_joint[g]
-            for r in range(3):
-                for q in range(3):
-                    R[side, r, q] = H[j, r, 0] * geom_M[g, 0, q] + H[j, r, 1] * geom_M[g, 1, q] + H[j, r, 2] * geom_M[g, 2, q]
-                T[side, r] = H[j, r, 0] * geom_M[g, 0, 3] + H[j, r, 1] * geom_M[g, 1, 3] + H[j, r, 2] * geom_M[g, 2, 3] + H[j, r, 3]
-            hint[side] = -1
-
-        # GJK on A - B from the difference of the two shapes' origins
-        vx, vy, vz = T[0, 0] - T[1, 0], T[0, 1] - T[1, 1], T[0, 2] - T[1, 2]
+    def gjk(d_lim, vx, vy, vz):
+        """GJK on A - B for the shapes placed in R, T, from the difference of their origins: (status, the
+        simplex's size n, |v|^2, hit). OK: the distance is sqrt(|v|^2), the witnesses in S[4:8], S[8:12]
+        weighted by L[:n]; BEYOND: not closer than ``d_lim``; FALLBACK: coal's (``hit``: certified in
+        contact). The start direction is (vx, vy, vz), a point of A - B's neighbourhood."""
         if vx * vx + vy * vy + vz * vz < 1e-24:
             vx, vy, vz = 1.0, 0.0, 0.0
         n = 0
@@ -274,10 +267,10 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
             wx, wy, wz = S[4 + n, 0] - S[8 + n, 0], S[4 + n, 1] - S[8 + n, 1], S[4 + n, 2] - S[8 + n, 2]
             vw = vx * wx + vy * wy + vz * wz
             # v.w / |v| bounds the distance from below for any direction v (w is A - B's support point in
-            # -v): at or above d_i the pair is not kept, whatever its distance (the early exit of a pair the
+            # -v): at or above d_lim the pair is not kept, whatever its distance (the early exit of a pair the
             # broad phase let through, and all a collision test with a small d_i needs)
             v_norm = np.sqrt(vv) if n > 0 else np.sqrt(vx * vx + vy * vy + vz * vz)
-            if vw >= d_i * v_norm and vw > CONTACT_M * v_norm:
+            if vw >= d_lim * v_norm and vw > CONTACT_M * v_norm:
                 status = BEYOND
                 break
             if n > 0:
@@ -320,6 +313,118 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
             if vv < CONTACT_M2:
                 hit = True
                 break  # contact: coal decides
+        return status, n, vv, hit
+
+    def witness(n, d, row):
+        """The robot-side witness point and the unit normal of GJK's answer into W[row]."""
+        for a in range(3):
+            s1 = 0.0
+            s2 = 0.0
+            for i in range(n):
+                s1 += L[i] * S[4 + i, a]
+                s2 += L[i] * S[8 + i, a]
+            W[row, a] = s1
+            W[row, 3 + a] = (s2 - s1) / d
+
+    def dop_bound(g, px, py, pz, slack):
+        """A lower bound (m) of the distance from geometry g (side 1) to the tile-frame point p grown by
+        ``slack[k]`` along each direction: max over the 26 directions u of u . x - h(u) - slack, x the point
+        in g's frame."""
+        x0 = A[0, 0] * px + A[0, 1] * py + A[0, 2] * pz + bt[0]
+        x1 = A[1, 0] * px + A[1, 1] * py + A[1, 2] * pz + bt[1]
+        x2 = A[2, 0] * px + A[2, 1] * py + A[2, 2] * pz + bt[2]
+        lb = -np.inf
+        for k in range(26):
+            s = DOP[k, 0] * x0 + DOP[k, 1] * x1 + DOP[k, 2] * x2 - dop[g, k] - slack[k]
+            if s > lb:
+                lb = s
+        return lb
+
+    def cloud(d_lim):
+        """The distance from shape 1 to the nearest voxel cube of the cloud tile gs[1] (placed in R[1], T[1]):
+        its blocks nearest-bound first, GJK on each cube whose bound is below the best distance so far. The
+        bounds are shape 1's 26-DOP (``dop``) against a block's bounding sphere, or against the cube itself
+        (its support along u, half its edge times |A^T u|_1). (status, d, hit); OK leaves the witness in
+        W[1]."""
+        g1, g2 = gs[0], gs[1]
+        # A = R1^T R2, bt = R1^T (T2 - T1): a point of the tile's frame in shape 1's frame
+        for i in range(3):
+            for j in range(3):
+                A[i, j] = R[0, 0, i] * R[1, 0, j] + R[0, 1, i] * R[1, 1, j] + R[0, 2, i] * R[1, 2, j]
+            bt[i] = (R[0, 0, i] * (T[1, 0] - T[0, 0]) + R[0, 1, i] * (T[1, 1] - T[0, 1])
+                     + R[0, 2, i] * (T[1, 2] - T[0, 2]))
+        h = geom_half[g2, 0]
+        for k in range(26):  # the tile's box about its origin, and a cube, along each direction
+            tile[k] = (abs(A[0, 0] * DOP[k, 0] + A[1, 0] * DOP[k, 1] + A[2, 0] * DOP[k, 2]) * dop[g2, 0]
+                       + abs(A[0, 1] * DOP[k, 0] + A[1, 1] * DOP[k, 1] + A[2, 1] * DOP[k, 2]) * dop[g2, 1]
+                       + abs(A[0, 2] * DOP[k, 0] + A[1, 2] * DOP[k, 1] + A[2, 2] * DOP[k, 2]) * dop[g2, 2])
+            cube[k] = h * (abs(A[0, 0] * DOP[k, 0] + A[1, 0] * DOP[k, 1] + A[2, 0] * DOP[k, 2])
+                           + abs(A[0, 1] * DOP[k, 0] + A[1, 1] * DOP[k, 1] + A[2, 1] * DOP[k, 2])
+                           + abs(A[0, 2] * DOP[k, 0] + A[1, 2] * DOP[k, 1] + A[2, 2] * DOP[k, 2]))
+        if dop_bound(g1, 0.0, 0.0, 0.0, tile) >= d_lim:  # the tile's box (a cloud's dop row: its half extents)
+            return BEYOND, d_lim, False
+        # shape 1's DOP centre in the world: GJK starts from it towards each cube
+        l0 = 0.5 * (dop[g1, 21] - dop[g1, 4])
+        l1 = 0.5 * (dop[g1, 15] - dop[g1, 10])
+        l2 = 0.5 * (dop[g1, 13] - dop[g1, 12])
+        C0 = R[0, 0, 0] * l0 + R[0, 0, 1] * l1 + R[0, 0, 2] * l2 + T[0, 0]
+        C1 = R[0, 1, 0] * l0 + R[0, 1, 1] * l1 + R[0, 1, 2] * l2 + T[0, 1]
+        C2 = R[0, 2, 0] * l0 + R[0, 2, 1] * l1 + R[0, 2, 2] * l2 + T[0, 2]
+        T20, T21, T22 = T[1, 0], T[1, 1], T[1, 2]
+        b0, b1 = vert_off[g2], vert_off[g2] + vert_cnt[g2]
+        blb = np.empty(b1 - b0)
+        for b in range(b0, b1):
+            blb[b - b0] = dop_bound(g1, block[b, 0], block[b, 1], block[b, 2], no_slack) - block[b, 3]
+        best = d_lim
+        found = False
+        for i in np.argsort(blb):
+            if blb[i] >= best:
+                break
+            b = b0 + i
+            for v in range(block_start[b], block_start[b + 1]):
+                if dop_bound(g1, verts[v, 0], verts[v, 1], verts[v, 2], cube) >= best:
+                    continue
+                T[1, 0] = R[1, 0, 0] * verts[v, 0] + R[1, 0, 1] * verts[v, 1] + R[1, 0, 2] * verts[v, 2] + T20
+                T[1, 1] = R[1, 1, 0] * verts[v, 0] + R[1, 1, 1] * verts[v, 1] + R[1, 1, 2] * verts[v, 2] + T21
+                T[1, 2] = R[1, 2, 0] * verts[v, 0] + R[1, 2, 1] * verts[v, 1] + R[1, 2, 2] * verts[v, 2] + T22
+                status, n, vv, hit = gjk(best, C0 - T[1, 0], C1 - T[1, 1], C2 - T[1, 2])
+                if status == FALLBACK:
+                    T[1, 0], T[1, 1], T[1, 2] = T20, T21, T22
+                    return FALLBACK, 0.0, hit
+                if status == OK:
+                    d = np.sqrt(vv)
+                    if d < best:
+                        best = d
+                        found = True
+                        witness(n, d, 1)
+        T[1, 0], T[1, 1], T[1, 2] = T20, T21, T22
+        return (OK if found else BEYOND), best, False
+
+    nk = 0
+    nl = 0
+    for c in range(N):
+        k = cand[c]
+        gs[0], gs[1] = pair_g1[k], pair_g2[k]
+        if geom_kind[gs[0]] == OTHER or geom_kind[gs[1]] == OTHER or geom_kind[gs[0]] == CLOUD:
+            left[nl] = k
+            nl += 1
+            continue
+        for side in range(2):  # R, T = H[joint] @ M: the joint's world placement times the geometry's in it
+            g = gs[side]
+            j = geom_joint[g]
+            for r in range(3):
+                for q in range(3):
+                    R[side, r, q] = H[j, r, 0] * geom_M[g, 0, q] + H[j, r, 1] * geom_M[g, 1, q] + H[j, r, 2] * geom_M[g, 2, q]
+                T[side, r] = H[j, r, 0] * geom_M[g, 0, 3] + H[j, r, 1] * geom_M[g, 1, 3] + H[j, r, 2] * geom_M[g, 2, 3] + H[j, r, 3]
+            hint[side] = -1
+
+        if geom_kind[gs[1]] == CLOUD:
+            status, d, hit = cloud(d_i)
+        else:
+            status, n, vv, hit = gjk(d_i, T[0, 0] - T[1, 0], T[0, 1] - T[1, 1], T[0, 2] - T[1, 2])
+            d = np.sqrt(vv)
+            if status == OK and d < d_i:
+                witness(n, d, 1)
         if status == BEYOND:
             continue
         if status != OK:
@@ -329,28 +434,23 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
             if hit and first_contact:
                 break
             continue
-        d = np.sqrt(vv)
         if d < d_i:
             keep[nk] = k
             dist[nk] = d
             for a in range(3):
-                s1 = 0.0
-                s2 = 0.0
-                for i in range(n):
-                    s1 += L[i] * S[4 + i, a]
-                    s2 += L[i] * S[8 + i, a]
-                p1[nk, a] = s1
-                normal[nk, a] = (s2 - s1) / d
+                p1[nk, a] = W[1, a]
+                normal[nk, a] = W[1, 3 + a]
             nk += 1
     return keep[:nk], dist[:nk], p1[:nk], normal[:nk], left[:nl], left_hit[:nl]
 
 
 @njit(_SIG_CANDIDATES, cache=True)
 def candidates_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geom_half, verts, nb_off, nbrs,
-                         vert_off, vert_cnt, d_i):
+                         vert_off, vert_cnt, dop, block, block_start, d_i):
     """Over the broad phase's candidate pairs ``cand``: (kept pair indices, distances m, robot-side witness
     points, unit normals from side 1 to side 2) of the pairs closer than ``d_i``, and the pairs left to coal
     (another shape, contact, penetration, no convergence), each list in the order of ``cand``."""
     keep, dist, p1, normal, left, _ = pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind,
-                                                     geom_half, verts, nb_off, nbrs, vert_off, vert_cnt, d_i, False)
+                                                     geom_half, verts, nb_off, nbrs, vert_off, vert_cnt, dop,
+                                                     block, block_start, d_i, False)
     return keep, dist, p1, normal, left

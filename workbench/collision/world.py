@@ -13,6 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from workbench.collision._packed import Packed
+from workbench.geometry.cloud import CloudTile, load_voxel_cloud
 from workbench.geometry.polytope import Polytope
 from workbench.geometry.shapes import collision_geometry, local_aabb_half, polytope, se3
 from workbench.model.kinematics import ChainKinematics, FrameIK, kinematics_compiled
@@ -35,6 +36,7 @@ class ObstacleInfo:
     half: np.ndarray  # (3,) local bounding box half extents, m
     polytope: Polytope | None
     is_box: bool = False
+    offset: np.ndarray | None = None  # a cloud tile: its origin in the obstacle's frame, m
 
 
 class World:
@@ -71,7 +73,11 @@ class World:
                                     collision_geometry(self.payload.shape))
             self.payload_geom = int(cm.addGeometryObject(go))
         self.obstacle_info: list[ObstacleInfo] = []
+        self.cloud_tiles: dict[int, CloudTile] = {}  # geometry id -> the cloud tile it models
         for i, o in enumerate(self.obstacles):
+            if o.shape.kind == "pointcloud":
+                self._add_cloud(cm, i, o)
+                continue
             m = se3(o.pose)
             gid = int(cm.addGeometryObject(pin.GeometryObject(o.name, 0, m, collision_geometry(o.shape))))
             self.obstacle_info.append(ObstacleInfo(i, o.name, gid, np.array(m.rotation), np.array(m.translation),
@@ -115,7 +121,7 @@ class World:
         self.pair_kind = np.array([k for _, _, k in pairs], dtype=int)
         self.geom_parent = np.array(parent, dtype=int)
         self.geom_names = [g.name for g in cm.geometryObjects]
-        obstacle_of_geom = {info.geom_id: info.index for info in self.obstacle_info}
+        obstacle_of_geom = {info.geom_id: k for k, info in enumerate(self.obstacle_info)}  # world obstacle
         self.pair_obstacle = np.array([obstacle_of_geom.get(b, -1) if k in (ROBOT_OBSTACLE, PAYLOAD_OBSTACLE) else -1
                                        for a, b, k in pairs], dtype=int)
         # The joint carrying each side of a pair (side 2: -1 for an obstacle), for the point Jacobians.
@@ -124,8 +130,9 @@ class World:
 
         # Broad phase: a bounding sphere per moving geometry (in its joint frame), a box per obstacle.
         centres, radii = [], []
-        for g in cm.geometryObjects:
-            c, r = _bounding_sphere(g.geometry)
+        for gid, g in enumerate(cm.geometryObjects):
+            tile = self.cloud_tiles.get(gid)
+            c, r = (np.zeros(3), float(np.linalg.norm(tile.half))) if tile is not None else _bounding_sphere(g.geometry)
             centres.append(np.array(g.placement.act(c)))
             radii.append(r)
         self.geom_centre_local = np.array(centres)
@@ -139,8 +146,21 @@ class World:
             for s in model.supports[j]:
                 if s > 0:
                     self.support_mask[j, model.idx_vs[s]: model.idx_vs[s] + model.nvs[s]] = 1.0
-        self.narrow = _NarrowPhase.build(cm, self.pair_geoms)
+        self.narrow = _NarrowPhase.build(cm, self.pair_geoms, self.cloud_tiles)
         self._refresh_obstacle_arrays()
+
+    def _add_cloud(self, cm: pin.GeometryModel, index: int, o: Obstacle) -> None:
+        """A point cloud's tiles, each a world obstacle: coal's octree of the tile's voxels (the verifier's and
+        coal's model) and, for the compiled narrow phase, its voxel blocks (``geometry/cloud.py``)."""
+        cloud = load_voxel_cloud(str(o.shape.cloud), float(o.shape.resolution))
+        base = se3(o.pose)
+        for t, tile in enumerate(cloud.tiles):
+            m = base * pin.SE3(np.eye(3), tile.origin)
+            octree = coal.makeOctree(tile.centres, cloud.resolution)
+            gid = int(cm.addGeometryObject(pin.GeometryObject(f"{o.name}#{t}", 0, m, octree)))
+            self.cloud_tiles[gid] = tile
+            self.obstacle_info.append(ObstacleInfo(index, o.name, gid, np.array(m.rotation), np.array(m.translation),
+                                                   tile.half, None, False, tile.origin))
 
     def _refresh_obstacle_arrays(self) -> None:
         self._static_collision: bool | None = None  # static_collision, recomputed on demand
@@ -195,21 +215,25 @@ class World:
         self.packed = packed
 
     def set_obstacle_pose(self, name: str, pose: Pose) -> None:
-        """Move an obstacle in place (no structural change, the geometry data stays valid)."""
+        """Move an obstacle in place (no structural change, the geometry data stays valid); a cloud moves with
+        all its tiles."""
+        from dataclasses import replace
+
+        found = None
         for k, info in enumerate(self.obstacle_info):
             if info.name == name:
                 m = se3(pose)
+                if info.offset is not None:
+                    m = m * pin.SE3(np.eye(3), info.offset)
                 self.geometry_model.geometryObjects[info.geom_id].placement = m
-                self.obstacle_info[k] = ObstacleInfo(info.index, name, info.geom_id, np.array(m.rotation),
-                                                     np.array(m.translation), info.half, info.polytope,
-                                                     info.is_box)
-                obs = list(self.obstacles)
-                from dataclasses import replace
-                obs[info.index] = replace(obs[info.index], pose=pose)
-                self.obstacles = tuple(obs)
-                self._refresh_obstacle_arrays()
-                return
-        raise KeyError(name)
+                self.obstacle_info[k] = replace(info, rotation=np.array(m.rotation), translation=np.array(m.translation))
+                found = info.index
+        if found is None:
+            raise KeyError(name)
+        obs = list(self.obstacles)
+        obs[found] = replace(obs[found], pose=pose)
+        self.obstacles = tuple(obs)
+        self._refresh_obstacle_arrays()
 
     # ------------------------------------------------------------------------------------------ queries
     def update_placements(self, q: np.ndarray, *, jacobians: bool = False) -> np.ndarray:
@@ -331,18 +355,39 @@ class _NarrowPhase:
     nb_off: np.ndarray  # (V + 1,) each vertex's neighbours are nbrs[nb_off[v]:nb_off[v + 1]]
     nbrs: np.ndarray
     vert_off: np.ndarray  # (G,) a hull's first vertex in verts
-    vert_cnt: np.ndarray  # (G,) its vertex count
+    vert_cnt: np.ndarray  # (G,) its vertex count (a cloud tile: its first block and its block count)
+    dop: np.ndarray  # (G, 26) each geometry's support value (m) along _shape_kinds.DOP_DIRECTIONS, its frame (a
+    # cloud tile: its box's half extents in the first three)
+    block: np.ndarray  # (B, 4) every cloud tile's voxel blocks: centre (tile frame, m), radius holding its cubes
+    block_start: np.ndarray  # (B + 1,) the voxel centres of block b are verts[block_start[b]:block_start[b + 1]]
     kernel_args: tuple = ()  # the arguments of _gjk_kernel.candidates_distances after H and the candidates
 
     @classmethod
-    def build(cls, cm: pin.GeometryModel, pair_geoms: np.ndarray) -> "_NarrowPhase":
+    def build(cls, cm: pin.GeometryModel, pair_geoms: np.ndarray,
+              cloud_tiles: dict[int, CloudTile] | None = None) -> "_NarrowPhase":
         from workbench.collision import _shape_kinds as shape_kinds
 
         kinds, halves, offs, cnts, verts, nbl = [], [], [], [], [], []
-        n_verts = 0
-        for g in cm.geometryObjects:
+        # the clouds' voxel centres follow every hull's vertices, tile after tile, so that the blocks' voxel
+        # ranges are one increasing array
+        blocks, starts, cloud_verts = [np.zeros((0, 4))], [np.zeros(1, np.int64)], []
+        n_verts = n_blocks = n_cloud = 0
+        for gid, g in enumerate(cm.geometryObjects):
             geom = g.geometry
             name = type(geom).__name__
+            tile = (cloud_tiles or {}).get(gid)
+            if tile is not None:  # its voxel cubes: the centres as vertices without neighbours, and the blocks
+                kinds.append(shape_kinds.CLOUD)
+                r = float(geom.getResolution())
+                halves.append(np.full(3, 0.5 * r))
+                offs.append(n_blocks)
+                cnts.append(len(tile.block_centre))
+                cloud_verts.append(tile.centres)
+                blocks.append(tile.block_centre)
+                starts.append(n_cloud + tile.block_start[1:])
+                n_cloud += len(tile.centres)
+                n_blocks += len(tile.block_centre)
+                continue
             pts = np.asarray(geom.points()) if hasattr(geom, "points") and hasattr(geom, "neighbors") else None
             nb = [[int(j) for j in geom.neighbors(i)] for i in range(len(pts))] if pts is not None else []
             if name in ("Box", "Cylinder", "Sphere"):
@@ -370,17 +415,37 @@ class _NarrowPhase:
                 halves.append(np.zeros(3))
                 offs.append(0)
                 cnts.append(0)
+        dirs = np.array(shape_kinds.DOP_DIRECTIONS)
+        dop = np.zeros((len(kinds), len(dirs)))
+        hulls = iter(verts)  # one vertex list per POINTS geometry, in order
+        for gid, (kind, half) in enumerate(zip(kinds, halves)):
+            if kind == shape_kinds.POINTS:
+                dop[gid] = (next(hulls) @ dirs.T).max(axis=0)
+            elif kind == shape_kinds.BOX:
+                dop[gid] = np.abs(dirs) @ half
+            elif kind == shape_kinds.SPHERE:
+                dop[gid] = half[0]
+            elif kind == shape_kinds.CYLINDER:
+                dop[gid] = half[0] * np.hypot(dirs[:, 0], dirs[:, 1]) + half[1] * np.abs(dirs[:, 2])
+            elif kind == shape_kinds.OTHER:
+                dop[gid] = np.inf
+            elif kind == shape_kinds.CLOUD:  # a tile: its box's half extents about its origin
+                dop[gid, :3] = cloud_tiles[gid].half
+        verts += cloud_verts
+        nbl.extend([] for _ in range(n_cloud))
         narrow = cls(joint=np.array([int(g.parentJoint) for g in cm.geometryObjects], dtype=np.int64),
                      placement=np.array([g.placement.homogeneous for g in cm.geometryObjects]).reshape(-1, 4, 4),
                      kind=np.array(kinds, dtype=np.int64), half=np.array(halves).reshape(-1, 3),
                      verts=np.concatenate(verts) if verts else np.zeros((0, 3)),
                      nb_off=np.cumsum([0] + [len(x) for x in nbl]).astype(np.int64),
                      nbrs=np.array([j for x in nbl for j in x], dtype=np.int64),
-                     vert_off=np.array(offs, dtype=np.int64), vert_cnt=np.array(cnts, dtype=np.int64))
+                     vert_off=np.array(offs, dtype=np.int64), vert_cnt=np.array(cnts, dtype=np.int64),
+                     dop=dop, block=np.ascontiguousarray(np.concatenate(blocks)),
+                     block_start=n_verts + np.concatenate(starts).astype(np.int64))
         narrow.kernel_args = (np.ascontiguousarray(pair_geoms[:, 0], dtype=np.int64),
                               np.ascontiguousarray(pair_geoms[:, 1], dtype=np.int64), narrow.joint, narrow.placement,
                               narrow.kind, narrow.half, narrow.verts, narrow.nb_off, narrow.nbrs, narrow.vert_off,
-                              narrow.vert_cnt)
+                              narrow.vert_cnt, narrow.dop, narrow.block, narrow.block_start)
         return narrow
 
 

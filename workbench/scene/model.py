@@ -9,7 +9,8 @@ from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Mapping
 
-SHAPES = ("box", "cylinder", "sphere", "mesh")
+SHAPES = ("box", "cylinder", "sphere", "mesh", "pointcloud")
+DEFAULT_CLOUD_RESOLUTION_M = 0.01  # voxel edge of a point cloud's collision model (workbench/geometry/cloud.py)
 
 
 @dataclass(frozen=True)
@@ -28,6 +29,8 @@ class Shape:
     length: float | None = None  # cylinder: full length along local z, m
     mesh: str | None = None  # mesh: absolute path to a file trimesh can read
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)  # mesh: per-axis scale
+    cloud: str | None = None  # pointcloud: absolute path to a .ply, .pcd or .npy file of points in metres
+    resolution: float | None = None  # pointcloud: voxel edge of its collision model, m
 
     def bounding_radius(self) -> float:
         """Radius (m) of a sphere centred on the shape's origin that contains it."""

@@ -11,11 +11,13 @@ from workbench.errors import ParameterError, SceneError
 from workbench.planner.params import PlannerParams
 from workbench.scene._fields import (MAX_SIZE_M, Fields, in_user_names, normalized_quat, parameter_names_text,
                                      quat_from_rpy, resolve_parameter)
-from workbench.scene.model import SHAPES, Obstacle, Payload, Pose, RobotSpec, Scene, Shape, Target
+from workbench.scene.model import DEFAULT_CLOUD_RESOLUTION_M, SHAPES, Obstacle, Payload, Pose, RobotSpec, Scene, Shape, Target
 
 MAX_FILE_BYTES = 5 * 1024 * 1024  # a hand-written scene is kilobytes; refuse before parsing a 100 MB file
 MAX_OBSTACLES = 2000
 FORMAT_VERSION = 1
+MIN_CLOUD_RESOLUTION_M = 1e-3  # a finer voxel grid than a millimetre is beyond any depth sensor's noise
+MAX_CLOUD_RESOLUTION_M = 1.0
 
 
 def read_text_capped(path: Path, *, max_bytes: int = MAX_FILE_BYTES) -> str:
@@ -55,9 +57,13 @@ def _pose(f: Fields) -> Pose:
 
 
 def _resolve_mesh(f: Fields, base_dir: Path, assets_root: Path | None) -> str:
-    """A mesh path relative to the scene file, else to assets/. It must stay inside one of those two folders:
+    return _resolve_file(f, "mesh", base_dir, assets_root)
+
+
+def _resolve_file(f: Fields, key: str, base_dir: Path, assets_root: Path | None) -> str:
+    """A file path relative to the scene file, else to assets/. It must stay inside one of those two folders:
     a scene never reads files from elsewhere on the machine."""
-    raw = f.string("mesh")
+    raw = f.string(key)
     roots = [base_dir.resolve()] + ([assets_root.resolve()] if assets_root is not None else [])
     for root in roots:
         candidate = (root / raw).resolve()
@@ -66,8 +72,8 @@ def _resolve_mesh(f: Fields, base_dir: Path, assets_root: Path | None) -> str:
         if candidate.is_file():
             return str(candidate)
     if all(not (root / raw).resolve().is_relative_to(root) for root in roots):
-        raise f.error("mesh", "path leaves the scene's folder and assets/", raw)
-    raise f.error("mesh", "mesh file does not exist", raw)
+        raise f.error(key, "path leaves the scene's folder and assets/", raw)
+    raise f.error(key, f"{key} file does not exist" if key == "mesh" else "file does not exist", raw)
 
 
 def shape_from_fields(f: Fields, base_dir: Path, assets_root: Path | None, *, extra: tuple[str, ...] = ()) -> Shape:
@@ -86,6 +92,16 @@ def shape_from_fields(f: Fields, base_dir: Path, assets_root: Path | None, *, ex
         f.only(common + ("radius", "length"))
         return Shape("cylinder", radius=f.number("radius", positive=True, hi=MAX_SIZE_M),
                      length=f.number("length", positive=True, hi=MAX_SIZE_M))
+    if kind == "pointcloud":
+        f.only(common + ("file", "resolution"))
+        path = _resolve_file(f, "file", base_dir, assets_root)
+        resolution = f.number("resolution", DEFAULT_CLOUD_RESOLUTION_M, positive=True, hi=MAX_CLOUD_RESOLUTION_M)
+        if resolution < MIN_CLOUD_RESOLUTION_M:
+            raise f.error("resolution", f"must be at least {MIN_CLOUD_RESOLUTION_M} m", resolution)
+        from workbench.geometry.cloud_files import read_cloud
+
+        read_cloud(path, field=f.name("file"))  # refused here, naming the file, rather than at planning
+        return Shape("pointcloud", cloud=path, resolution=resolution)
     f.only(common + ("mesh", "scale"))
     scale = f.vector("scale", 3, (1.0, 1.0, 1.0), positive=True, bound=1e3)
     return Shape("mesh", mesh=_resolve_mesh(f, base_dir, assets_root), scale=scale)  # type: ignore[arg-type]
@@ -210,6 +226,9 @@ def _shape_lines(shape: Shape, pose: Pose, base_dir: Path | None) -> list[str]:
         lines.append(f"radius = {_fmt(shape.radius)}")
     elif shape.kind == "cylinder":
         lines += [f"radius = {_fmt(shape.radius)}", f"length = {_fmt(shape.length)}"]
+    elif shape.kind == "pointcloud":
+        lines += [f"file = {_fmt(_mesh_reference(Path(shape.cloud or ''), base_dir))}",
+                  f"resolution = {_fmt(shape.resolution)}"]
     else:
         mesh = _mesh_reference(Path(shape.mesh or ""), base_dir)
         lines += [f"mesh = {_fmt(mesh)}", f"scale = {_fmt(shape.scale)}"]

@@ -38,6 +38,13 @@ def shape_dict(shape: Shape) -> dict[str, Any]:
         return {"shape": "sphere", "radius": shape.radius}
     if shape.kind == "cylinder":
         return {"shape": "cylinder", "radius": shape.radius, "length": shape.length}
+    if shape.kind == "pointcloud":  # its collision model travels whole: the occupied voxels, integer indices
+        from workbench.geometry.cloud import load_voxel_cloud
+
+        cloud = load_voxel_cloud(str(shape.cloud), float(shape.resolution))
+        return {"shape": "pointcloud", "model": "voxels", "resolution": cloud.resolution,
+                "error_bound_m": cloud.error_bound_m, "points": cloud.n_points, "file": shape.cloud,
+                "voxels": cloud.voxels.tolist()}
     # A mesh travels as the vertices of its convex hull (what collides), so no file is needed to replay.
     return {"shape": "convex", "vertices": _mesh_hull_points(shape.mesh, tuple(shape.scale)).tolist(),
             "mesh": shape.mesh}

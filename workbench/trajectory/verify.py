@@ -53,6 +53,7 @@ class Verification:
     executed_clearance_pair: str = ""
     executed_deviation_rad: float | None = None  # largest joint-space distance executed -> straight segment
     executed_deviation_m: float | None = None  # upper bound of any robot point's displacement for that gap
+    models: tuple[str, ...] = ()  # the collision model of each obstacle that is not its own shape (a cloud)
 
     def curves_text(self) -> str:
         return " and ".join(f"{CURVE_TEXT[c]} ({self.checks_per_curve.get(c, 0)} configurations)"
@@ -67,6 +68,8 @@ class Verification:
 
     def summary(self) -> str:
         checked = f"checked {self.curves_text()} at {self.resolution_m * 100:g} cm"
+        if self.models:
+            checked += " against " + ", ".join(self.models)
         if self.ok:
             return (f"OK: {self.segments} intervals; {checked}; no collision, limits respected; "
                     + self.measures_text())
@@ -81,7 +84,7 @@ class Verification:
                 "executed_clearance_pair": self.executed_clearance_pair,
                 "executed_deviation_rad": self.executed_deviation_rad,
                 "executed_deviation_m": self.executed_deviation_m,
-                "collisions": self.collisions[:20], "violations": self.violations[:20]}
+                "models": list(self.models), "collisions": self.collisions[:20], "violations": self.violations[:20]}
 
 
 def _geometry(d: dict[str, Any]) -> coal.CollisionGeometry:
@@ -102,6 +105,16 @@ def _geometry(d: dict[str, Any]) -> coal.CollisionGeometry:
         bvh.endModel()
         bvh.buildConvexHull(False, "Qt")
         return bvh.convex
+    if kind == "pointcloud":  # the cubes of its voxels, as coal's octree holds them (the planner's model)
+        try:
+            res = float(d["resolution"])
+            voxels = np.asarray(d["voxels"], dtype=np.int64).reshape(-1, 3)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise TrajectoryError(f"obstacle {d.get('name')!r}: malformed point cloud model: {exc!r}") from None
+        if not (math.isfinite(res) and res > 0) or len(voxels) == 0:
+            raise TrajectoryError(f"obstacle {d.get('name')!r}: a point cloud model needs a positive resolution "
+                                  f"and at least one voxel")
+        return coal.makeOctree((voxels + 0.5) * res, res)
     raise TrajectoryError(f"unknown shape {kind!r}")
 
 
@@ -379,7 +392,13 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
         executed_clearance_m=float(exec_clear) if executed and math.isfinite(exec_clear) else None,
         executed_clearance_pair=_pair_name(gm, exec_pair) if executed and exec_pair >= 0 else "",
         executed_deviation_rad=dev_rad if executed else None,
-        executed_deviation_m=dev_m if executed else None)
+        executed_deviation_m=dev_m if executed else None, models=_models(doc))
+
+
+def _models(doc: dict[str, Any]) -> tuple[str, ...]:
+    return tuple(f"{o['name']}'s voxel model ({len(o['voxels'])} cubes of {float(o['resolution']) * 100:g} cm, within "
+                 f"{float(o['resolution']) * math.sqrt(3) * 1e3:.0f} mm of its {o.get('points', '?')} points)"
+                 for o in doc.get("obstacles", []) if o.get("shape") == "pointcloud")
 
 
 def _pair_name(gm: pin.GeometryModel, k: int) -> str:
