@@ -87,7 +87,6 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
     A = np.empty((3, 3))  # a cloud pair: shape 1's frame from the tile's
     bt = np.empty(3)
     cube = np.empty(26)  # a cloud pair: a voxel cube's support along each DOP direction, in shape 1's frame
-    no_slack = np.zeros(26)
     tile = np.empty(26)  # a cloud pair: the tile's box support along each DOP direction, in shape 1's frame
 
     def support(side, dx, dy, dz, row):
@@ -326,16 +325,23 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
             W[row, a] = s1
             W[row, 3 + a] = (s2 - s1) / d
 
-    def dop_bound(g, px, py, pz, slack):
-        """A lower bound (m) of the distance from geometry g (side 1) to the tile-frame point p grown by
-        ``slack[k]`` along each direction: max over the 26 directions u of u . x - h(u) - slack, x the point
-        in g's frame."""
+    def dop_bound(g, px, py, pz, use_slack, slack, radius, limit):
+        """A lower bound (m) of the distance from geometry g (side 1) to a body about the tile-frame point p that
+        lies within ``radius`` of p and within ``slack[k]`` of it along each direction u_k (a ball: slack 0;
+        a cube or box: its supports and circumscribed radius): first the distance from p, in g's frame, to g's
+        box (the DOP's axis entries) less the radius, and when that is below ``limit``, the 26-DOP's max over u
+        of u . x - h(u) - slack, when the slack is given, else less the radius."""
         x0 = A[0, 0] * px + A[0, 1] * py + A[0, 2] * pz + bt[0]
         x1 = A[1, 0] * px + A[1, 1] * py + A[1, 2] * pz + bt[1]
         x2 = A[2, 0] * px + A[2, 1] * py + A[2, 2] * pz + bt[2]
-        lb = -np.inf
+        o0 = max(x0 - dop[g, 21], -dop[g, 4] - x0, 0.0)
+        o1 = max(x1 - dop[g, 15], -dop[g, 10] - x1, 0.0)
+        o2 = max(x2 - dop[g, 13], -dop[g, 12] - x2, 0.0)
+        lb = np.sqrt(o0 * o0 + o1 * o1 + o2 * o2) - radius
+        if lb >= limit:
+            return lb
         for k in range(26):
-            s = DOP[k, 0] * x0 + DOP[k, 1] * x1 + DOP[k, 2] * x2 - dop[g, k] - slack[k]
+            s = DOP[k, 0] * x0 + DOP[k, 1] * x1 + DOP[k, 2] * x2 - dop[g, k] - (slack[k] if use_slack else radius)
             if s > lb:
                 lb = s
         return lb
@@ -361,7 +367,8 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
             cube[k] = h * (abs(A[0, 0] * DOP[k, 0] + A[1, 0] * DOP[k, 1] + A[2, 0] * DOP[k, 2])
                            + abs(A[0, 1] * DOP[k, 0] + A[1, 1] * DOP[k, 1] + A[2, 1] * DOP[k, 2])
                            + abs(A[0, 2] * DOP[k, 0] + A[1, 2] * DOP[k, 1] + A[2, 2] * DOP[k, 2]))
-        if dop_bound(g1, 0.0, 0.0, 0.0, tile) >= d_lim:  # the tile's box (a cloud's dop row: its half extents)
+        tile_r = np.sqrt(dop[g2, 0] ** 2 + dop[g2, 1] ** 2 + dop[g2, 2] ** 2)
+        if dop_bound(g1, 0.0, 0.0, 0.0, True, tile, tile_r, d_lim) >= d_lim:  # the tile's box (a cloud's dop row: its half extents)
             return BEYOND, d_lim, False
         # shape 1's DOP centre in the world: GJK starts from it towards each cube
         l0 = 0.5 * (dop[g1, 21] - dop[g1, 4])
@@ -371,18 +378,28 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
         C1 = R[0, 1, 0] * l0 + R[0, 1, 1] * l1 + R[0, 1, 2] * l2 + T[0, 1]
         C2 = R[0, 2, 0] * l0 + R[0, 2, 1] * l1 + R[0, 2, 2] * l2 + T[0, 2]
         T20, T21, T22 = T[1, 0], T[1, 1], T[1, 2]
+        voxel_r = np.sqrt(3.0) * h
         b0, b1 = vert_off[g2], vert_off[g2] + vert_cnt[g2]
         blb = np.empty(b1 - b0)
         for b in range(b0, b1):
-            blb[b - b0] = dop_bound(g1, block[b, 0], block[b, 1], block[b, 2], no_slack) - block[b, 3]
+            blb[b - b0] = dop_bound(g1, block[b, 0], block[b, 1], block[b, 2], False, cube, block[b, 3], d_lim)
         best = d_lim
         found = False
+        # Once a cube is found at distance best along the unit normal n from shape 1's witness p1, the plane
+        # through p1 normal to n supports shape 1, so n . c - n . p1 - (the cube's support along n) bounds any
+        # other cube's distance: nt = R2^T n in the tile frame and the constant of that bound, per cube or block
+        nt0 = nt1 = nt2 = 0.0
+        off_cube = off_block = -np.inf
         for i in np.argsort(blb):
             if blb[i] >= best:
                 break
             b = b0 + i
+            if found and nt0 * block[b, 0] + nt1 * block[b, 1] + nt2 * block[b, 2] + off_block - block[b, 3] >= best:
+                continue
             for v in range(block_start[b], block_start[b + 1]):
-                if dop_bound(g1, verts[v, 0], verts[v, 1], verts[v, 2], cube) >= best:
+                if found and nt0 * verts[v, 0] + nt1 * verts[v, 1] + nt2 * verts[v, 2] + off_cube >= best:
+                    continue
+                if dop_bound(g1, verts[v, 0], verts[v, 1], verts[v, 2], True, cube, voxel_r, best) >= best:
                     continue
                 T[1, 0] = R[1, 0, 0] * verts[v, 0] + R[1, 0, 1] * verts[v, 1] + R[1, 0, 2] * verts[v, 2] + T20
                 T[1, 1] = R[1, 1, 0] * verts[v, 0] + R[1, 1, 1] * verts[v, 1] + R[1, 1, 2] * verts[v, 2] + T21
@@ -397,6 +414,13 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
                         best = d
                         found = True
                         witness(n, d, 1)
+                        nx, ny, nz = W[1, 3], W[1, 4], W[1, 5]
+                        nt0 = R[1, 0, 0] * nx + R[1, 1, 0] * ny + R[1, 2, 0] * nz
+                        nt1 = R[1, 0, 1] * nx + R[1, 1, 1] * ny + R[1, 2, 1] * nz
+                        nt2 = R[1, 0, 2] * nx + R[1, 1, 2] * ny + R[1, 2, 2] * nz
+                        base = nx * (T20 - W[1, 0]) + ny * (T21 - W[1, 1]) + nz * (T22 - W[1, 2])
+                        off_cube = base - h * (abs(nt0) + abs(nt1) + abs(nt2))
+                        off_block = base  # minus each block's radius, below
         T[1, 0], T[1, 1], T[1, 2] = T20, T21, T22
         return (OK if found else BEYOND), best, False
 

@@ -111,6 +111,13 @@ class World:
         self.n_pairs = len(pairs)
         self.geometry_model = cm
         self.geometry_data = pin.GeometryData(cm)  # must be rebuilt after any structural change
+        # A cloud tile's pairs are measured by the compiled narrow phase (coal's octree distance costs ~0.1 ms
+        # a pair): ``distances`` leaves them out of pinocchio's loop, and a static one is measured once.
+        all_pairs = [(a, b) for a, b, _ in pairs] + self.static_pairs
+        self.cloud_pairs = np.array([k for k, (_, b) in enumerate(all_pairs) if b in self.cloud_tiles], dtype=np.int64)
+        self._static_cloud_d: np.ndarray | None = None
+        for k in self.cloud_pairs.tolist():
+            self.geometry_data.deactivateCollisionPair(k)
         for req in self.geometry_data.distanceRequests:
             req.gjk_tolerance = GJK_TOLERANCE
             req.gjk_max_iterations = GJK_MAX_ITERATIONS
@@ -164,6 +171,7 @@ class World:
 
     def _refresh_obstacle_arrays(self) -> None:
         self._static_collision: bool | None = None  # static_collision, recomputed on demand
+        self._static_cloud_d = None  # the static cloud pairs' distances, likewise
         n = len(self.obstacle_info)
         obs_R = np.array([o.rotation for o in self.obstacle_info]).reshape(n, 3, 3)
         obs_t = np.array([o.translation for o in self.obstacle_info]).reshape(n, 3)
@@ -263,7 +271,37 @@ class World:
     def distances(self, q: np.ndarray) -> np.ndarray:
         """Signed distance (m) of every pair (the planner's pairs, then the static ones), no broad phase."""
         pin.computeDistances(self.model, self.data, self.geometry_model, self.geometry_data, q)
-        return np.array([r.min_distance for r in self.geometry_data.distanceResults])
+        d = np.array([r.min_distance for r in self.geometry_data.distanceResults])
+        if self.cloud_pairs.size:
+            d[self.cloud_pairs] = self._cloud_distances(q)
+        return d
+
+    def _cloud_distances(self, q: np.ndarray) -> np.ndarray:
+        """Signed distances (m) of the cloud tiles' pairs (``cloud_pairs``; pinocchio's placements at ``q``):
+        the compiled narrow phase with no distance limit (its nearest-first search stops early), coal for
+        what it leaves and without numba; a static pair's, once."""
+        moving = self.cloud_pairs[self.cloud_pairs < self.n_pairs]
+        out = np.empty(len(self.cloud_pairs))
+        n_moving = len(moving)
+        if n_moving:
+            from workbench.collision.proximity import coal_distances_placed, compiled_distances
+
+            d = compiled_distances(self, moving, self.chain.placements(q) if self.chain is not None else None)
+            out[:n_moving] = d
+            todo = np.flatnonzero(np.isnan(d))
+            if todo.size:
+                out[todo] = coal_distances_placed(self, moving[todo])
+        if n_moving < len(self.cloud_pairs):
+            if self._static_cloud_d is None:
+                from workbench.collision.proximity import coal_distances_placed
+
+                gm, gd = self.geometry_model, self.geometry_data
+                for k in self.cloud_pairs[n_moving:].tolist():
+                    for g in (gm.collisionPairs[k].first, gm.collisionPairs[k].second):
+                        gd.oMg[g] = gm.geometryObjects[g].placement  # fixed geometries: their placements
+                self._static_cloud_d = np.array(coal_distances_placed(self, self.cloud_pairs[n_moving:]))
+            out[n_moving:] = self._static_cloud_d
+        return out
 
     def clearance(self, q: np.ndarray) -> tuple[float, str]:
         """Smallest signed distance (m) over all pairs and the pair's names."""

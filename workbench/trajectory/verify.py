@@ -39,6 +39,9 @@ CURVE_TEXT = {"executed": "executed quintic (ROS joint_trajectory_controller: po
               "straight": "straight segments between the points"}
 
 
+CLOUD_CLEARANCE_CAP_M = 0.02  # a point cloud's clearance is measured exactly below this, m (see clearance)
+
+
 @dataclass
 class Verification:
     ok: bool
@@ -207,7 +210,7 @@ def _build(doc: dict[str, Any]):
         if not (gm.existGeometryName(a) and gm.existGeometryName(b)):
             raise TrajectoryError(f"robot.self_collision_pairs: no geometry {a!r} or {b!r} in the robot")
         gm.addCollisionPair(pin.CollisionPair(gm.getGeometryId(a), gm.getGeometryId(b)))
-    return model, gm, movers, payload_id
+    return model, gm, movers, payload_id, obstacle_ids
 
 
 class _Reach:
@@ -282,7 +285,7 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
     if unknown or not curves:
         raise TrajectoryError(f"curves: expected some of {CURVES} (got {curves!r})")
     q, v, a, t, (lower, upper, vmax, amax) = _read_points(doc)
-    model, gm, _movers, _payload_id = _build(doc)
+    model, gm, _movers, _payload_id, obstacle_ids = _build(doc)
     data, gd = model.createData(), pin.GeometryData(gm)
     violations: list[str] = []
     collisions: list[str] = []
@@ -317,9 +320,34 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
             return "unknown pair"
         return None
 
+    # A point cloud's pairs (coal's octree distance costs 0.1-1 ms a pair) are measured only where they can
+    # be the nearest and within CLOUD_CLEARANCE_CAP_M: a collision test with that security margin says whether
+    # the cloud is within it, and only then is its distance computed. The clearance is exact below the cap;
+    # above it, the cap is reported (a lower bound). The collision verdict is coal's test, never the clearance.
+    cloud_ids = {i for i, o in zip(obstacle_ids, doc["obstacles"]) if o.get("shape") == "pointcloud"}
+    cloud_pairs = [k for k, p in enumerate(gm.collisionPairs) if p.second in cloud_ids or p.first in cloud_ids]
+    for k in cloud_pairs:
+        gd.deactivateCollisionPair(k)
+    margin_req = coal.CollisionRequest()
+
     def clearance(qc: np.ndarray) -> tuple[float, int]:
         k = int(pin.computeDistances(model, data, gm, gd, qc))
-        return float(gd.distanceResults[k].min_distance), k
+        d = float(gd.distanceResults[k].min_distance) if len(gd.distanceResults) and (
+            gd.activeCollisionPairs[k]) else math.inf
+        for c in cloud_pairs:
+            p = gm.collisionPairs[c]
+            a, b = gm.geometryObjects[p.first], gm.geometryObjects[p.second]
+            ta, tb = gd.oMg[p.first], gd.oMg[p.second]
+            tfa, tfb = coal.Transform3s(ta.rotation, ta.translation), coal.Transform3s(tb.rotation, tb.translation)
+            margin_req.security_margin = min(d, CLOUD_CLEARANCE_CAP_M)
+            if not coal.collide(a.geometry, tfa, b.geometry, tfb, margin_req, coal.CollisionResult()):
+                if CLOUD_CLEARANCE_CAP_M < d:
+                    d, k = CLOUD_CLEARANCE_CAP_M, c  # farther than the cap: the cap bounds it
+                continue
+            dc = coal.distance(a.geometry, tfa, b.geometry, tfb, coal.DistanceRequest(), coal.DistanceResult())
+            if dc < d:
+                d, k = dc, c
+        return d, k
 
     checks = {c: 0 for c in curves}
     hit = collide(q[0])
