@@ -1,4 +1,4 @@
-"""The ``workbench`` command: serve, check, plan, verify, bench, unpack.
+"""The ``workbench`` command: serve, check, plan, verify, bench, unpack, cloud.
 
 Exit status, the same meaning for every command (``workbench.errors.EXIT_CODES``): 0 ok, 1 invalid problem
 (start or goal in collision, outside joint limits, unreachable by IK), 2 bad input (malformed file, unknown
@@ -23,6 +23,7 @@ COMMANDS = {
     "verify": "Densely re-check an exported trajectory JSON; non-zero exit on any collision or violation.",
     "bench": "Benchmark methods over many problems (CSV, JSON, Markdown, plots).",
     "unpack": "Unpack a MotionBenchMaker problem archive (problems.tar.bz2) into one folder per family.",
+    "cloud": "Write a problem's cloud form: its obstacles' surfaces sampled into one point cloud (cloud.npy, scene.toml).",
 }
 
 

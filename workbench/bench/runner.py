@@ -24,7 +24,7 @@ import zlib
 from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from workbench.errors import WorkbenchError
 
@@ -35,6 +35,7 @@ PEER_METHODS = tuple(PEERS)
 METHODS = PLANNER_METHODS + PEER_METHODS
 OUR_METHODS = PLANNER_METHODS
 SCENE_FAMILY = "scenes"  # the family of problems given as single scene files
+FORMS = ("primitive", "cloud")  # a problem as given, and its cloud form (workbench.scene.cloud_form)
 _PROBLEM_CACHE_SIZE = 2  # problems kept per worker thread
 
 
@@ -56,6 +57,8 @@ class Task:
     assignments: tuple[str, ...] = ()
     seed: int = 1  # RRTConnect's seed: a function of (base seed, family, index), the same on every executor
     robot_files: Any = None  # workbench.scene.model.RobotFiles: the arm of MoveIt problems (--urdf, --srdf)
+    form: str = "primitive"  # one of FORMS
+    cloud: Any = None  # the cloud form: workbench.scene.cloud_form.CloudForm (its file, written once per problem)
 
 
 def task_seed(base: int, family: str, index: str) -> int:
@@ -135,14 +138,35 @@ def expand_problems(problems: Sequence[str], *, families: Sequence[str] | None =
     return refs
 
 
+def check_forms(forms: Sequence[str]) -> list[str]:
+    """``--forms`` as a list, each once, every one of FORMS."""
+    forms = list(dict.fromkeys(forms))
+    if not forms:
+        raise WorkbenchError("--forms: no form given")
+    unknown = [f for f in forms if f not in FORMS]
+    if unknown:
+        raise WorkbenchError(f"--forms: unknown form {', '.join(map(repr, unknown))} (one of {', '.join(FORMS)})")
+    return forms
+
+
 def make_tasks(refs: Sequence[ProblemRef], methods: Sequence[str], *, time_limit_s: float,
-               assignments: Sequence[str] = (), seed: int = 1, robot_files: Any = None) -> list[Task]:
-    """Problem-major order (all methods of a problem next to each other: one load per worker)."""
+               assignments: Sequence[str] = (), seed: int = 1, robot_files: Any = None,
+               forms: Sequence[str] = ("primitive",), clouds: Mapping[str, Any] | None = None) -> list[Task]:
+    """Problem-major order (all forms and methods of a problem next to each other: one load per worker). The
+    cloud form needs each problem's cloud, ``clouds[spec]`` (``workbench.bench.forms.write_clouds``); the seed of
+    a problem is the same in every form."""
+    check_forms(forms)
     tasks = []
     for r in refs:
-        for m in methods:
-            tasks.append(Task(len(tasks), r.spec, r.family, r.index, m, float(time_limit_s), tuple(assignments),
-                              task_seed(seed, r.family, r.index), robot_files))
+        for form in forms:
+            cloud = None
+            if form == "cloud":
+                if clouds is None or r.spec not in clouds:
+                    raise WorkbenchError(f"{r.spec}: no cloud form written for this problem")
+                cloud = clouds[r.spec]
+            for m in methods:
+                tasks.append(Task(len(tasks), r.spec, r.family, r.index, m, float(time_limit_s), tuple(assignments),
+                                  task_seed(seed, r.family, r.index), robot_files, form, cloud))
     return tasks
 
 
@@ -150,17 +174,26 @@ def make_tasks(refs: Sequence[ProblemRef], methods: Sequence[str], *, time_limit
 _local = threading.local()
 
 
-def _load(spec: str, robot_files: Any = None):
-    from workbench.problem import load_problem
+def _load(spec: str, robot_files: Any = None, cloud: Any = None):
+    """The problem of ``spec``; with ``cloud`` (a CloudForm), its cloud form."""
+    from workbench.problem import load_problem, load_scene
 
     cache: OrderedDict | None = getattr(_local, "cache", None)
     if cache is None:
         cache = _local.cache = OrderedDict()
-    key = (spec, robot_files)
+    key = (spec, robot_files, cloud)
     if key in cache:
         cache.move_to_end(key)
         return cache[key]
-    problem = load_problem(spec, robot_files=robot_files)
+    scene = None
+    if cloud is not None:
+        from workbench.scene.cloud_form import with_cloud
+
+        scene = load_scene(spec, robot_files=robot_files)  # a problem that does not load says so, as its primitive
+        if cloud.error:
+            raise WorkbenchError(f"no cloud form: {cloud.error}")
+        scene = with_cloud(scene, cloud)
+    problem = load_problem(spec, robot_files=robot_files, scene=scene)
     cache[key] = problem
     while len(cache) > _PROBLEM_CACHE_SIZE:
         cache.popitem(last=False)
@@ -168,11 +201,17 @@ def _load(spec: str, robot_files: Any = None):
 
 
 def _base_row(task: Task) -> dict[str, Any]:
-    return {"family": task.family, "index": task.index, "method": task.method, "valid": None, "success": False,
+    extra: dict[str, Any] = {}
+    if task.cloud is not None:
+        c = task.cloud
+        extra.update(cloud=c.path, cloud_points=c.points, cloud_resolution_m=c.resolution_m,
+                     cloud_density_per_m2=c.density_per_m2)
+    return {"family": task.family, "index": task.index, "method": task.method, "form": task.form,
+            "valid": None, "success": False,
             "reason": "", "time_s": None, "iterations": None, "deadlocks": None, "subgoals": None,
             "path_length_rad": None, "min_clearance_m": None,
             "spec": task.spec, "order": task.order, "time_limit_s": task.time_limit_s, "seed": task.seed,
-            "host": platform.node(), "pid": os.getpid(), "wall_s": None, "extra": {}}
+            "host": platform.node(), "pid": os.getpid(), "wall_s": None, "extra": extra}
 
 
 def _error_text(exc: BaseException) -> str:
@@ -193,7 +232,7 @@ def run_task(task: Task) -> dict[str, Any]:
     row = _base_row(task)
     try:
         try:
-            problem = _load(task.spec, task.robot_files)
+            problem = _load(task.spec, task.robot_files, task.cloud)
         except Exception as exc:  # noqa: BLE001
             row["reason"] = f"error loading the problem: {_error_text(exc)}"
             return row
@@ -478,8 +517,10 @@ def describe(tasks: Iterable[Task]) -> str:
     for t in tasks:
         fams.setdefault(t.family, set()).add(t.index)
     methods = list(OrderedDict.fromkeys(t.method for t in tasks))
+    forms = list(OrderedDict.fromkeys(t.form for t in tasks))
     parts = ", ".join(f"{f} ({len(ix)})" for f, ix in fams.items())
-    return f"{len(tasks)} tasks: {parts} x {', '.join(methods)}"
+    text = f"{len(tasks)} tasks: {parts} x {', '.join(methods)}"
+    return text if forms == ["primitive"] else f"{text} x forms {', '.join(forms)}"
 
 
 def peer_settings(methods: Sequence[str]) -> dict[str, Any]:

@@ -5,7 +5,9 @@ PROBLEMS are scene .toml files, MotionBenchMaker .json files (every family, or t
 or on a Dask cluster (``--cluster``). A problem whose start or goal is invalid under our collision model is
 reported ``valid=false`` with the reason, apart from failures, and not run. Writes into --out: results.csv,
 results.jsonl (every row with its details), summary.json, summary.md, success_rate.png, time_distribution.png
-(and floor.json, floor.md with --floor). Exit status 0 when the run completed (whatever the success rates).
+(and floor.json, floor.md with --floor). ``--forms primitive,cloud`` also runs every problem in its cloud form
+(its obstacles' surfaces sampled into one point cloud, written once into OUT/clouds/), each row naming its form.
+Exit status 0 when the run completed (whatever the success rates).
 """
 
 from __future__ import annotations
@@ -54,6 +56,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="with --floor, plans per problem for the per-iteration breakdown (default 5)")
     parser.add_argument("--floor-only", action="store_true",
                         help="measure the floor (implies --floor) and write floor.json / floor.md, run no tasks")
+    parser.add_argument("--forms", default="primitive",
+                        help="comma-separated forms of each problem: primitive (as given), cloud (its obstacles' "
+                             "surfaces sampled into a point cloud, OUT/clouds/); default primitive")
+    parser.add_argument("--cloud-density", type=float, default=None, metavar="PER_M2",
+                        help="with the cloud form: samples per m^2 of obstacle surface (default 40000)")
+    parser.add_argument("--cloud-resolution", type=float, default=None, metavar="M",
+                        help="with the cloud form: voxel edge of the cloud's collision model, m (default 0.01)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.add_argument("--no-plots", action="store_true", help=argparse.SUPPRESS)
     _robot_files.add_arguments(parser)
@@ -61,6 +70,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _split(text: str | None) -> list[str]:
     return [s.strip() for s in (text or "").split(",") if s.strip()]
+
+
+def _forms(args: argparse.Namespace) -> tuple[list[str], float, float]:
+    """--forms, --cloud-density, --cloud-resolution, checked: (forms, density per m^2, voxel edge m)."""
+    from workbench.bench.runner import check_forms
+    from workbench.scene.cloud_form import DEFAULT_CLOUD_DENSITY_PER_M2, check_density, check_resolution
+    from workbench.scene.model import DEFAULT_CLOUD_RESOLUTION_M
+
+    forms = check_forms(_split(args.forms))
+    density = DEFAULT_CLOUD_DENSITY_PER_M2 if args.cloud_density is None else args.cloud_density
+    resolution = DEFAULT_CLOUD_RESOLUTION_M if args.cloud_resolution is None else args.cloud_resolution
+    return forms, check_density(density, "--cloud-density"), check_resolution(resolution, "--cloud-resolution")
 
 
 def _floor_scenes(problems: list[str], refs=(), sample: int = 0) -> list[str]:
@@ -126,6 +147,7 @@ def run(args: argparse.Namespace) -> int:
     if args.limit is not None and args.limit < 1:
         raise WorkbenchError("--limit must be a positive integer")
     apply_assignments(PlannerParams(), args.assignments)  # a bad --set fails here, not in every task
+    forms, density, resolution = _forms(args)
 
     if any(split_variant(m)[0] == "vamp" for m in methods):  # an optional peer: fail here when it is missing
         from workbench.bench.vamp_peer import require
@@ -139,9 +161,21 @@ def run(args: argparse.Namespace) -> int:
         from workbench.problem import load_problem
 
         load_problem(refs[0].spec, robot_files=robot_files)
-    tasks = make_tasks(refs, methods, time_limit_s=args.time_limit, assignments=args.assignments, seed=args.seed,
-                       robot_files=robot_files)
     out = Path(args.out)
+    clouds, cloud_meta = None, None
+    if args.floor_only:  # no tasks run: no clouds to write
+        forms = ["primitive"]
+    if "cloud" in forms:
+        from workbench.bench.forms import CLOUDS_DIR, write_clouds
+
+        print(f"workbench bench: the cloud form of {len(refs)} problem(s), {density:g} points per m^2, voxel edge "
+              f"{resolution:g} m, into {out / CLOUDS_DIR}/...", file=sys.stderr, flush=True)
+        clouds = write_clouds(refs, out / CLOUDS_DIR, density_per_m2=density, resolution_m=resolution,
+                              seed=args.seed, robot_files=robot_files, log=sys.stderr)
+        cloud_meta = {"density_per_m2": density, "resolution_m": resolution, "folder": str(out / CLOUDS_DIR),
+                      "written": sum(1 for c in clouds.values() if not c.error)}
+    tasks = make_tasks(refs, methods, time_limit_s=args.time_limit, assignments=args.assignments, seed=args.seed,
+                       robot_files=robot_files, forms=forms, clouds=clouds)
     out.mkdir(parents=True, exist_ok=True)
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")
     t0 = time.perf_counter()
@@ -149,7 +183,9 @@ def run(args: argparse.Namespace) -> int:
             if len(sys.argv) > 1 and sys.argv[1] == "bench" else None,
             "methods": methods, "time_limit_s": args.time_limit, "workers": None if args.cluster else args.workers,
             "cluster": args.cluster, "parameters": list(args.assignments), "seed": args.seed, "started": started,
-            "problems": len(refs), "tasks": len(tasks)}
+            "problems": len(refs), "tasks": len(tasks), "forms": forms}
+    if cloud_meta is not None:
+        meta["cloud"] = cloud_meta
     from workbench.bench.runner import peer_settings
 
     meta["peers"] = peer_settings(methods)  # how each sampling-based peer was run, to reproduce it

@@ -54,6 +54,8 @@ def _shape_dict(shape: Shape) -> dict[str, Any]:
         return {"shape": "sphere", "radius_m": shape.radius}
     if shape.kind == "cylinder":
         return {"shape": "cylinder", "radius_m": shape.radius, "length_m": shape.length}
+    if shape.kind == "pointcloud":
+        return {"shape": "pointcloud", "file": shape.cloud, "resolution_m": shape.resolution}
     return {"shape": "mesh", "mesh": shape.mesh, "scale": list(shape.scale)}
 
 
@@ -119,6 +121,8 @@ def _size_text(d: dict[str, Any]) -> str:
         return f"radius {d['radius_m']:.3f} m"
     if d["shape"] == "cylinder":
         return f"radius {d['radius_m']:.3f} m, length {d['length_m']:.3f} m"
+    if d["shape"] == "pointcloud":
+        return f"{d['file']}, voxel edge {d['resolution_m']:g} m"
     return f"{d['mesh']} scale {' x '.join(f'{s:g}' for s in d['scale'])}"
 
 
