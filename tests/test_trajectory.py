@@ -268,7 +268,7 @@ def test_the_verifiers_broad_phase_gives_the_plain_loops_collisions(exported):
     from workbench.trajectory.verify import _build
 
     doc = json.loads(exported.read_text())
-    model, gm, _, _, _ = _build(doc)
+    model, gm, _, _, _, _ = _build(doc)
     data, gd, gd_b = model.createData(), pin.GeometryData(gm), pin.GeometryData(gm)
     manager = pin.BroadPhaseManager_NaiveCollisionManager(model, gm, gd_b)
     lower = np.array(doc["robot"]["position_lower_rad"])

@@ -7,6 +7,7 @@ from the robot side to the other side, and ``p2 - p1 == d * n`` (signed distance
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import coal
 import numpy as np
@@ -17,8 +18,9 @@ from workbench.geometry.cloud import CloudTile, load_voxel_cloud
 from workbench.geometry.polytope import Polytope
 from workbench.geometry.shapes import collision_geometry, local_aabb_half, polytope, se3
 from workbench.model.kinematics import ChainKinematics, FrameIK, kinematics_compiled
+from workbench.model.reach import REACH_MARGIN_M, bounding_sphere as _bounding_sphere, robot_reach
 from workbench.model.robot import Robot, load_robot
-from workbench.scene.model import Obstacle, Payload, Pose, Scene
+from workbench.scene.model import Obstacle, Payload, Pose, Scene, Shape
 
 ROBOT_OBSTACLE, PAYLOAD_OBSTACLE, PAYLOAD_ROBOT, SELF = 0, 1, 2, 3
 PAIR_KINDS = ("robot-obstacle", "payload-obstacle", "payload-robot", "self")
@@ -34,9 +36,15 @@ class ObstacleInfo:
     rotation: np.ndarray  # (3, 3) world from local
     translation: np.ndarray  # (3,) m
     half: np.ndarray  # (3,) local bounding box half extents, m
-    polytope: Polytope | None
+    shape: Shape | None  # None: a cloud's tile
     is_box: bool = False
     offset: np.ndarray | None = None  # a cloud tile: its origin in the obstacle's frame, m
+
+    @cached_property
+    def polytope(self) -> Polytope | None:
+        """Its facets (None: smooth, or a cloud's tile), built at the first pair that reads them: a thousand
+        obstacles cost nothing until the robot comes near one."""
+        return polytope(self.shape) if self.shape is not None else None
 
 
 class World:
@@ -74,15 +82,21 @@ class World:
             self.payload_geom = int(cm.addGeometryObject(go))
         self.obstacle_info: list[ObstacleInfo] = []
         self.cloud_tiles: dict[int, CloudTile] = {}  # geometry id -> the cloud tile it models
+        # What matters: an obstacle (or a cloud's tile) farther than the robot's reach plus REACH_MARGIN_M from
+        # its base gets no geometry and no pair; no configuration brings it within any d_i the planner accepts.
+        self.reach = robot_reach(robot.model, cm)
+        self.beyond_reach: list[int] = []  # scene indices of the obstacles left out whole
         for i, o in enumerate(self.obstacles):
             if o.shape.kind == "pointcloud":
                 self._add_cloud(cm, i, o)
                 continue
             m = se3(o.pose)
+            if self._beyond_reach(np.array(m.translation), _shape_radius(o.shape)):
+                self.beyond_reach.append(i)
+                continue
             gid = int(cm.addGeometryObject(pin.GeometryObject(o.name, 0, m, collision_geometry(o.shape))))
             self.obstacle_info.append(ObstacleInfo(i, o.name, gid, np.array(m.rotation), np.array(m.translation),
-                                                   local_aabb_half(o.shape), polytope(o.shape),
-                                                   o.shape.kind == "box"))
+                                                   local_aabb_half(o.shape), o.shape, o.shape.kind == "box"))
 
         parent = [int(g.parentJoint) for g in cm.geometryObjects]
         moving = [k for k in range(self.n_robot_geoms) if parent[k] != 0]
@@ -161,13 +175,26 @@ class World:
         coal's model) and, for the compiled narrow phase, its voxel blocks (``geometry/cloud.py``)."""
         cloud = load_voxel_cloud(str(o.shape.cloud), float(o.shape.resolution))
         base = se3(o.pose)
+        kept = 0
         for t, tile in enumerate(cloud.tiles):
             m = base * pin.SE3(np.eye(3), tile.origin)
+            if self._beyond_reach(np.array(m.translation), float(np.linalg.norm(tile.half))):
+                continue
+            kept += 1
             octree = coal.makeOctree(tile.centres, cloud.resolution)
             gid = int(cm.addGeometryObject(pin.GeometryObject(f"{o.name}#{t}", 0, m, octree)))
             self.cloud_tiles[gid] = tile
             self.obstacle_info.append(ObstacleInfo(index, o.name, gid, np.array(m.rotation), np.array(m.translation),
                                                    tile.half, None, False, tile.origin))
+        if not kept:
+            self.beyond_reach.append(index)
+
+    def _beyond_reach(self, centre: np.ndarray, radius_m: float) -> bool:
+        """A body in the ball (``centre``, ``radius_m``) can never come within REACH_MARGIN_M of the robot."""
+        if self.reach is None:
+            return False
+        c, r = self.reach
+        return bool(np.linalg.norm(centre - c) - radius_m > r + REACH_MARGIN_M)
 
     def _refresh_obstacle_arrays(self) -> None:
         self._static_collision: bool | None = None  # static_collision, recomputed on demand
@@ -223,24 +250,27 @@ class World:
         self.packed = packed
 
     def set_obstacle_pose(self, name: str, pose: Pose) -> None:
-        """Move an obstacle in place (no structural change, the geometry data stays valid); a cloud moves with
-        all its tiles."""
+        """Move an obstacle: in place (no structural change, the geometry data stays valid) when it keeps its
+        pairs; a rebuild when it comes within or leaves the robot's reach, or is a cloud (whose tiles in reach
+        change)."""
         from dataclasses import replace
 
-        found = None
+        index = next((i for i, o in enumerate(self.obstacles) if o.name == name), None)
+        if index is None:
+            raise KeyError(name)
+        obstacle = self.obstacles[index]
+        obs = list(self.obstacles)
+        obs[index] = replace(obstacle, pose=pose)
+        self.obstacles = tuple(obs)
+        m = se3(pose)
+        if (obstacle.shape.kind == "pointcloud" or index in self.beyond_reach
+                or self._beyond_reach(np.array(m.translation), _shape_radius(obstacle.shape))):
+            self._build()
+            return
         for k, info in enumerate(self.obstacle_info):
-            if info.name == name:
-                m = se3(pose)
-                if info.offset is not None:
-                    m = m * pin.SE3(np.eye(3), info.offset)
+            if info.index == index:
                 self.geometry_model.geometryObjects[info.geom_id].placement = m
                 self.obstacle_info[k] = replace(info, rotation=np.array(m.rotation), translation=np.array(m.translation))
-                found = info.index
-        if found is None:
-            raise KeyError(name)
-        obs = list(self.obstacles)
-        obs[found] = replace(obs[found], pose=pose)
-        self.obstacles = tuple(obs)
         self._refresh_obstacle_arrays()
 
     # ------------------------------------------------------------------------------------------ queries
@@ -487,6 +517,15 @@ class _NarrowPhase:
         return narrow
 
 
+def _shape_radius(shape: Shape) -> float:
+    """Radius (m) of a ball about the shape's origin that holds it."""
+    if shape.kind == "mesh":
+        from workbench.geometry.shapes import _mesh_hull_points
+
+        return float(np.linalg.norm(_mesh_hull_points(shape.mesh, tuple(shape.scale)), axis=1).max())
+    return shape.bounding_radius()
+
+
 def _climbable(neighbours: list[list[int]], scan_vertices: int) -> bool:
     """A hull the kernel may climb: small enough to be scanned whole, or every vertex with at least 3
     neighbours in a symmetric adjacency (a vertex without them would stop the climb short of the furthest
@@ -496,22 +535,3 @@ def _climbable(neighbours: list[list[int]], scan_vertices: int) -> bool:
         return True
     nbrs = [set(x) for x in neighbours]
     return all(len(nb) >= 3 and all(0 <= j < n_points and i in nbrs[j] for j in nb) for i, nb in enumerate(nbrs))
-
-
-def _bounding_sphere(geom: coal.CollisionGeometry) -> tuple[np.ndarray, float]:
-    """A sphere (centre in the geometry frame, radius m) containing the geometry."""
-    name = type(geom).__name__
-    if name == "Sphere":
-        return np.zeros(3), float(geom.radius)
-    if name == "Box":
-        return np.zeros(3), float(np.linalg.norm(geom.halfSide))
-    if name == "Cylinder":
-        return np.zeros(3), float(np.hypot(geom.radius, geom.halfLength))
-    if name == "Capsule":
-        return np.zeros(3), float(geom.radius + geom.halfLength)
-    if hasattr(geom, "points"):
-        pts = np.asarray(geom.points())
-        c = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-        return c, float(np.linalg.norm(pts - c, axis=1).max())
-    geom.computeLocalAABB()
-    return np.array(geom.aabb_center), float(geom.aabb_radius)

@@ -8,6 +8,7 @@ from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
 from workbench.errors import ParameterError
+from workbench.model.reach import REACH_MARGIN_M
 from workbench.planner.methods import method_names
 
 METHODS = method_names()  # the registry of workbench/planner/methods.py
@@ -118,6 +119,9 @@ class PlannerParams:
         if self.d_s_m >= self.d_i_m:
             raise ParameterError(f"parameter d_s_m: the security distance must be below d_i_m "
                                  f"(got d_s_m={self.d_s_m!r}, d_i_m={self.d_i_m!r})")
+        if self.d_i_m > REACH_MARGIN_M:
+            raise ParameterError(f"parameter d_i_m: at most {REACH_MARGIN_M} m (the world leaves out obstacles "
+                                 f"beyond the robot's reach plus that; got {self.d_i_m!r})")
         if self.joint_d_s_rad >= self.joint_d_i_rad:
             raise ParameterError(f"parameter joint_d_s_rad: must be below joint_d_i_rad (got {self.joint_d_s_rad!r})")
         for name in ("xi_m", "step_rad", "graph_cell_m", "joint_xi_rad"):

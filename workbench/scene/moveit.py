@@ -243,7 +243,8 @@ def _obstacles(world: Fields | None, planning_to_frame: dict[str, Frame], root_f
     if octo is not None:
         inner = octo.table("octomap", None)
         if inner is not None and inner.raw("data", []):
-            raise inner.error("data", "octomaps are not supported")
+            raise inner.error("data", "octomaps are not supported: give the sensor's points as a pointcloud obstacle "
+                              "of a .toml scene (docs/scene-format.md)")
     out: list[Obstacle] = []
     seen: set[str] = set()
     for of in world.tables("collision_objects", max_count=MAX_OBJECTS):

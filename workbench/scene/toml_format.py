@@ -154,6 +154,8 @@ def scene_from_dict(data: dict[str, Any], *, file: str, base_dir: Path, assets_r
     payload = None
     pf = root.table("payload", None)
     if pf is not None:
+        if pf.has("shape") and pf.data.get("shape") == "pointcloud":
+            raise pf.error("shape", "a payload is a solid the hand carries, not a point cloud", "pointcloud")
         payload = Payload(shape=shape_from_fields(pf, base_dir, assets_root), pose=_pose(pf),
                           name=pf.string("name", "payload"))
 

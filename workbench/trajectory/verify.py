@@ -27,6 +27,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from workbench.model.reach import REACH_MARGIN_M, bounding_sphere, robot_reach
+
 from workbench.errors import TrajectoryError
 
 DEFAULT_RESOLUTION_M = 0.01
@@ -121,6 +123,13 @@ def _geometry(d: dict[str, Any]) -> coal.CollisionGeometry:
     raise TrajectoryError(f"unknown shape {kind!r}")
 
 
+def _voxel_ball(o: dict[str, Any]) -> tuple[np.ndarray, float]:
+    res = float(o["resolution"])
+    centres = (np.asarray(o["voxels"], dtype=float).reshape(-1, 3) + 0.5) * res
+    c = 0.5 * (centres.min(axis=0) + centres.max(axis=0))
+    return c, float(np.linalg.norm(centres - c, axis=1).max()) + res * math.sqrt(3) / 2
+
+
 def _se3(position, quat_xyzw) -> pin.SE3:
     x, y, z, w = map(float, quat_xyzw)
     return pin.SE3(pin.Quaternion(w, x, y, z).normalized().matrix(), np.asarray(position, dtype=float))
@@ -194,8 +203,19 @@ def _build(doc: dict[str, Any]):
         placement = ee.placement * _se3(p["pose_in_ee"]["position"], p["pose_in_ee"]["quat_xyzw"])
         payload_id = gm.addGeometryObject(pin.GeometryObject(p.get("name", "payload"), ee.parentJoint, placement,
                                                              _geometry(p)))
-    obstacle_ids = [gm.addGeometryObject(pin.GeometryObject(o["name"], 0, _se3(o["position"], o["quat_xyzw"]),
-                                                            _geometry(o))) for o in doc["obstacles"]]
+    # An obstacle beyond the robot's reach plus REACH_MARGIN_M can touch no configuration: left out (its
+    # bounding ball from the file's own numbers; a cloud's from its voxels)
+    reach = robot_reach(model, gm)
+    obstacle_ids, beyond = {}, 0  # geometry id -> the file's obstacle
+    for o in doc["obstacles"]:
+        placement = _se3(o["position"], o["quat_xyzw"])
+        geometry = _geometry(o)
+        if reach is not None:
+            centre, radius_m = bounding_sphere(geometry) if o.get("shape") != "pointcloud" else _voxel_ball(o)
+            if np.linalg.norm(placement.act(centre) - reach[0]) - radius_m > reach[1] + REACH_MARGIN_M:
+                beyond += 1
+                continue
+        obstacle_ids[gm.addGeometryObject(pin.GeometryObject(o["name"], 0, placement, geometry))] = o
     movers = [k for k in range(n_robot) if gm.geometryObjects[k].parentJoint != 0]
     for k in range(n_robot):
         for o in obstacle_ids:
@@ -210,7 +230,7 @@ def _build(doc: dict[str, Any]):
         if not (gm.existGeometryName(a) and gm.existGeometryName(b)):
             raise TrajectoryError(f"robot.self_collision_pairs: no geometry {a!r} or {b!r} in the robot")
         gm.addCollisionPair(pin.CollisionPair(gm.getGeometryId(a), gm.getGeometryId(b)))
-    return model, gm, movers, payload_id, obstacle_ids
+    return model, gm, movers, payload_id, obstacle_ids, beyond
 
 
 class _Reach:
@@ -285,7 +305,7 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
     if unknown or not curves:
         raise TrajectoryError(f"curves: expected some of {CURVES} (got {curves!r})")
     q, v, a, t, (lower, upper, vmax, amax) = _read_points(doc)
-    model, gm, _movers, _payload_id, obstacle_ids = _build(doc)
+    model, gm, _movers, _payload_id, obstacle_ids, n_beyond_reach = _build(doc)
     data, gd = model.createData(), pin.GeometryData(gm)
     violations: list[str] = []
     collisions: list[str] = []
@@ -324,7 +344,7 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
     # be the nearest and within CLOUD_CLEARANCE_CAP_M: a collision test with that security margin says whether
     # the cloud is within it, and only then is its distance computed. The clearance is exact below the cap;
     # above it, the cap is reported (a lower bound). The collision verdict is coal's test, never the clearance.
-    cloud_ids = {i for i, o in zip(obstacle_ids, doc["obstacles"]) if o.get("shape") == "pointcloud"}
+    cloud_ids = {i for i, o in obstacle_ids.items() if o.get("shape") == "pointcloud"}
     cloud_pairs = [k for k, p in enumerate(gm.collisionPairs) if p.second in cloud_ids or p.first in cloud_ids]
     for k in cloud_pairs:
         gd.deactivateCollisionPair(k)
@@ -339,7 +359,7 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
             a, b = gm.geometryObjects[p.first], gm.geometryObjects[p.second]
             ta, tb = gd.oMg[p.first], gd.oMg[p.second]
             tfa, tfb = coal.Transform3s(ta.rotation, ta.translation), coal.Transform3s(tb.rotation, tb.translation)
-            margin_req.security_margin = min(d, CLOUD_CLEARANCE_CAP_M)
+            margin_req.security_margin = max(0.0, min(d, CLOUD_CLEARANCE_CAP_M))  # coal: not negative for an octree
             if not coal.collide(a.geometry, tfa, b.geometry, tfb, margin_req, coal.CollisionResult()):
                 if CLOUD_CLEARANCE_CAP_M < d:
                     d, k = CLOUD_CLEARANCE_CAP_M, c  # farther than the cap: the cap bounds it
@@ -420,11 +440,11 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
         executed_clearance_m=float(exec_clear) if executed and math.isfinite(exec_clear) else None,
         executed_clearance_pair=_pair_name(gm, exec_pair) if executed and exec_pair >= 0 else "",
         executed_deviation_rad=dev_rad if executed else None,
-        executed_deviation_m=dev_m if executed else None, models=_models(doc))
+        executed_deviation_m=dev_m if executed else None, models=_models(doc, n_beyond_reach))
 
 
-def _models(doc: dict[str, Any]) -> tuple[str, ...]:
-    return tuple(f"{o['name']}'s voxel model ({len(o['voxels'])} cubes of {float(o['resolution']) * 100:g} cm, within "
+def _models(doc: dict[str, Any], beyond: int) -> tuple[str, ...]:
+    return ((f"{beyond} obstacles left out beyond the robot's reach",) if beyond else ()) + tuple(f"{o['name']}'s voxel model ({len(o['voxels'])} cubes of {float(o['resolution']) * 100:g} cm, within "
                  f"{float(o['resolution']) * math.sqrt(3) * 1e3:.0f} mm of its {o.get('points', '?')} points)"
                  for o in doc.get("obstacles", []) if o.get("shape") == "pointcloud")
 

@@ -1,0 +1,234 @@
+"""A point cloud in the world: its voxel model, the compiled narrow phase against coal's octree and against the
+cubes one by one, the planner and the verifier on it, and the reach bound that leaves far obstacles out."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from workbench.collision import proximity as P
+from workbench.collision.world import World
+from workbench.errors import SceneError
+from workbench.geometry.cloud import voxelize
+from workbench.model.reach import REACH_MARGIN_M, robot_reach
+from workbench.scene.model import Obstacle, Pose, Shape
+
+U_TRAP_BOXES = [((0.40, 0.03, 0.50), (0.50, 0.0, 0.25)), ((0.03, 0.20, 0.45), (0.30, -0.10, 0.225)),
+                ((0.03, 0.20, 0.50), (0.70, -0.10, 0.25))]
+START = np.array([-0.1504, 0.2033, -0.4059, -2.0352, 0.1002, 2.2201, 0.176])
+
+
+def _box_surface_points(n: int, seed: int = 0) -> np.ndarray:
+    """``n`` points on the surfaces of u_trap's three boxes, area-weighted."""
+    rng = np.random.default_rng(seed)
+    faces = []
+    for size, centre in U_TRAP_BOXES:
+        s, c = np.array(size), np.array(centre)
+        for axis in range(3):
+            for sign in (-1, 1):
+                u, v = [a for a in range(3) if a != axis]
+                faces.append((axis, sign, u, v, s, c, s[u] * s[v]))
+    areas = np.array([f[-1] for f in faces])
+    pick = rng.choice(len(faces), size=n, p=areas / areas.sum())
+    pts = np.empty((n, 3))
+    for i, k in enumerate(pick):
+        axis, sign, u, v, s, c, _ = faces[k]
+        p = c.copy()
+        p[axis] += sign * s[axis] / 2
+        p[u] += (rng.random() - 0.5) * s[u]
+        p[v] += (rng.random() - 0.5) * s[v]
+        pts[i] = p
+    return pts
+
+
+@pytest.fixture(scope="module")
+def cloud_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("cloud") / "u_trap.npy"
+    np.save(path, _box_surface_points(30_000))
+    return path
+
+
+@pytest.fixture(scope="module")
+def cloud_world(panda, cloud_file):
+    return World(panda, (Obstacle("cloud", Shape("pointcloud", cloud=str(cloud_file), resolution=0.01)),))
+
+
+def test_the_voxel_model_holds_every_point_within_its_stated_bound():
+    rng = np.random.default_rng(1)
+    pts = rng.uniform(-0.3, 0.3, (5000, 3))
+    cloud = voxelize(pts, 0.02)
+    lo = cloud.voxels * cloud.resolution
+    keys = {tuple(v) for v in cloud.voxels.tolist()}
+    # every point lies in an occupied cube, and every cube holds a point
+    assert all(tuple(k) in keys for k in np.floor(pts / 0.02).astype(int).tolist())
+    assert len(keys) == len(np.unique(np.floor(pts / 0.02).astype(int), axis=0))
+    # each cube's farthest corner is within the error bound of its nearest point
+    for v in rng.choice(len(lo), 50, replace=False):
+        corners = lo[v] + 0.02 * np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+        inside = pts[np.all(np.floor(pts / 0.02).astype(int) == cloud.voxels[v], axis=1)]
+        far = max(np.linalg.norm(inside - c, axis=1).min() for c in corners)
+        assert far <= cloud.error_bound_m + 1e-12
+    # the tiles partition the voxels, in the cloud's grid
+    got = np.concatenate([np.round((t.centres + t.origin) / 0.02 - 0.5).astype(int) for t in cloud.tiles])
+    assert sorted(map(tuple, got.tolist())) == sorted(keys)
+    for t in cloud.tiles:
+        assert np.allclose(t.origin / 0.02, np.round(t.origin / 0.02))
+        assert np.all(np.abs(t.centres) + 0.01 <= t.half + 1e-12)
+
+
+def test_compiled_cloud_distances_are_coals_octree_and_the_cubes_one_by_one(cloud_world):
+    """At random configurations and the start, every pair the proximity layer keeps has coal's octree distance
+    (to 1e-9 m where separated), every cloud pair closer than d_i by coal is kept, and a sample of pairs agrees
+    with the minimum over the tile's cubes, each by coal."""
+    w = cloud_world
+    rng = np.random.default_rng(0)
+    lo, hi = w.model.lowerPositionLimit, w.model.upperPositionLimit
+    qs = [START] + [lo + (hi - lo) * rng.random(len(lo)) for _ in range(60)]
+    d_i = 0.1
+    compared = 0
+    brute_checked = 0
+    box = coal.Box(0.01, 0.01, 0.01)
+    for q in qs:
+        ps = P.active_pairs(w, q, d_i)
+        w.update_pinocchio(q)
+        gm, gd = w.geometry_model, w.geometry_data
+        kept = dict(zip(ps.pair.tolist(), ps.d.tolist()))
+        for k in w.cloud_pairs[w.cloud_pairs < w.n_pairs].tolist():
+            coal_d = pin.computeDistance(gm, gd, k).min_distance
+            if coal_d > 1e-6 and coal_d < d_i - 1e-6:
+                assert k in kept, (k, coal_d)
+                assert kept[k] == pytest.approx(coal_d, abs=1e-9)
+                compared += 1
+                if brute_checked < 12:  # the cubes one by one
+                    g1, g2 = (int(x) for x in w.pair_geoms[k])
+                    M2 = gm.geometryObjects[g2].placement
+                    tf1 = coal.Transform3s(gd.oMg[g1].rotation, gd.oMg[g1].translation)
+                    req = coal.DistanceRequest()
+                    req.gjk_tolerance = 1e-10
+                    cubes = min(coal.distance(gm.geometryObjects[g1].geometry, tf1, box,
+                                              coal.Transform3s(M2.rotation, M2.act(c)), req, coal.DistanceResult())
+                                for c in w.cloud_tiles[g2].centres)
+                    assert kept[k] == pytest.approx(cubes, abs=1e-8)
+                    brute_checked += 1
+            elif coal_d >= d_i + 1e-6:
+                assert k not in kept
+    assert compared > 50 and brute_checked == 12
+
+
+def test_world_distances_of_cloud_pairs_match_coal(cloud_world):
+    w = cloud_world
+    d = w.distances(START)
+    w.update_pinocchio(START)
+    coal_d = [pin.computeDistance(w.geometry_model, w.geometry_data, k).min_distance for k in w.cloud_pairs.tolist()]
+    assert np.allclose(d[w.cloud_pairs], coal_d, atol=1e-8)
+
+
+def test_plan_on_the_cloud_reaches_and_verifies_against_the_same_voxels(tmp_path, cloud_file):
+    """u_trap with its boxes as a cloud: escape reaches, its export carries the voxels and the verifier checks
+    against them (and says so); moving the cloud into the robot makes the same file fail."""
+    from workbench.planner.run import plan
+    from workbench.problem import load_problem
+    from workbench.trajectory.verify import verify_document
+
+    scene_text = open("scenes/u_trap.toml").read()
+    head, rest = scene_text.split("[[obstacles]]", 1)
+    rest = rest[rest.index("[start]"):]
+    (tmp_path / "cloud.npy").write_bytes(cloud_file.read_bytes())
+    (tmp_path / "u.toml").write_text(head + '[[obstacles]]\nname = "cloud"\nshape = "pointcloud"\n'
+                                     'file = "cloud.npy"\nresolution = 0.01\n\n' + rest)
+    problem = load_problem(tmp_path / "u.toml")
+    result = plan(problem, method="escape")
+    assert result.success and result.stats["executed_verified"]
+    doc = result.document
+    (cloud,) = [o for o in doc["obstacles"] if o["shape"] == "pointcloud"]
+    model = voxelize(np.load(cloud_file), 0.01)
+    assert np.array_equal(np.array(cloud["voxels"]), model.voxels)
+    assert cloud["error_bound_m"] == pytest.approx(0.01 * math.sqrt(3))
+    v = verify_document(doc)
+    assert v.ok and any("voxel model" in m for m in v.models) and "voxel model" in v.summary()
+    # the same motion with the cloud moved onto the arm's start collides
+    hand = problem.world.ee_position(problem.q_start)
+    centre = (np.array(cloud["voxels"]).mean(axis=0) + 0.5) * 0.01
+    moved = json.loads(json.dumps(doc))
+    (c2,) = [o for o in moved["obstacles"] if o["shape"] == "pointcloud"]
+    c2["position"] = list(hand - centre)
+    bad = verify_document(moved)
+    assert not bad.ok and bad.collisions
+
+
+def test_reach_ball_holds_the_robot_at_random_configurations(panda):
+    w = World(panda)
+    centre, radius = robot_reach(w.model, w.geometry_model)
+    rng = np.random.default_rng(3)
+    lo, hi = w.model.lowerPositionLimit, w.model.upperPositionLimit
+    far = 0.0
+    for _ in range(200):
+        q = lo + (hi - lo) * rng.random(len(lo))
+        w.update_pinocchio(q)
+        for g, go in enumerate(w.geometry_model.geometryObjects):
+            pts = np.asarray(go.geometry.points()) if hasattr(go.geometry, "points") else np.zeros((1, 3))
+            M = w.geometry_data.oMg[g]
+            world_pts = pts @ np.asarray(M.rotation).T + np.asarray(M.translation)
+            far = max(far, float(np.linalg.norm(world_pts - centre, axis=1).max()))
+    assert far <= radius
+    assert radius < 2.0 * far  # a bound, but not a vacuous one
+
+
+def test_obstacles_beyond_reach_get_no_pairs_and_come_back_when_moved_near(panda):
+    near = Obstacle("near", Shape("box", size=(0.1, 0.1, 0.1)), Pose((0.5, 0.0, 0.3)))
+    far = tuple(Obstacle(f"far{i}", Shape("box", size=(0.05, 0.05, 0.05)), Pose((4.0 + 0.1 * i, 0.0, 0.0)))
+                for i in range(50))
+    w_near = World(panda, (near,))
+    w = World(panda, (near,) + far)
+    assert w.n_pairs == w_near.n_pairs and w.beyond_reach == list(range(1, 51))
+    assert len(w.geometry_model.geometryObjects) == len(w_near.geometry_model.geometryObjects)
+    # a far box moved onto the hand: rebuilt with its pairs, and in collision there
+    w.update_pinocchio(START)
+    elbow = np.asarray(w.geometry_data.oMg[w.geometry_model.getGeometryId("panda_link4_0")].translation)
+    w.set_obstacle_pose("far7", Pose(tuple(elbow)))
+    assert 8 not in w.beyond_reach and w.n_pairs > w_near.n_pairs
+    assert w.in_collision(START)
+    # an obstacle just inside the margin keeps its pairs
+    centre, radius = w.reach
+    edge = Obstacle("edge", Shape("sphere", radius=0.05), Pose(tuple(centre + [radius + REACH_MARGIN_M - 0.01, 0, 0])))
+    assert World(panda, (edge,)).beyond_reach == []
+
+
+def test_d_i_above_the_reach_margin_is_refused():
+    from workbench.errors import ParameterError
+    from workbench.planner.params import PlannerParams
+
+    with pytest.raises(ParameterError, match="d_i_m: at most"):
+        PlannerParams(d_i_m=REACH_MARGIN_M + 0.1)
+
+
+def test_a_scene_refuses_bad_cloud_fields(tmp_path, cloud_file):
+    from workbench.scene.toml_format import load_scene_toml
+
+    (tmp_path / "c.npy").write_bytes(cloud_file.read_bytes())
+    base = ('format = 1\n[robot]\nname = "panda"\n[start]\njoints = [0, 0, 0, -1.5, 0, 1.5, 0]\n'
+            '[goal]\njoints = [0.1, 0, 0, -1.5, 0, 1.5, 0]\n')
+    cases = {
+        'shape = "pointcloud"\nfile = "missing.npy"': "obstacles[0].file: file does not exist",
+        'shape = "pointcloud"\nfile = "c.npy"\nresolution = 0.0001': "obstacles[0].resolution: must be at least",
+        'shape = "pointcloud"\nfile = "c.npy"\nresolution = -1': "obstacles[0].resolution",
+        'shape = "pointcloud"\nfile = "c.npy"\nsize = [1, 1, 1]': "obstacles[0].size",
+        'shape = "pointcloud"\nfile = "../../etc/passwd"': "path leaves the scene's folder",
+    }
+    for fields, message in cases.items():
+        (tmp_path / "s.toml").write_text(base + "[[obstacles]]\nname = \"c\"\n" + fields + "\n")
+        with pytest.raises(SceneError, match=message.replace("[", r"\[").replace("]", r"\]")):
+            load_scene_toml(tmp_path / "s.toml")
+    (tmp_path / "s.toml").write_text(base + '[payload]\nshape = "pointcloud"\nfile = "c.npy"\n')
+    with pytest.raises(SceneError, match="payload.shape: a payload is a solid"):
+        load_scene_toml(tmp_path / "s.toml")
+    bad = tmp_path / "nan.npy"
+    np.save(bad, np.array([[0.0, 0.0, np.nan]]))
+    (tmp_path / "s.toml").write_text(base + '[[obstacles]]\nname = "c"\nshape = "pointcloud"\nfile = "nan.npy"\n')
+    with pytest.raises(SceneError, match=r"nan.npy: obstacles\[0\].file"):
+        load_scene_toml(tmp_path / "s.toml")
