@@ -91,3 +91,40 @@ def test_facet_displacement_without_active_obstacle_pairs_is_the_goal_step(panda
     vectors, dq, switched, weight = fs.facet_displacement(world, ps, np.zeros(0, int), np.zeros(len(ps)), 0.15,
                                                           dq_goal, facet_step_m=0.03, damping=1e-4, step_rad=0.05)
     assert len(vectors) == 0 and np.array_equal(dq, dq_goal) and switched.shape == (len(ps),) and not switched.any()
+
+
+def test_smooth_obstacles_stay_in_the_one_call_path(panda, monkeypatch, tmp_path):
+    """A sphere and a point cloud's tiles have no facets: the one-call kernel takes them (their pairs get no
+    V_i, their share of eq. 7 is the goal step) and gives the piecewise path's answer."""
+    rng = np.random.default_rng(9)
+    pts = rng.uniform([0.35, -0.2, 0.2], [0.45, 0.2, 0.6], (3000, 3))
+    np.save(tmp_path / "c.npy", pts)
+    ball = Obstacle("ball", Shape("sphere", radius=0.06), Pose((0.45, 0.25, 0.4)))
+    cloud = Obstacle("cloud", Shape("pointcloud", cloud=str(tmp_path / "c.npy"), resolution=0.02))
+    world = World(panda, random_boxes(rng)[:3] + (ball, cloud))
+    declined = []
+    real = fs._kernels.facet_step if fs._kernels is not None else None
+
+    def spy(*args):
+        out = real(*args)
+        declined.append(not out[-1])
+        return out
+
+    if real is not None:
+        monkeypatch.setattr(fs._kernels, "facet_step", spy)
+    smooth = 0
+    for ps, rows in _obstacle_pairs(world, rng, n=300):
+        dq_goal = rng.normal(scale=0.03, size=7)
+        kw = dict(facet_step_m=0.03, damping=1e-4, step_rad=0.05)
+        fast = fs.facet_displacement(world, ps, rows, np.full(len(ps), 0.01), 0.15, dq_goal, **kw)
+        with monkeypatch.context() as m:
+            m.setattr(fs, "_kernels", None)
+            ref = fs.facet_displacement(world, ps, rows, np.full(len(ps), 0.01), 0.15, dq_goal, **kw)
+        assert np.array_equal(fast[0].pair, ref[0].pair)
+        np.testing.assert_allclose(fast[1], ref[1], atol=1e-9)
+        np.testing.assert_allclose(fast[3], ref[3], atol=1e-12)
+        has_smooth = bool((world.obs_facets[ps.obstacle[rows]] == 0).any())
+        smooth += int(has_smooth)
+        if real is not None and has_smooth:
+            assert not declined[-1]
+    assert smooth > 5

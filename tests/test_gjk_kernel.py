@@ -194,7 +194,7 @@ class _Shapes:
         self.args = (np.array(kinds, np.int64), np.array(halves).reshape(-1, 3), np.concatenate(verts),
                      np.cumsum([0] + [len(x) for x in nbl]).astype(np.int64),
                      np.array([j for x in nbl for j in x], np.int64), np.array(offs, np.int64), np.array(cnts, np.int64),
-                     np.zeros((len(kinds), 26)), np.zeros((0, 4)), np.zeros(1, np.int64))  # no k-DOP, no cloud
+                     np.zeros((len(kinds), 26)), np.zeros((0, 6)), np.zeros((0, 4)), np.zeros(1, np.int64))  # no cloud
 
     def kernel(self, M, a, b):
         from workbench.collision import _gjk_kernel as GK

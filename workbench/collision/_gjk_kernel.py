@@ -48,7 +48,8 @@ CONTACT_M2 = CONTACT_M * CONTACT_M
 # Explicit signatures: compiled (or loaded from numba's disk cache) at import, like the other kernels, so that
 # no plan's clock runs while the GJK compiles (tens of seconds from scratch).
 _ARGS = ("float64[:, :, :], int64[:], int64[:], int64[:], int64[:], float64[:, :, :], int64[:], float64[:, :], "
-         "float64[:, :], int64[:], int64[:], int64[:], int64[:], float64[:, :], float64[:, :], int64[:], float64")
+         "float64[:, :], int64[:], int64[:], int64[:], int64[:], float64[:, :], float64[:, :], float64[:, :], int64[:], "
+         "float64")
 _SIG_PAIRS = ("Tuple((int64[:], float64[:], float64[:, :], float64[:, :], int64[:], boolean[:]))(" + _ARGS
               + ", boolean)")
 _SIG_CANDIDATES = "Tuple((int64[:], float64[:], float64[:, :], float64[:, :], int64[:]))(" + _ARGS + ")"
@@ -56,7 +57,7 @@ _SIG_CANDIDATES = "Tuple((int64[:], float64[:], float64[:, :], float64[:, :], in
 
 @njit(_SIG_PAIRS, cache=True)
 def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geom_half, verts, nb_off, nbrs,
-                   vert_off, vert_cnt, dop, block, block_start, d_i, first_contact):
+                   vert_off, vert_cnt, dop, box, block, block_start, d_i, first_contact):
     """``candidates_distances`` and, aligned with the pairs left to coal, whether GJK certified each one in
     contact (``left_hit``: the origin inside a simplex of A - B, or within ``CONTACT_M`` of one: the two
     shapes are closer than 1 nm or intersect). A boolean collision test (``_cell_kernel``) needs no more;
@@ -88,6 +89,8 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
     bt = np.empty(3)
     cube = np.empty(26)  # a cloud pair: a voxel cube's support along each DOP direction, in shape 1's frame
     tile = np.empty(26)  # a cloud pair: the tile's box support along each DOP direction, in shape 1's frame
+    bh = np.empty(3)  # a cloud pair: the half extents of the box GJK measures
+    Aabs = np.empty((26, 3))  # a cloud pair: |A^T u_k|, a box's support along u_k is Aabs[k] . half
 
     def support(side, dx, dy, dz, row):
         """The point of the pair's shape ``side`` (world frame, m) furthest along the world direction d, into
@@ -98,10 +101,14 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
         ly = R[side, 0, 1] * dx + R[side, 1, 1] * dy + R[side, 2, 1] * dz
         lz = R[side, 0, 2] * dx + R[side, 1, 2] * dy + R[side, 2, 2] * dz
         kind = geom_kind[g]
-        if kind == BOX or kind == CLOUD:  # a cloud: the voxel cube at T (its half edge in geom_half)
+        if kind == BOX:
             sx = geom_half[g, 0] if lx >= 0.0 else -geom_half[g, 0]
             sy = geom_half[g, 1] if ly >= 0.0 else -geom_half[g, 1]
             sz = geom_half[g, 2] if lz >= 0.0 else -geom_half[g, 2]
+        elif kind == CLOUD:  # a cloud tile: its box at T whose half extents ``cloud()`` put in bh
+            sx = bh[0] if lx >= 0.0 else -bh[0]
+            sy = bh[1] if ly >= 0.0 else -bh[1]
+            sz = bh[2] if lz >= 0.0 else -bh[2]
         elif kind == CYLINDER:  # the rim point of the cap facing d (the cap's centre when d is the axis)
             rxy = np.sqrt(lx * lx + ly * ly)
             if rxy > 0.0:
@@ -347,11 +354,11 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
         return lb
 
     def cloud(d_lim):
-        """The distance from shape 1 to the nearest voxel cube of the cloud tile gs[1] (placed in R[1], T[1]):
-        its blocks nearest-bound first, GJK on each cube whose bound is below the best distance so far. The
-        bounds are shape 1's 26-DOP (``dop``) against a block's bounding sphere, or against the cube itself
-        (its support along u, half its edge times |A^T u|_1). (status, d, hit); OK leaves the witness in
-        W[1]."""
+        """The distance from shape 1 to the nearest box of the cloud tile gs[1] (placed in R[1], T[1]): its
+        blocks nearest-bound first, GJK on each box whose bound is below the best distance so far. The bounds
+        are shape 1's 26-DOP (``dop``) against a block's bounding sphere or against the box itself (its support
+        along u, |A^T u| . half), and once a box is found, the plane through its witness. (status, d, hit); OK
+        leaves the witness in W[1]."""
         g1, g2 = gs[0], gs[1]
         # A = R1^T R2, bt = R1^T (T2 - T1): a point of the tile's frame in shape 1's frame
         for i in range(3):
@@ -359,18 +366,14 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
                 A[i, j] = R[0, 0, i] * R[1, 0, j] + R[0, 1, i] * R[1, 1, j] + R[0, 2, i] * R[1, 2, j]
             bt[i] = (R[0, 0, i] * (T[1, 0] - T[0, 0]) + R[0, 1, i] * (T[1, 1] - T[0, 1])
                      + R[0, 2, i] * (T[1, 2] - T[0, 2]))
-        h = geom_half[g2, 0]
-        for k in range(26):  # the tile's box about its origin, and a cube, along each direction
-            tile[k] = (abs(A[0, 0] * DOP[k, 0] + A[1, 0] * DOP[k, 1] + A[2, 0] * DOP[k, 2]) * dop[g2, 0]
-                       + abs(A[0, 1] * DOP[k, 0] + A[1, 1] * DOP[k, 1] + A[2, 1] * DOP[k, 2]) * dop[g2, 1]
-                       + abs(A[0, 2] * DOP[k, 0] + A[1, 2] * DOP[k, 1] + A[2, 2] * DOP[k, 2]) * dop[g2, 2])
-            cube[k] = h * (abs(A[0, 0] * DOP[k, 0] + A[1, 0] * DOP[k, 1] + A[2, 0] * DOP[k, 2])
-                           + abs(A[0, 1] * DOP[k, 0] + A[1, 1] * DOP[k, 1] + A[2, 1] * DOP[k, 2])
-                           + abs(A[0, 2] * DOP[k, 0] + A[1, 2] * DOP[k, 1] + A[2, 2] * DOP[k, 2]))
+        for k in range(26):
+            for j in range(3):
+                Aabs[k, j] = abs(A[0, j] * DOP[k, 0] + A[1, j] * DOP[k, 1] + A[2, j] * DOP[k, 2])
+            tile[k] = Aabs[k, 0] * dop[g2, 0] + Aabs[k, 1] * dop[g2, 1] + Aabs[k, 2] * dop[g2, 2]
         tile_r = np.sqrt(dop[g2, 0] ** 2 + dop[g2, 1] ** 2 + dop[g2, 2] ** 2)
-        if dop_bound(g1, 0.0, 0.0, 0.0, True, tile, tile_r, d_lim) >= d_lim:  # the tile's box (a cloud's dop row: its half extents)
+        if dop_bound(g1, 0.0, 0.0, 0.0, True, tile, tile_r, d_lim) >= d_lim:  # the tile's box (its dop row)
             return BEYOND, d_lim, False
-        # shape 1's DOP centre in the world: GJK starts from it towards each cube
+        # shape 1's DOP centre in the world: GJK starts from it towards each box
         l0 = 0.5 * (dop[g1, 21] - dop[g1, 4])
         l1 = 0.5 * (dop[g1, 15] - dop[g1, 10])
         l2 = 0.5 * (dop[g1, 13] - dop[g1, 12])
@@ -378,32 +381,37 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
         C1 = R[0, 1, 0] * l0 + R[0, 1, 1] * l1 + R[0, 1, 2] * l2 + T[0, 1]
         C2 = R[0, 2, 0] * l0 + R[0, 2, 1] * l1 + R[0, 2, 2] * l2 + T[0, 2]
         T20, T21, T22 = T[1, 0], T[1, 1], T[1, 2]
-        voxel_r = np.sqrt(3.0) * h
         b0, b1 = vert_off[g2], vert_off[g2] + vert_cnt[g2]
         blb = np.empty(b1 - b0)
         for b in range(b0, b1):
             blb[b - b0] = dop_bound(g1, block[b, 0], block[b, 1], block[b, 2], False, cube, block[b, 3], d_lim)
         best = d_lim
         found = False
-        # Once a cube is found at distance best along the unit normal n from shape 1's witness p1, the plane
-        # through p1 normal to n supports shape 1, so n . c - n . p1 - (the cube's support along n) bounds any
-        # other cube's distance: nt = R2^T n in the tile frame and the constant of that bound, per cube or block
+        # Once a box is found at distance best along the unit normal n from shape 1's witness p1, the plane
+        # through p1 normal to n supports shape 1, so n . c - n . p1 - (a box's support along n) bounds any
+        # other box's distance: nt = R2^T n in the tile frame and the constant n . (T2 - p1)
         nt0 = nt1 = nt2 = 0.0
-        off_cube = off_block = -np.inf
+        base = -np.inf
         for i in np.argsort(blb):
             if blb[i] >= best:
                 break
             b = b0 + i
-            if found and nt0 * block[b, 0] + nt1 * block[b, 1] + nt2 * block[b, 2] + off_block - block[b, 3] >= best:
+            if found and nt0 * block[b, 0] + nt1 * block[b, 1] + nt2 * block[b, 2] + base - block[b, 3] >= best:
                 continue
             for v in range(block_start[b], block_start[b + 1]):
-                if found and nt0 * verts[v, 0] + nt1 * verts[v, 1] + nt2 * verts[v, 2] + off_cube >= best:
+                hx, hy, hz = box[v, 3], box[v, 4], box[v, 5]
+                if found and (nt0 * box[v, 0] + nt1 * box[v, 1] + nt2 * box[v, 2] + base
+                              - abs(nt0) * hx - abs(nt1) * hy - abs(nt2) * hz) >= best:
                     continue
-                if dop_bound(g1, verts[v, 0], verts[v, 1], verts[v, 2], True, cube, voxel_r, best) >= best:
+                for k in range(26):
+                    cube[k] = Aabs[k, 0] * hx + Aabs[k, 1] * hy + Aabs[k, 2] * hz
+                if dop_bound(g1, box[v, 0], box[v, 1], box[v, 2], True, cube,
+                             np.sqrt(hx * hx + hy * hy + hz * hz), best) >= best:
                     continue
-                T[1, 0] = R[1, 0, 0] * verts[v, 0] + R[1, 0, 1] * verts[v, 1] + R[1, 0, 2] * verts[v, 2] + T20
-                T[1, 1] = R[1, 1, 0] * verts[v, 0] + R[1, 1, 1] * verts[v, 1] + R[1, 1, 2] * verts[v, 2] + T21
-                T[1, 2] = R[1, 2, 0] * verts[v, 0] + R[1, 2, 1] * verts[v, 1] + R[1, 2, 2] * verts[v, 2] + T22
+                bh[0], bh[1], bh[2] = hx, hy, hz
+                T[1, 0] = R[1, 0, 0] * box[v, 0] + R[1, 0, 1] * box[v, 1] + R[1, 0, 2] * box[v, 2] + T20
+                T[1, 1] = R[1, 1, 0] * box[v, 0] + R[1, 1, 1] * box[v, 1] + R[1, 1, 2] * box[v, 2] + T21
+                T[1, 2] = R[1, 2, 0] * box[v, 0] + R[1, 2, 1] * box[v, 1] + R[1, 2, 2] * box[v, 2] + T22
                 status, n, vv, hit = gjk(best, C0 - T[1, 0], C1 - T[1, 1], C2 - T[1, 2])
                 if status == FALLBACK:
                     T[1, 0], T[1, 1], T[1, 2] = T20, T21, T22
@@ -419,8 +427,6 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
                         nt1 = R[1, 0, 1] * nx + R[1, 1, 1] * ny + R[1, 2, 1] * nz
                         nt2 = R[1, 0, 2] * nx + R[1, 1, 2] * ny + R[1, 2, 2] * nz
                         base = nx * (T20 - W[1, 0]) + ny * (T21 - W[1, 1]) + nz * (T22 - W[1, 2])
-                        off_cube = base - h * (abs(nt0) + abs(nt1) + abs(nt2))
-                        off_block = base  # minus each block's radius, below
         T[1, 0], T[1, 1], T[1, 2] = T20, T21, T22
         return (OK if found else BEYOND), best, False
 
@@ -470,11 +476,11 @@ def pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geo
 
 @njit(_SIG_CANDIDATES, cache=True)
 def candidates_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind, geom_half, verts, nb_off, nbrs,
-                         vert_off, vert_cnt, dop, block, block_start, d_i):
+                         vert_off, vert_cnt, dop, box, block, block_start, d_i):
     """Over the broad phase's candidate pairs ``cand``: (kept pair indices, distances m, robot-side witness
     points, unit normals from side 1 to side 2) of the pairs closer than ``d_i``, and the pairs left to coal
     (another shape, contact, penetration, no convergence), each list in the order of ``cand``."""
     keep, dist, p1, normal, left, _ = pair_distances(H, cand, pair_g1, pair_g2, geom_joint, geom_M, geom_kind,
                                                      geom_half, verts, nb_off, nbrs, vert_off, vert_cnt, dop,
-                                                     block, block_start, d_i, False)
+                                                     box, block, block_start, d_i, False)
     return keep, dist, p1, normal, left

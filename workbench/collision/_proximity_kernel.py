@@ -49,11 +49,11 @@ def active_rows(q, chain, broad, narrow, d_i, J, pair_joint1, pair_joint2, suppo
 
 # The layout of ``World.packed`` (``collision/_packed.py``): entry codes, "f"/"i" for float64/int64 and the number of
 # dimensions, in the order of the chain's kinematics (5), the broad phase (15 arrays and the pair count as a
-# 1-array), the narrow phase (14) and the rows (pair_joint1, pair_joint2, support_mask). ``World`` packs in
+# 1-array), the narrow phase (15) and the rows (pair_joint1, pair_joint2, support_mask). ``World`` packs in
 # this order; a test checks the two agree.
 SIGNATURE = ("i1", "f3", "i1", "f2", "i1",
              "i1", "f2", "f3", "f2", "f2", "i1", "i1", "i1", "f1", "f2", "i1", "i1", "i1", "i1", "f1", "i1",
-             "i1", "i1", "i1", "f3", "i1", "f2", "f2", "i1", "i1", "i1", "i1", "f2", "f2", "i1",
+             "i1", "i1", "i1", "f3", "i1", "f2", "f2", "i1", "i1", "i1", "i1", "f2", "f2", "f2", "i1",
              "i1", "i1", "f2")
 
 
@@ -91,8 +91,9 @@ def unpack(F, I):
              _f1(F, I, 13), _f2(F, I, 14), _i1(I, 15), _i1(I, 16), _i1(I, 17), _i1(I, 18), _f1(F, I, 19),
              _i1(I, 20)[0])
     narrow = (_i1(I, 21), _i1(I, 22), _i1(I, 23), _f3(F, I, 24), _i1(I, 25), _f2(F, I, 26), _f2(F, I, 27),
-              _i1(I, 28), _i1(I, 29), _i1(I, 30), _i1(I, 31), _f2(F, I, 32), _f2(F, I, 33), _i1(I, 34))
-    return chain, broad, narrow, _i1(I, 35), _i1(I, 36), _f2(F, I, 37)
+              _i1(I, 28), _i1(I, 29), _i1(I, 30), _i1(I, 31), _f2(F, I, 32), _f2(F, I, 33), _f2(F, I, 34),
+              _i1(I, 35))
+    return chain, broad, narrow, _i1(I, 36), _i1(I, 37), _f2(F, I, 38)
 
 
 @njit(cache=True)

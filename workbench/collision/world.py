@@ -205,6 +205,10 @@ class World:
         obs_half = np.array([o.half for o in self.obstacle_info]).reshape(n, 3)
         self.obs_rotation, self.obs_translation, self.obs_half = obs_R, obs_t, obs_half  # per obstacle
         self.obs_is_box = np.array([o.is_box for o in self.obstacle_info], dtype=bool)
+        # the facets the V_i come from (planner/_facet_kernels: 0 none, a sphere or a cloud's tile; 1 a box; 2
+        # another polytope)
+        self.obs_facets = np.array([1 if o.is_box else 0 if o.shape is None or o.shape.kind == "sphere" else 2
+                                    for o in self.obstacle_info], dtype=np.int64)
         g1, g2 = self.pair_geoms[:, 0], self.pair_geoms[:, 1]
         obs_pairs = np.flatnonzero(self.pair_obstacle >= 0)
         rr_pairs = np.flatnonzero(self.pair_obstacle < 0)
@@ -423,11 +427,12 @@ class _NarrowPhase:
     nb_off: np.ndarray  # (V + 1,) each vertex's neighbours are nbrs[nb_off[v]:nb_off[v + 1]]
     nbrs: np.ndarray
     vert_off: np.ndarray  # (G,) a hull's first vertex in verts
-    vert_cnt: np.ndarray  # (G,) its vertex count (a cloud tile: its first block and its block count)
+    vert_cnt: np.ndarray  # (G,) its vertex count (a cloud tile: vert_off its first block, this its block count)
     dop: np.ndarray  # (G, 26) each geometry's support value (m) along _shape_kinds.DOP_DIRECTIONS, its frame (a
     # cloud tile: its box's half extents in the first three)
-    block: np.ndarray  # (B, 4) every cloud tile's voxel blocks: centre (tile frame, m), radius holding its cubes
-    block_start: np.ndarray  # (B + 1,) the voxel centres of block b are verts[block_start[b]:block_start[b + 1]]
+    box: np.ndarray  # (K, 6) every cloud tile's boxes: centre and half extents in the tile's frame, m
+    block: np.ndarray  # (B, 4) the boxes' blocks: centre (tile frame, m), radius of a sphere holding its boxes
+    block_start: np.ndarray  # (B + 1,) the boxes of block b are box[block_start[b]:block_start[b + 1]]
     kernel_args: tuple = ()  # the arguments of _gjk_kernel.candidates_distances after H and the candidates
 
     @classmethod
@@ -436,24 +441,22 @@ class _NarrowPhase:
         from workbench.collision import _shape_kinds as shape_kinds
 
         kinds, halves, offs, cnts, verts, nbl = [], [], [], [], [], []
-        # the clouds' voxel centres follow every hull's vertices, tile after tile, so that the blocks' voxel
-        # ranges are one increasing array
-        blocks, starts, cloud_verts = [np.zeros((0, 4))], [np.zeros(1, np.int64)], []
+        # every cloud tile's boxes, tile after tile, and their blocks (ranges into the boxes)
+        blocks, starts, cloud_boxes = [np.zeros((0, 4))], [np.zeros(1, np.int64)], [np.zeros((0, 6))]
         n_verts = n_blocks = n_cloud = 0
         for gid, g in enumerate(cm.geometryObjects):
             geom = g.geometry
             name = type(geom).__name__
             tile = (cloud_tiles or {}).get(gid)
-            if tile is not None:  # its voxel cubes: the centres as vertices without neighbours, and the blocks
+            if tile is not None:  # its boxes (the union of its cubes) and their blocks
                 kinds.append(shape_kinds.CLOUD)
-                r = float(geom.getResolution())
-                halves.append(np.full(3, 0.5 * r))
+                halves.append(np.zeros(3))
                 offs.append(n_blocks)
                 cnts.append(len(tile.block_centre))
-                cloud_verts.append(tile.centres)
+                cloud_boxes.append(tile.boxes)
                 blocks.append(tile.block_centre)
                 starts.append(n_cloud + tile.block_start[1:])
-                n_cloud += len(tile.centres)
+                n_cloud += len(tile.boxes)
                 n_blocks += len(tile.block_centre)
                 continue
             pts = np.asarray(geom.points()) if hasattr(geom, "points") and hasattr(geom, "neighbors") else None
@@ -499,8 +502,6 @@ class _NarrowPhase:
                 dop[gid] = np.inf
             elif kind == shape_kinds.CLOUD:  # a tile: its box's half extents about its origin
                 dop[gid, :3] = cloud_tiles[gid].half
-        verts += cloud_verts
-        nbl.extend([] for _ in range(n_cloud))
         narrow = cls(joint=np.array([int(g.parentJoint) for g in cm.geometryObjects], dtype=np.int64),
                      placement=np.array([g.placement.homogeneous for g in cm.geometryObjects]).reshape(-1, 4, 4),
                      kind=np.array(kinds, dtype=np.int64), half=np.array(halves).reshape(-1, 3),
@@ -508,12 +509,13 @@ class _NarrowPhase:
                      nb_off=np.cumsum([0] + [len(x) for x in nbl]).astype(np.int64),
                      nbrs=np.array([j for x in nbl for j in x], dtype=np.int64),
                      vert_off=np.array(offs, dtype=np.int64), vert_cnt=np.array(cnts, dtype=np.int64),
-                     dop=dop, block=np.ascontiguousarray(np.concatenate(blocks)),
-                     block_start=n_verts + np.concatenate(starts).astype(np.int64))
+                     dop=dop, box=np.ascontiguousarray(np.concatenate(cloud_boxes)),
+                     block=np.ascontiguousarray(np.concatenate(blocks)),
+                     block_start=np.concatenate(starts).astype(np.int64))
         narrow.kernel_args = (np.ascontiguousarray(pair_geoms[:, 0], dtype=np.int64),
                               np.ascontiguousarray(pair_geoms[:, 1], dtype=np.int64), narrow.joint, narrow.placement,
                               narrow.kind, narrow.half, narrow.verts, narrow.nb_off, narrow.nbrs, narrow.vert_off,
-                              narrow.vert_cnt, narrow.dop, narrow.block, narrow.block_start)
+                              narrow.vert_cnt, narrow.dop, narrow.box, narrow.block, narrow.block_start)
         return narrow
 
 

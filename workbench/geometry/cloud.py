@@ -11,8 +11,9 @@ The model's surface is at most one cube diagonal, ``resolution * sqrt(3)``, from
 in a cube's corner); ``error_bound_m`` states it.
 
 For the planner a cloud is cut into tiles of ``TILE_M`` (each a world obstacle with its own pairs: a link between
-two walls of one cloud gets a damper row from each, as it would from two boxes), and a tile's voxels are sorted
-into blocks of ``BLOCK_VOXELS``^3 cubes, whose bounding spheres let the narrow phase skip most cubes of a tile.
+two walls of one cloud gets a damper row from each, as it would from two boxes). A tile's cubes are merged into
+boxes (``merge_boxes``: the same union, a flat face one box), sorted into blocks of ``BLOCK_VOXELS``^3 cells by
+their low corner, whose bounding spheres let the narrow phase skip most boxes of a tile.
 """
 
 from __future__ import annotations
@@ -31,13 +32,14 @@ BLOCK_VOXELS = 4  # voxels per block edge
 @dataclass(frozen=True)
 class CloudTile:
     """One tile: its frame's origin in the cloud's frame (a multiple of the resolution, so the tile's grid is the
-    cloud's), its voxel centres in the tile frame sorted by block, and its blocks."""
+    cloud's), its voxel centres in the tile frame, the same cubes merged into boxes, and the boxes' blocks."""
 
     origin: np.ndarray  # (3,) m, in the cloud's frame
     half: np.ndarray  # (3,) m: the voxels' cubes lie within [-half, half] of the tile's origin
     centres: np.ndarray  # (M, 3) voxel centres in the tile frame, m
-    block_centre: np.ndarray  # (B, 4): block centre (tile frame, m) and the radius of a sphere holding its cubes
-    block_start: np.ndarray  # (B + 1,) the voxels of block b are centres[block_start[b]:block_start[b + 1]]
+    boxes: np.ndarray  # (K, 6): centre and half extents (tile frame, m) of boxes whose union is the cubes'
+    block_centre: np.ndarray  # (B, 4): block centre (tile frame, m) and the radius of a sphere holding its boxes
+    block_start: np.ndarray  # (B + 1,) the boxes of block b are boxes[block_start[b]:block_start[b + 1]]
 
 
 @dataclass(frozen=True)
@@ -82,23 +84,51 @@ def _tiles(voxels: np.ndarray, r: float) -> tuple[CloudTile, ...]:
     for vox in np.split(voxels, cut):
         lo, hi = vox.min(axis=0), vox.max(axis=0) + 1  # the cubes' box, in voxel units
         origin_k = (lo + hi) // 2  # an integer: the tile's grid stays the cloud's
-        origin = origin_k * r
         half = np.maximum(origin_k - lo, hi - origin_k) * r
-        local = vox - origin_k
-        block_key = np.floor_divide(local, BLOCK_VOXELS)
+        boxes_k = merge_boxes(vox - lo) + np.concatenate([lo - origin_k, [0, 0, 0]])  # (lo, size) voxel units
+        boxes = np.empty((len(boxes_k), 6))
+        boxes[:, 3:] = 0.5 * boxes_k[:, 3:] * r
+        boxes[:, :3] = boxes_k[:, :3] * r + boxes[:, 3:]
+        block_key = np.floor_divide(boxes_k[:, :3], BLOCK_VOXELS)
         border = np.lexsort((block_key[:, 2], block_key[:, 1], block_key[:, 0]))
-        local, block_key = local[border], block_key[border]
+        boxes, block_key = boxes[border], block_key[border]
         bcut = np.flatnonzero(np.any(np.diff(block_key, axis=0) != 0, axis=1)) + 1
-        start = np.concatenate([[0], bcut, [len(local)]]).astype(np.int64)
-        centres = (local + 0.5) * r
+        start = np.concatenate([[0], bcut, [len(boxes)]]).astype(np.int64)
         bc = np.empty((len(start) - 1, 4))
         for b in range(len(start) - 1):
-            c = centres[start[b]:start[b + 1]]
-            mid = 0.5 * (c.min(axis=0) + c.max(axis=0))
+            bx = boxes[start[b]:start[b + 1]]
+            mid = 0.5 * ((bx[:, :3] - bx[:, 3:]).min(axis=0) + (bx[:, :3] + bx[:, 3:]).max(axis=0))
             bc[b, :3] = mid
-            bc[b, 3] = float(np.sqrt(((c - mid) ** 2).sum(axis=1)).max()) + 0.5 * math.sqrt(3.0) * r
-        tiles.append(CloudTile(origin, half, np.ascontiguousarray(centres), bc, start))
+            bc[b, 3] = float(np.sqrt((((np.abs(bx[:, :3] - mid) + bx[:, 3:]) ** 2).sum(axis=1))).max())
+        centres = ((vox - origin_k) + 0.5) * r
+        tiles.append(CloudTile(origin_k * r, half, np.ascontiguousarray(centres), np.ascontiguousarray(boxes), bc,
+                               start))
     return tuple(tiles)
+
+
+def merge_boxes(vox: np.ndarray) -> np.ndarray:
+    """Occupied cells (M, 3) (non-negative integers) as boxes (K, 6) of (low corner, size) in cells, whose union
+    is exactly the cells: greedy, each box grown from its lowest free cell along x, then y, then z while the
+    whole new row or slab is occupied. A face of a box on the grid becomes one box, a slanted one a few rows."""
+    dims = vox.max(axis=0) + 1
+    occ = np.zeros(dims, dtype=bool)
+    occ[vox[:, 0], vox[:, 1], vox[:, 2]] = True
+    out = []
+    for x0, y0, z0 in vox[np.lexsort((vox[:, 0], vox[:, 1], vox[:, 2]))].tolist():  # z, then y, then x order
+        if not occ[x0, y0, z0]:
+            continue
+        x1 = x0 + 1
+        while x1 < dims[0] and occ[x1, y0, z0]:
+            x1 += 1
+        y1 = y0 + 1
+        while y1 < dims[1] and occ[x0:x1, y1, z0].all():
+            y1 += 1
+        z1 = z0 + 1
+        while z1 < dims[2] and occ[x0:x1, y0:y1, z1].all():
+            z1 += 1
+        occ[x0:x1, y0:y1, z0:z1] = False
+        out.append((x0, y0, z0, x1 - x0, y1 - y0, z1 - z0))
+    return np.array(out, dtype=np.int64).reshape(-1, 6)
 
 
 def load_voxel_cloud(path: str, resolution: float) -> VoxelCloud:

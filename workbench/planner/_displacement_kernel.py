@@ -29,12 +29,12 @@ _SIG = ("Tuple((int64, float64[:], boolean[:], int64[:], int64[:], float64[:, :]
         "float64[:], boolean[:], boolean[:], float64[:], boolean, float64[:], float64[:]))("
         "float64[:, :], float64[:], float64[:], float64[:], float64[:], int64, float64, boolean, int64[:], float64[:], "
         "float64[:], float64, float64[:, :], float64[:, :], float64[:, :, :], float64[:, :, :], float64[:, :], "
-        "float64[:, :], boolean[:], float64, float64, float64, float64, float64, float64, boolean, int64)")
+        "float64[:, :], int64[:], float64, float64, float64, float64, float64, float64, boolean, int64)")
 
 
 @njit(_SIG, cache=True)  # typed: compiled at import, and an argument of another type is refused (TypeError)
 def two_displacement(G, h, lb, ub, dq_goal, n_pairs, binding_tol, reading_binding, obstacle, d, d_s, d_i, p2, n,
-                     J1, obs_R, obs_t, obs_half, obs_is_box, box_tol, min_norm, facet_step_m, damping, step_rad,
+                     J1, obs_R, obs_t, obs_half, obs_facets, box_tol, min_norm, facet_step_m, damping, step_rad,
                      null_space_weight, use_goal, max_iterations):
     """(status, dq, binding (n_pairs,), V_i pair, facet, origin, V, V', score, chosen, switched (n_pairs,),
     vec_weight, goal_solved, goal dq, goal residual). ``G``'s first ``n_pairs`` rows are the pairs' dampers."""
@@ -76,7 +76,7 @@ def two_displacement(G, h, lb, ub, dq_goal, n_pairs, binding_tol, reading_bindin
             binding[k] = r1[k] > -binding_tol
         return 1, x1, binding, ei, ei, e3, e3, e3, ef, eb, no_switch, ef, True, x1, r1
     pair, facet, origin, v, v_robot, score, chosen, dq_des, switched, vec_weight, solved = facet_kernels.facet_step(
-        rows, n_pairs, d, d_s, d_i, p2, n, J1, obstacle, obs_R, obs_t, obs_half, obs_is_box, box_tol, min_norm,
+        rows, n_pairs, d, d_s, d_i, p2, n, J1, obstacle, obs_R, obs_t, obs_half, obs_facets, box_tol, min_norm,
         facet_step_m, damping, step_rad, dq_goal, null_space_weight, use_goal)
     if not solved:
         return 0, x1, eb, ei, ei, e3, e3, e3, ef, eb, no_switch, ef, goal_solved, x1, r1

@@ -186,29 +186,43 @@ def switch_steps(v, J, facet_step_m, damping, step_rad, dq_goal, null_space_weig
 _SIG_STEP = ("Tuple((int64[:], int64[:], float64[:, :], float64[:, :], float64[:, :], float64[:], boolean[:], "
              "float64[:], boolean[:], float64[:], boolean))(int64[:], int64, float64[:], float64[:], float64, "
              "float64[:, :], float64[:, :], float64[:, :, :], int64[:], float64[:, :, :], float64[:, :], "
-             "float64[:, :], boolean[:], float64, float64, float64, float64, float64, float64[:], float64, boolean)")
+             "float64[:, :], int64[:], float64, float64, float64, float64, float64, float64[:], float64, boolean)")
+
+
+FACETS_NONE, FACETS_BOX, FACETS_POLYTOPE = 0, 1, 2  # world.obs_facets: an obstacle's facets for the V_i
 
 
 @njit(_SIG_STEP, cache=True)
-def facet_step(rows, n_pairs, d, d_s, d_i, p2, n, J1, obstacle, obs_R, obs_t, obs_half, obs_is_box, tol, min_norm,
+def facet_step(rows, n_pairs, d, d_s, d_i, p2, n, J1, obstacle, obs_R, obs_t, obs_half, obs_facets, tol, min_norm,
                facet_step_m, damping, step_rad, dq_goal, null_space_weight, use_goal):
     """The whole facet-switch displacement of ``facet_switch.facet_displacement`` for pairs ``rows`` whose
-    obstacles are all boxes, in one call: the V_i (``box_facets``, ``finish_vectors``), the eq. 8 steps of the
+    obstacles are boxes or smooth, in one call: the V_i (``box_facets``, ``finish_vectors``), the eq. 8 steps of the
     chosen ones (``switch_steps``), the eq. 7 weights alpha = clip((d - d_s) / (d_i - d_s), 0, 1) and the
     averaged blend. Returns the vectors (pair, facet, origin x2, V, V', score, chosen), the blended step, which
     pairs (of ``n_pairs``) have a facet step, each vector's eq. 7 weight, and False when an obstacle of ``rows``
-    is not a box (``obs_is_box``) or a 3 x 3 system could not be solved (the caller then takes the piecewise
-    path)."""
+    is a polytope other than a box (``obs_facets``: its facets are the Python path's) or a 3 x 3 system could not
+    be solved (the caller then takes the piecewise path). A smooth obstacle's pair has no V_i: its share of eq. 7
+    is the goal step."""
     K = rows.shape[0]
     nv = dq_goal.shape[0]
-    obs = np.empty(K, np.int64)
+    n_box = 0
     for i in range(K):
-        obs[i] = obstacle[rows[i]]
-        if not obs_is_box[obs[i]]:
+        kind = obs_facets[obstacle[rows[i]]]
+        if kind == FACETS_POLYTOPE:
             e3 = np.zeros((0, 3))
             return (np.zeros(0, np.int64), np.zeros(0, np.int64), e3, e3, e3, np.zeros(0), np.zeros(0, np.bool_),
                     np.zeros(nv), np.zeros(n_pairs, np.bool_), np.zeros(0), False)
-    pair, facet, v = box_facets(rows, p2, obs, obs_R, obs_t, obs_half, tol)
+        if kind == FACETS_BOX:
+            n_box += 1
+    box_rows = np.empty(n_box, np.int64)  # a smooth obstacle (a sphere, a cloud's tile) has no V_i
+    obs = np.empty(n_box, np.int64)
+    j = 0
+    for i in range(K):
+        if obs_facets[obstacle[rows[i]]] == FACETS_BOX:
+            box_rows[j] = rows[i]
+            obs[j] = obstacle[rows[i]]
+            j += 1
+    pair, facet, v = box_facets(box_rows, p2, obs, obs_R, obs_t, obs_half, tol)
     pair, facet, v, v_robot, score, chosen = finish_vectors(pair, facet, v, n, min_norm)
     switched = np.zeros(n_pairs, np.bool_)
     weight_of_pair = np.zeros(n_pairs)

@@ -139,7 +139,7 @@ class FacetSwitchDisplacement:
             (status, dq, binding, pair, facet, origin, v, v_robot, score, chosen, switched, vec_weight, goal_solved,
              x1, r1) = _two(x.G, x.h, x.lb, x.ub, x.dq_goal, n, BINDING_TOL_M, p.facet_reading == "binding",
                             pairs.obstacle, pairs.d, x.d_s, float(p.d_i_m), pairs.p2, pairs.n, pairs.J1,
-                            world.obs_rotation, world.obs_translation, world.obs_half, world.obs_is_box,
+                            world.obs_rotation, world.obs_translation, world.obs_half, world.obs_facets,
                             _facet._BOX_TOL_M, _facet.MIN_V_NORM_M, float(p.facet_step_m), float(p.jacobian_damping),
                             float(p.step_rad), float(p.facet_null_space_goal),
                             p.facet_null_space_goal > 0, _qp._PROJECTION_ITERATIONS)

@@ -243,18 +243,18 @@ def facet_displacement(world: World, pairs: PairSet, rows: np.ndarray, d_s: np.n
     eq. 8 steps, which pairs have a facet step (one per pair of ``pairs``), each V_i's eq. 7 weight).
 
     ``d_s`` (m) is each pair's security distance, alpha^k = clip((d - d_s) / (d_i - d_s), 0, 1) its eq. 7
-    weight. When every obstacle of ``rows`` is a box, one compiled call (``_facet_kernels.facet_step``) does
+    weight. When every obstacle of ``rows`` is a box or smooth, one compiled call (``_facet_kernels.facet_step``) does
     it all; otherwise ``facet_vectors``, ``facet_switch_steps`` and ``blend`` in turn (the same arithmetic).
     """
     n = len(pairs)
     rows = np.asarray(rows, dtype=np.int64)
     if rows.size == 0:  # no active obstacle pair: eq. 7 is the goal step
         return NO_VECTORS, dq_goal, np.zeros(n, bool), np.zeros(0)
-    if _kernels is not None:  # every obstacle of ``rows`` a box (the kernel checks): one call
+    if _kernels is not None:  # every obstacle of ``rows`` a box or smooth (the kernel checks): one call
         use_goal = null_space_weight > 0
         pair, facet, origin, v, v_robot, score, chosen, dq, switched, vec_weight, solved = _kernels.facet_step(
             rows, n, pairs.d, d_s, float(d_i), pairs.p2, pairs.n, pairs.J1, pairs.obstacle, world.obs_rotation,
-            world.obs_translation, world.obs_half, world.obs_is_box, _BOX_TOL_M, MIN_V_NORM_M, float(facet_step_m),
+            world.obs_translation, world.obs_half, world.obs_facets, _BOX_TOL_M, MIN_V_NORM_M, float(facet_step_m),
             float(damping), float(step_rad), dq_goal, float(null_space_weight), use_goal)
         if solved:
             return FacetVectors(pair, facet, origin, v, v_robot, score, chosen), dq, switched, vec_weight
