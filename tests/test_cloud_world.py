@@ -232,3 +232,38 @@ def test_a_scene_refuses_bad_cloud_fields(tmp_path, cloud_file):
     (tmp_path / "s.toml").write_text(base + '[[obstacles]]\nname = "c"\nshape = "pointcloud"\nfile = "nan.npy"\n')
     with pytest.raises(SceneError, match=r"nan.npy: obstacles\[0\].file"):
         load_scene_toml(tmp_path / "s.toml")
+
+
+def _off_the_base(rng) -> np.ndarray:
+    while True:
+        p = rng.uniform([-0.7, -0.7, 0.0], [0.7, 0.7, 0.9])
+        if np.hypot(p[0], p[1]) > 0.3:
+            return p
+
+
+@pytest.mark.parametrize("n_boxes", [3, 60])
+def test_clearance_by_bounds_is_the_minimum_over_every_pair(panda, n_boxes, cloud_file):
+    """``World.clearance`` measures pairs in the order of their bounds and stops early: the same minimum as
+    every pair's distance, at random configurations (many in collision), with boxes, a sphere and a cloud;
+    ``in_collision``'s broad phase (a tree above TREE_FROM_OBSTACLES) gives pinocchio's plain answer."""
+    from workbench.collision.world import TREE_FROM_OBSTACLES
+
+    rng = np.random.default_rng(n_boxes)
+    boxes = tuple(Obstacle(f"b{i}", Shape("box", size=tuple(rng.uniform(0.02, 0.2 if n_boxes < 10 else 0.06, 3))),
+                           Pose(tuple(_off_the_base(rng)))) for i in range(n_boxes))
+    cloud = Obstacle("cloud", Shape("pointcloud", cloud=str(cloud_file), resolution=0.02))
+    w = World(panda, boxes + (Obstacle("ball", Shape("sphere", radius=0.08), Pose((0.4, 0.4, 0.4))), cloud))
+    assert (type(w._collision_manager).__name__.startswith("BroadPhaseManager_DynamicAABBTree")
+            == (len(w.obstacle_info) > TREE_FROM_OBSTACLES))
+    lo, hi = w.model.lowerPositionLimit, w.model.upperPositionLimit
+    hits = 0
+    for _ in range(60):
+        q = lo + (hi - lo) * rng.random(len(lo))
+        d_all = w.distances(q)
+        got, name = w.clearance(q)
+        assert got == pytest.approx(float(d_all.min()), abs=1e-9) and name
+        plain = bool(pin.computeCollisions(w.model, w.model.createData(), w.geometry_model,
+                                           pin.GeometryData(w.geometry_model), q, True))
+        assert w.in_collision(q) == plain
+        hits += plain
+    assert 0 < hits < 60

@@ -260,24 +260,37 @@ def test_reach_bounds_are_every_moved_sphere_read_per_geometry(panda):
         assert np.all(ref[1:] > 0)
 
 
-def test_the_verifiers_broad_phase_gives_the_plain_loops_collisions(exported):
-    """coal's broad phase before the collision test (the verifier's ``collide``) answers as the loop over every
-    pair, on configurations spread over the joint range, many of them in collision."""
+def test_the_verifiers_broad_phase_gives_the_plain_loops_collisions_and_clearance(exported):
+    """coal's broad phase over the obstacles (the verifier's ``_Obstacles``) answers as the loop over every
+    robot geometry and obstacle, on configurations spread over the joint range, many of them in collision:
+    the same verdict, and the same clearance where the robot is clear."""
+    import coal
     import pinocchio as pin
 
-    from workbench.trajectory.verify import _build
+    from workbench.trajectory.verify import _build, _Obstacles, _tf
 
     doc = json.loads(exported.read_text())
-    model, gm, _, _, _, _ = _build(doc)
-    data, gd, gd_b = model.createData(), pin.GeometryData(gm), pin.GeometryData(gm)
-    manager = pin.BroadPhaseManager_NaiveCollisionManager(model, gm, gd_b)
+    model, gm, _, _, obstacles, _ = _build(doc)
+    data, gd = model.createData(), pin.GeometryData(gm)
+    near = _Obstacles(gm, obstacles)
     lower = np.array(doc["robot"]["position_lower_rad"])
     upper = np.array(doc["robot"]["position_upper_rad"])
     rng = np.random.default_rng(4)
-    hits = 0
+    hits = clear = 0
     for _ in range(300):
         q = rng.uniform(lower, upper)
-        plain = bool(pin.computeCollisions(model, data, gm, gd, q, True))
-        assert bool(pin.computeCollisions(model, data, manager, q, True)) == plain
-        hits += plain
-    assert 20 < hits < 280
+        pin.forwardKinematics(model, data, q)
+        pin.updateGeometryPlacements(model, data, gm, gd)
+        plain = []
+        for g, go in enumerate(gm.geometryObjects):
+            for _, geom, placement, _ in obstacles:
+                plain.append(coal.distance(go.geometry, _tf(gd.oMg[g]), geom, _tf(placement), coal.DistanceRequest(),
+                                           coal.DistanceResult()))
+        hit = near.collision(gd) is not None
+        assert hit == (min(plain) <= 0.0)
+        if not hit:
+            d, name = near.clearance(gd, np.inf)
+            assert d == pytest.approx(min(plain), abs=1e-6) and name
+            clear += 1
+        hits += hit
+    assert 20 < hits < 280 and clear > 20

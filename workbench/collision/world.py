@@ -6,6 +6,7 @@ from the robot side to the other side, and ``p2 - p1 == d * n`` (signed distance
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -25,6 +26,7 @@ from workbench.scene.model import Obstacle, Payload, Pose, Scene, Shape
 ROBOT_OBSTACLE, PAYLOAD_OBSTACLE, PAYLOAD_ROBOT, SELF = 0, 1, 2, 3
 PAIR_KINDS = ("robot-obstacle", "payload-obstacle", "payload-robot", "self")
 GJK_TOLERANCE = 1e-10  # tighter than coal's 1e-6 default: finite-difference gradients need it, costs nothing
+TREE_FROM_OBSTACLES = 32  # in_collision's broad phase: coal's AABB tree above this many obstacles, else naive
 GJK_MAX_ITERATIONS = 1000  # the default 128 stops short on some box/hull pairs, giving 0.1 mm noise
 
 
@@ -137,7 +139,11 @@ class World:
             req.gjk_max_iterations = GJK_MAX_ITERATIONS
         # in_collision's broad phase: its own geometry data (kept alive here: the manager holds a reference).
         self._collision_data = pin.GeometryData(cm)
-        self._collision_manager = pin.BroadPhaseManager_NaiveCollisionManager(self.model, cm, self._collision_data)
+        # coal's naive manager (AABB overlap before each pair's narrow phase) is the fastest for a few obstacles;
+        # its dynamic AABB tree is sublinear in their number (13x faster at 1,000 boxes, 2x slower at 3)
+        manager = (pin.BroadPhaseManager_DynamicAABBTreeCollisionManager if len(self.obstacle_info) > TREE_FROM_OBSTACLES
+                   else pin.BroadPhaseManager_NaiveCollisionManager)
+        self._collision_manager = manager(self.model, cm, self._collision_data)
         self.pair_geoms = np.array([(a, b) for a, b, _ in pairs], dtype=int).reshape(-1, 2)
         self.pair_kind = np.array([k for _, _, k in pairs], dtype=int)
         self.geom_parent = np.array(parent, dtype=int)
@@ -199,6 +205,7 @@ class World:
     def _refresh_obstacle_arrays(self) -> None:
         self._static_collision: bool | None = None  # static_collision, recomputed on demand
         self._static_cloud_d = None  # the static cloud pairs' distances, likewise
+        self._static_d: np.ndarray | None = None  # every static pair's, for clearance
         n = len(self.obstacle_info)
         obs_R = np.array([o.rotation for o in self.obstacle_info]).reshape(n, 3, 3)
         obs_t = np.array([o.translation for o in self.obstacle_info]).reshape(n, 3)
@@ -338,13 +345,49 @@ class World:
         return out
 
     def clearance(self, q: np.ndarray) -> tuple[float, str]:
-        """Smallest signed distance (m) over all pairs and the pair's names."""
-        d = self.distances(q)
-        if d.size == 0:
+        """Smallest signed distance (m) over all pairs and the pair's names: the planner's pairs in the order of
+        their broad-phase bounds, each measured (coal; a cloud's by the compiled narrow phase) until the next
+        bound is no lower than the best so far (or, inside a penetration, until the bounds are no longer
+        negative: a bound holds for separated shapes only), then the static pairs (measured once)."""
+        from workbench.collision.proximity import compiled_distances, pair_lower_bounds
+
+        H = self.update_placements(q)
+        best, k_best = math.inf, -1
+        if self.n_pairs:
+            lower = pair_lower_bounds(self, H)
+            cloud = np.zeros(self.n_pairs, dtype=bool)
+            cloud[self.cloud_pairs[self.cloud_pairs < self.n_pairs]] = True
+            gm, gd = self.geometry_model, self.geometry_data
+            for k in np.argsort(lower, kind="stable").tolist():
+                if lower[k] >= max(best, 0.0):
+                    break
+                d = (compiled_distances(self, np.array([k]), H if self.chain is not None else None)[0] if cloud[k]
+                     else math.nan)
+                if math.isnan(d):
+                    d = pin.computeDistance(gm, gd, k).min_distance
+                if d < best or (d == best and k < k_best):
+                    best, k_best = float(d), k
+        if self.static_pairs:
+            static = self._static_distances()
+            j = int(np.argmin(static))
+            if static[j] < best:
+                best, k_best = float(static[j]), self.n_pairs + j
+        if k_best < 0:
             return float("inf"), ""
-        k = int(np.argmin(d))
-        p = self.geometry_model.collisionPairs[k]
-        return float(d[k]), f"{self.geom_names[p.first]} / {self.geom_names[p.second]}"
+        p = self.geometry_model.collisionPairs[k_best]
+        return best, f"{self.geom_names[p.first]} / {self.geom_names[p.second]}"
+
+    def _static_distances(self) -> np.ndarray:
+        """The static pairs' signed distances (m), measured once until an obstacle moves."""
+        if self._static_d is None:
+            gm, gd = self.geometry_model, self.geometry_data
+            out = []
+            for k in range(self.n_pairs, self.n_pairs + len(self.static_pairs)):
+                for g in (gm.collisionPairs[k].first, gm.collisionPairs[k].second):
+                    gd.oMg[g] = gm.geometryObjects[g].placement  # fixed geometries: their placements
+                out.append(pin.computeDistance(gm, gd, k).min_distance)
+            self._static_d = np.array(out)
+        return self._static_d
 
     def in_collision(self, q: np.ndarray) -> bool:
         """Any pair in collision at ``q``: the same pairs and the same answer as ``pin.computeCollisions`` over

@@ -203,10 +203,12 @@ def _build(doc: dict[str, Any]):
         placement = ee.placement * _se3(p["pose_in_ee"]["position"], p["pose_in_ee"]["quat_xyzw"])
         payload_id = gm.addGeometryObject(pin.GeometryObject(p.get("name", "payload"), ee.parentJoint, placement,
                                                              _geometry(p)))
-    # An obstacle beyond the robot's reach plus REACH_MARGIN_M can touch no configuration: left out (its
-    # bounding ball from the file's own numbers; a cloud's from its voxels)
+    # The obstacles stay out of pinocchio's model (no object and no pair per item): coal objects, queried
+    # through coal's broad phase by ``_Obstacles``. An obstacle beyond the robot's reach plus REACH_MARGIN_M
+    # can touch no configuration: left out (its bounding ball from the file's own numbers; a cloud's from its
+    # voxels).
     reach = robot_reach(model, gm)
-    obstacle_ids, beyond = {}, 0  # geometry id -> the file's obstacle
+    obstacles, beyond = [], 0
     for o in doc["obstacles"]:
         placement = _se3(o["position"], o["quat_xyzw"])
         geometry = _geometry(o)
@@ -215,14 +217,9 @@ def _build(doc: dict[str, Any]):
             if np.linalg.norm(placement.act(centre) - reach[0]) - radius_m > reach[1] + REACH_MARGIN_M:
                 beyond += 1
                 continue
-        obstacle_ids[gm.addGeometryObject(pin.GeometryObject(o["name"], 0, placement, geometry))] = o
+        obstacles.append((str(o["name"]), geometry, placement, o.get("shape") == "pointcloud"))
     movers = [k for k in range(n_robot) if gm.geometryObjects[k].parentJoint != 0]
-    for k in range(n_robot):
-        for o in obstacle_ids:
-            gm.addCollisionPair(pin.CollisionPair(k, o))
     if payload_id is not None:
-        for o in obstacle_ids:
-            gm.addCollisionPair(pin.CollisionPair(payload_id, o))
         for k in range(n_robot):
             if gm.geometryObjects[k].parentJoint != ee.parentJoint:
                 gm.addCollisionPair(pin.CollisionPair(payload_id, k))
@@ -230,7 +227,91 @@ def _build(doc: dict[str, Any]):
         if not (gm.existGeometryName(a) and gm.existGeometryName(b)):
             raise TrajectoryError(f"robot.self_collision_pairs: no geometry {a!r} or {b!r} in the robot")
         gm.addCollisionPair(pin.CollisionPair(gm.getGeometryId(a), gm.getGeometryId(b)))
-    return model, gm, movers, payload_id, obstacle_ids, beyond
+    return model, gm, movers, payload_id, obstacles, beyond
+
+
+class _Obstacles:
+    """The file's obstacles against the robot's geometries (every one, fixed or moving, and the payload), by
+    coal: the solid ones in a dynamic AABB tree (collision and distance queries sublinear in their number), a
+    point cloud's octree beside it (its distance measured only where it can be the nearest and within
+    CLOUD_CLEARANCE_CAP_M: a collision test with that security margin says whether it is within it; the
+    clearance is exact below the cap, the cap itself above it; the collision verdict is coal's test)."""
+
+    def __init__(self, gm: pin.GeometryModel, obstacles: list) -> None:
+        self.gm = gm
+        self.robot = list(range(len(gm.geometryObjects)))
+        self.robot_objects = [coal.CollisionObject(gm.geometryObjects[g].geometry) for g in self.robot]
+        self.solid = [(name, geom, placement) for name, geom, placement, cloud in obstacles if not cloud]
+        self.clouds = [(name, geom, _tf(placement)) for name, geom, placement, cloud in obstacles if cloud]
+        self.manager = coal.DynamicAABBTreeCollisionManager()
+        self._keep = [coal.CollisionObject(geom, _tf(placement)) for _, geom, placement in self.solid]
+        for obj in self._keep:
+            self.manager.registerObject(obj)
+        self.manager.setup()
+        self.margin = coal.CollisionRequest()
+
+    def place(self, gd: pin.GeometryData) -> None:
+        """The robot's objects at the geometry placements of ``gd``."""
+        for g, obj in zip(self.robot, self.robot_objects):
+            obj.setTransform(_tf(gd.oMg[g]))
+            obj.computeAABB()
+
+    def collision(self, gd: pin.GeometryData) -> str | None:
+        """'robot geometry / obstacle' of a pair in collision at ``gd``'s placements, else None."""
+        self.place(gd)
+        for g, obj in zip(self.robot, self.robot_objects):
+            if self.solid:
+                cb = coal.CollisionCallBackDefault()
+                self.manager.collide(obj, cb)
+                if cb.data.result.isCollision():
+                    return f"{self.gm.geometryObjects[g].name} / {self._nearest_solid(obj)}"
+            for name, geom, tf in self.clouds:
+                if coal.collide(obj.collisionGeometry(), obj.getTransform(), geom, tf, coal.CollisionRequest(),
+                                coal.CollisionResult()):
+                    return f"{self.gm.geometryObjects[g].name} / {name}"
+        return None
+
+    def clearance(self, gd: pin.GeometryData, d: float) -> tuple[float, str | None]:
+        """The smallest signed distance (m) from the robot to an obstacle if below ``d``, and the pair's name
+        (None: no obstacle nearer than d)."""
+        self.place(gd)
+        best, label = d, None
+        for g, obj in zip(self.robot, self.robot_objects):
+            if self.solid:
+                cb = coal.DistanceCallBackDefault()
+                self.manager.distance(obj, cb)
+                if cb.data.result.min_distance < best:
+                    best, label = float(cb.data.result.min_distance), (g, None)
+            for name, geom, tf in self.clouds:
+                self.margin.security_margin = max(0.0, min(best, CLOUD_CLEARANCE_CAP_M))  # not negative: octree
+                if not coal.collide(obj.collisionGeometry(), obj.getTransform(), geom, tf, self.margin,
+                                    coal.CollisionResult()):
+                    if CLOUD_CLEARANCE_CAP_M < best:
+                        best, label = CLOUD_CLEARANCE_CAP_M, (g, name)  # farther than the cap: the cap bounds it
+                    continue
+                dc = coal.distance(obj.collisionGeometry(), obj.getTransform(), geom, tf, coal.DistanceRequest(),
+                                   coal.DistanceResult())
+                if dc < best:
+                    best, label = float(dc), (g, name)
+        if label is None:
+            return best, None
+        g, name = label
+        obj = self.robot_objects[self.robot.index(g)]
+        return best, f"{self.gm.geometryObjects[g].name} / {name if name is not None else self._nearest_solid(obj)}"
+
+    def _nearest_solid(self, obj: coal.CollisionObject) -> str:
+        """The solid obstacle nearest ``obj`` (a scan: only to name a pair)."""
+        best, name = math.inf, "?"
+        for (n, geom, placement) in self.solid:
+            dd = coal.distance(obj.collisionGeometry(), obj.getTransform(), geom, _tf(placement),
+                               coal.DistanceRequest(), coal.DistanceResult())
+            if dd < best:
+                best, name = dd, n
+        return name
+
+
+def _tf(m: pin.SE3) -> coal.Transform3s:
+    return coal.Transform3s(np.asarray(m.rotation), np.asarray(m.translation))
 
 
 class _Reach:
@@ -305,7 +386,7 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
     if unknown or not curves:
         raise TrajectoryError(f"curves: expected some of {CURVES} (got {curves!r})")
     q, v, a, t, (lower, upper, vmax, amax) = _read_points(doc)
-    model, gm, _movers, _payload_id, obstacle_ids, n_beyond_reach = _build(doc)
+    model, gm, _movers, _payload_id, obstacles, n_beyond_reach = _build(doc)
     data, gd = model.createData(), pin.GeometryData(gm)
     violations: list[str] = []
     collisions: list[str] = []
@@ -325,49 +406,27 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
         if bad.size:
             violations.append(f"segment speed above the limit on {bad.size} segments (first {int(bad[0])})")
 
-    # coal's collision test over every pair, behind coal's own broad phase (AABB overlap before the narrow
-    # phase: the same pairs and answers as the plain loop, a few times cheaper); the pair is named by the loop
-    collision_gd = pin.GeometryData(gm)
-    manager = pin.BroadPhaseManager_NaiveCollisionManager(model, gm, collision_gd)
+    # the robot's own pairs by pinocchio, the obstacles by coal's broad phase (``_Obstacles``)
+    near = _Obstacles(gm, obstacles)
 
     def collide(qc: np.ndarray) -> str | None:
-        if pin.computeCollisions(model, data, manager, qc, True):
-            pin.computeCollisions(model, data, gm, gd, qc, True)
+        pin.forwardKinematics(model, data, qc)
+        pin.updateGeometryPlacements(model, data, gm, gd)
+        if gm.collisionPairs and pin.computeCollisions(gm, gd, True):
             for k, res in enumerate(gd.collisionResults):
                 if res.isCollision():
-                    p = gm.collisionPairs[k]
-                    return f"{gm.geometryObjects[p.first].name} / {gm.geometryObjects[p.second].name}"
-            return "unknown pair"
-        return None
+                    return _pair_name(gm, k)
+        return near.collision(gd)
 
-    # A point cloud's pairs (coal's octree distance costs 0.1-1 ms a pair) are measured only where they can
-    # be the nearest and within CLOUD_CLEARANCE_CAP_M: a collision test with that security margin says whether
-    # the cloud is within it, and only then is its distance computed. The clearance is exact below the cap;
-    # above it, the cap is reported (a lower bound). The collision verdict is coal's test, never the clearance.
-    cloud_ids = {i for i, o in obstacle_ids.items() if o.get("shape") == "pointcloud"}
-    cloud_pairs = [k for k, p in enumerate(gm.collisionPairs) if p.second in cloud_ids or p.first in cloud_ids]
-    for k in cloud_pairs:
-        gd.deactivateCollisionPair(k)
-    margin_req = coal.CollisionRequest()
-
-    def clearance(qc: np.ndarray) -> tuple[float, int]:
-        k = int(pin.computeDistances(model, data, gm, gd, qc))
-        d = float(gd.distanceResults[k].min_distance) if len(gd.distanceResults) and (
-            gd.activeCollisionPairs[k]) else math.inf
-        for c in cloud_pairs:
-            p = gm.collisionPairs[c]
-            a, b = gm.geometryObjects[p.first], gm.geometryObjects[p.second]
-            ta, tb = gd.oMg[p.first], gd.oMg[p.second]
-            tfa, tfb = coal.Transform3s(ta.rotation, ta.translation), coal.Transform3s(tb.rotation, tb.translation)
-            margin_req.security_margin = max(0.0, min(d, CLOUD_CLEARANCE_CAP_M))  # coal: not negative for an octree
-            if not coal.collide(a.geometry, tfa, b.geometry, tfb, margin_req, coal.CollisionResult()):
-                if CLOUD_CLEARANCE_CAP_M < d:
-                    d, k = CLOUD_CLEARANCE_CAP_M, c  # farther than the cap: the cap bounds it
-                continue
-            dc = coal.distance(a.geometry, tfa, b.geometry, tfb, coal.DistanceRequest(), coal.DistanceResult())
-            if dc < d:
-                d, k = dc, c
-        return d, k
+    def clearance(qc: np.ndarray) -> tuple[float, str]:
+        pin.forwardKinematics(model, data, qc)
+        pin.updateGeometryPlacements(model, data, gm, gd)
+        d, name = math.inf, ""
+        if gm.collisionPairs:
+            k = int(pin.computeDistances(gm, gd))
+            d, name = float(gd.distanceResults[k].min_distance), _pair_name(gm, k)
+        d2, name2 = near.clearance(gd, d)
+        return (d2, name2) if name2 is not None else (d, name)
 
     checks = {c: 0 for c in curves}
     hit = collide(q[0])
@@ -389,7 +448,7 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
                     collisions.append(f"straight segment {i - 1}->{i} at {s}/{n}: {hit}")
                     break
 
-    exec_clear, exec_pair, dev_rad, dev_m = math.inf, -1, 0.0, 0.0
+    exec_clear, exec_pair, dev_rad, dev_m = math.inf, "", 0.0, 0.0
     if "executed" in curves and timed_ok:
         checks["executed"] += 1
         exec_clear, exec_pair = clearance(q[0])
@@ -416,11 +475,11 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
             dev_m = max(dev_m, float((gap @ bounds[i - 1]).max()) * REACH_MARGIN)
             for s, qc in enumerate(qs):
                 checks["executed"] += 1
-                d, k = clearance(qc)
+                d, pair = clearance(qc)
                 if d < exec_clear:
-                    exec_clear, exec_pair = d, k
+                    exec_clear, exec_pair = d, pair
                 if d <= 0.0 or collide(qc):
-                    hit = collide(qc) or _pair_name(gm, k)
+                    hit = collide(qc) or pair
                     collisions.append(f"executed interval {i - 1}->{i} at t = {t[i - 1] + taus[s]:.3f} s: {hit}")
                     break
         excess = quintic.limit_excess_per_interval(q, v, a, t, lower, upper)  # rad, exact where it matters
@@ -438,7 +497,7 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
         not collisions and not violations, sum(checks.values()), max(len(q) - 1, 0), collisions, violations,
         float(resolution_m), tuple(curves), checks,
         executed_clearance_m=float(exec_clear) if executed and math.isfinite(exec_clear) else None,
-        executed_clearance_pair=_pair_name(gm, exec_pair) if executed and exec_pair >= 0 else "",
+        executed_clearance_pair=exec_pair if executed else "",
         executed_deviation_rad=dev_rad if executed else None,
         executed_deviation_m=dev_m if executed else None, models=_models(doc, n_beyond_reach))
 
