@@ -7,6 +7,7 @@ Exit status: 0 a plan whose executed motion verified (and, with --out, the file 
 from __future__ import annotations
 
 import argparse
+import time
 
 from workbench.commands import _robot_files
 import sys
@@ -56,11 +57,13 @@ def run(args: argparse.Namespace) -> int:
     from workbench.problem import load_problem
     from workbench.trajectory.export import dumps, write_atomic
 
+    t0 = time.perf_counter()
     problem = load_problem(args.problem, robot_files=_robot_files.from_args(args))
+    load_s = time.perf_counter() - t0  # the scene read, the robot loaded, the world built
     params = apply_assignments(problem.params, args.assignments)
     problem.require_valid()
     result = plan(problem, method=args.method, params=params, verify=not args.no_verify)
-    out = {"problem": args.problem, "method": args.method, **result.stats}
+    out = {"problem": args.problem, "method": args.method, "load_time_s": load_s, **result.stats}
     if args.out and result.document is not None and result.success:
         write_atomic(args.out, dumps(result.document))
         out["out"] = args.out
