@@ -55,7 +55,11 @@ def _shape_dict(shape: Shape) -> dict[str, Any]:
     if shape.kind == "cylinder":
         return {"shape": "cylinder", "radius_m": shape.radius, "length_m": shape.length}
     if shape.kind == "pointcloud":
-        return {"shape": "pointcloud", "file": shape.cloud, "resolution_m": shape.resolution}
+        from workbench.geometry.cloud import load_voxel_cloud
+
+        cloud = load_voxel_cloud(str(shape.cloud), float(shape.resolution))
+        return {"shape": "pointcloud", "file": shape.cloud, "resolution_m": shape.resolution, "points": cloud.n_points,
+                "voxels": int(len(cloud.voxels)), "tiles": len(cloud.tiles), "error_bound_m": cloud.error_bound_m}
     return {"shape": "mesh", "mesh": shape.mesh, "scale": list(shape.scale)}
 
 
@@ -102,6 +106,8 @@ def summarize(problem: Problem, spec: str) -> dict[str, Any]:
         "obstacles": [_obstacle_dict(o) for o in problem.scene.obstacles],
         "payload": None if payload is None else _obstacle_dict(payload),
         "pairs": pairs,
+        # obstacles farther than the robot's reach plus REACH_MARGIN_M: no pairs (collision/world.py)
+        "beyond_reach": [problem.scene.obstacles[i].name for i in world.beyond_reach],
         "self_pairs_source": robot.self_collision.source if robot.self_collision is not None else "",
         "robot_origins": {what: where for what, where in problem.scene.robot.origins},
         "locked_joints": {name: float(v) for name, v in robot.locked.items()},
@@ -122,7 +128,8 @@ def _size_text(d: dict[str, Any]) -> str:
     if d["shape"] == "cylinder":
         return f"radius {d['radius_m']:.3f} m, length {d['length_m']:.3f} m"
     if d["shape"] == "pointcloud":
-        return f"{d['file']}, voxel edge {d['resolution_m']:g} m"
+        return (f"{d['file']}: {d['points']} points, {d['voxels']} voxels of {d['resolution_m']:g} m in {d['tiles']} "
+                f"tiles, the model within {d['error_bound_m'] * 1e3:.0f} mm of the points")
     return f"{d['mesh']} scale {' x '.join(f'{s:g}' for s in d['scale'])}"
 
 
@@ -148,6 +155,9 @@ def format_summary(s: dict[str, Any]) -> str:
     lines.append("payload    none" if p is None else
                  f"payload    {p['name']}: {p['shape']} {_size_text(p)} at {_position_text(p)} from the ee frame")
     lines.append("pairs      " + ", ".join(f"{k} {v}" for k, v in s["pairs"].items()))
+    if s["beyond_reach"]:
+        lines.append(f"           {len(s['beyond_reach'])} obstacles beyond the robot's reach plus 1 m have no pairs "
+                     f"(first: {s['beyond_reach'][0]})")
     lines.append(f"self pairs {s['self_pairs_source']}")
     for label in ("start", "goal"):
         t = s[label]
