@@ -267,3 +267,39 @@ def test_clearance_by_bounds_is_the_minimum_over_every_pair(panda, n_boxes, clou
         assert w.in_collision(q) == plain
         hits += plain
     assert 0 < hits < 60
+
+
+def test_the_obstacle_grid_gives_the_loops_candidates(panda):
+    """With many obstacles the broad phase takes each moving sphere's obstacles from a grid: the same
+    candidate pairs, in the same order, as the loop over every pair, at random configurations."""
+    from workbench.collision import _broad_kernel as BK
+    from workbench.collision.world import GRID_FROM_OBSTACLES
+
+    if BK is None:
+        pytest.skip("numba not installed: the grid is the compiled broad phase's")
+    rng = np.random.default_rng(5)
+    boxes = tuple(Obstacle(f"b{i}", Shape("box", size=tuple(rng.uniform(0.02, 0.1, 3))),
+                           Pose(tuple(_off_the_base(rng)), tuple(_random_quat(rng)))) for i in range(300))
+    w = World(panda, boxes)
+    bp = w.broad
+    assert len(w.obstacle_info) >= GRID_FROM_OBSTACLES and bp.grid_dims.prod() > 1
+    no_grid = list(bp.kernel_args)
+    no_grid[16] = np.zeros(3, np.int64)  # grid_dims: zero cells, the loop
+    lo, hi = w.model.lowerPositionLimit, w.model.upperPositionLimit
+    found = 0
+    for _ in range(100):
+        q = lo + (hi - lo) * rng.random(len(lo))
+        H = w.update_placements(q)
+        for d_i in (0.0, 0.05, 0.3):
+            got = BK.candidates(H, *bp.kernel_args, d_i)
+            ref = BK.candidates(H, *no_grid, d_i)
+            assert np.array_equal(got, ref)
+            ref_np = np.flatnonzero(P.lower_bounds_numpy(w, H) < d_i)
+            assert np.array_equal(got, ref_np)
+            found += len(got)
+    assert found > 100
+
+
+def _random_quat(rng) -> np.ndarray:
+    q = rng.normal(size=4)
+    return q / np.linalg.norm(q)

@@ -23,11 +23,15 @@ def _centres(H, joint, local_h):
     return c
 
 
-@njit("float64[:](float64[:, :, :], int64[:], float64[:, :], float64[:, :, :], float64[:, :], float64[:, :], "
-      "int64[:], int64[:], int64[:], float64[:], float64[:, :], int64[:], int64[:], int64[:], int64[:], "
-      "float64[:], int64)", cache=True)
+_BROAD = ("float64[:, :, :], int64[:], float64[:, :], float64[:, :, :], float64[:, :], float64[:, :], int64[:], "
+          "int64[:], int64[:], float64[:], float64[:, :], int64[:], int64[:], int64[:], int64[:], float64[:], "
+          "float64[:], int64[:], int64[:], int64[:], int64[:], int64")  # H, then World.broad.kernel_args
+
+
+@njit("float64[:](" + _BROAD + ")", cache=True)
 def lower_bounds(H, moving_joint, local_h, obs_R, obs_t, obs_half, obs_pairs, obs_slot, obs_o, obs_r,
-                 centres, moving, rr_pairs, rr_g1, rr_g2, rr_r, n_pairs):
+                 centres, moving, rr_pairs, rr_g1, rr_g2, rr_r, grid, grid_dims, cell_start, cell_obs, slot_first,
+                 n_pairs):
     """Per pair, the lower bound (m) of its distance from the bounding volumes."""
     gm = moving.shape[0]
     c = _centres(H, moving_joint, local_h)
@@ -56,22 +60,87 @@ def lower_bounds(H, moving_joint, local_h, obs_R, obs_t, obs_half, obs_pairs, ob
     return lower
 
 
-@njit("int64[:](float64[:, :, :], int64[:], float64[:, :], float64[:, :, :], float64[:, :], float64[:, :], "
-      "int64[:], int64[:], int64[:], float64[:], float64[:, :], int64[:], int64[:], int64[:], int64[:], "
-      "float64[:], int64, float64)", cache=True)
+@njit("int64[:](" + _BROAD + ", float64)", cache=True)
 def candidates(H, moving_joint, local_h, obs_R, obs_t, obs_half, obs_pairs, obs_slot, obs_o, obs_r,
-               centres, moving, rr_pairs, rr_g1, rr_g2, rr_r, n_pairs, d_i):
+               centres, moving, rr_pairs, rr_g1, rr_g2, rr_r, grid, grid_dims, cell_start, cell_obs, slot_first,
+               n_pairs, d_i):
     """The pairs whose ``lower_bounds`` are below ``d_i``, in increasing order (``np.flatnonzero(lower < d_i)``
-    in the same call)."""
-    lower = lower_bounds(H, moving_joint, local_h, obs_R, obs_t, obs_half, obs_pairs, obs_slot, obs_o, obs_r,
-                         centres, moving, rr_pairs, rr_g1, rr_g2, rr_r, n_pairs)
-    out = np.empty(n_pairs, np.int64)
+    in the same call). With a grid (``grid_dims`` not zero: many obstacles), each moving sphere's obstacles
+    come from the grid's cells its ball grown by d_i overlaps, so the cost follows the obstacles near the robot,
+    not their number; the bounds and the answer are the same."""
+    if grid_dims[0] == 0:
+        lower = lower_bounds(H, moving_joint, local_h, obs_R, obs_t, obs_half, obs_pairs, obs_slot, obs_o, obs_r,
+                             centres, moving, rr_pairs, rr_g1, rr_g2, rr_r, grid, grid_dims, cell_start, cell_obs,
+                             slot_first, n_pairs)
+        out = np.empty(n_pairs, np.int64)
+        m = 0
+        for k in range(n_pairs):
+            if lower[k] < d_i:
+                out[m] = k
+                m += 1
+        return out[:m]
+    c = _centres(H, moving_joint, local_h)
+    n_obs = obs_t.shape[0]
+    seen = np.full(n_obs, -1, np.int64)
+    out = np.empty(64, np.int64)
     m = 0
-    for k in range(n_pairs):
-        if lower[k] < d_i:
-            out[m] = k
-            m += 1
-    return out[:m]
+    cell_m = grid[3]
+    for g in range(slot_first.shape[0]):  # the moving geometries' obstacle pairs: slot_first[g] + o
+        f = slot_first[g]
+        if f < 0:
+            continue
+        reach = obs_r[f] + d_i + 1e-9
+        lo = np.empty(3, np.int64)
+        hi = np.empty(3, np.int64)
+        empty = False
+        for a in range(3):
+            lo[a] = max(int(np.floor((c[g, a] - reach - grid[a]) / cell_m)), 0)
+            hi[a] = min(int(np.floor((c[g, a] + reach - grid[a]) / cell_m)), grid_dims[a] - 1)
+            if lo[a] > hi[a]:
+                empty = True
+        if empty:
+            continue
+        for i in range(lo[0], hi[0] + 1):
+            for j in range(lo[1], hi[1] + 1):
+                for k in range(lo[2], hi[2] + 1):
+                    cell = (i * grid_dims[1] + j) * grid_dims[2] + k
+                    for e in range(cell_start[cell], cell_start[cell + 1]):
+                        o = cell_obs[e]
+                        if seen[o] == g:
+                            continue
+                        seen[o] = g
+                        s2 = 0.0
+                        for a in range(3):  # as lower_bounds: the centre in the box frame, outside the box
+                            x = 0.0
+                            for b in range(3):
+                                x += obs_R[o, b, a] * (c[g, b] - obs_t[o, b])
+                            ee = abs(x) - obs_half[o, a]
+                            if ee > 0.0:
+                                s2 += ee * ee
+                        if np.sqrt(s2) - obs_r[f + o] < d_i:
+                            if m == out.shape[0]:
+                                grown = np.empty(2 * m, np.int64)
+                                grown[:m] = out
+                                out = grown
+                            out[m] = obs_pairs[f + o]
+                            m += 1
+    if rr_pairs.shape[0]:
+        for g in range(moving.shape[0]):
+            for a in range(3):
+                centres[moving[g], a] = c[g, a]
+        for p in range(rr_pairs.shape[0]):
+            s2 = 0.0
+            for a in range(3):
+                x = centres[rr_g1[p], a] - centres[rr_g2[p], a]
+                s2 += x * x
+            if np.sqrt(s2) - rr_r[p] < d_i:
+                if m == out.shape[0]:
+                    grown = np.empty(2 * m, np.int64)
+                    grown[:m] = out
+                    out = grown
+                out[m] = rr_pairs[p]
+                m += 1
+    return np.sort(out[:m])
 
 
 @njit("float64(float64[:, :, :], int64[:], float64[:, :], int64[:], float64[:], boolean[:, :], boolean[:], "

@@ -48,11 +48,12 @@ def active_rows(q, chain, broad, narrow, d_i, J, pair_joint1, pair_joint2, suppo
 
 
 # The layout of ``World.packed`` (``collision/_packed.py``): entry codes, "f"/"i" for float64/int64 and the number of
-# dimensions, in the order of the chain's kinematics (5), the broad phase (15 arrays and the pair count as a
-# 1-array), the narrow phase (15) and the rows (pair_joint1, pair_joint2, support_mask). ``World`` packs in
+# dimensions, in the order of the chain's kinematics (5), the broad phase (15 arrays, the grid's 5 and the pair
+# count as a 1-array), the narrow phase (15) and the rows (pair_joint1, pair_joint2, support_mask). ``World`` packs in
 # this order; a test checks the two agree.
 SIGNATURE = ("i1", "f3", "i1", "f2", "i1",
-             "i1", "f2", "f3", "f2", "f2", "i1", "i1", "i1", "f1", "f2", "i1", "i1", "i1", "i1", "f1", "i1",
+             "i1", "f2", "f3", "f2", "f2", "i1", "i1", "i1", "f1", "f2", "i1", "i1", "i1", "i1", "f1",
+             "f1", "i1", "i1", "i1", "i1", "i1",
              "i1", "i1", "i1", "f3", "i1", "f2", "f2", "i1", "i1", "i1", "i1", "f2", "f2", "f2", "i1",
              "i1", "i1", "f2")
 
@@ -89,11 +90,11 @@ def unpack(F, I):
     chain = (_i1(I, 0), _f3(F, I, 1), _i1(I, 2), _f2(F, I, 3), _i1(I, 4))
     broad = (_i1(I, 5), _f2(F, I, 6), _f3(F, I, 7), _f2(F, I, 8), _f2(F, I, 9), _i1(I, 10), _i1(I, 11), _i1(I, 12),
              _f1(F, I, 13), _f2(F, I, 14), _i1(I, 15), _i1(I, 16), _i1(I, 17), _i1(I, 18), _f1(F, I, 19),
-             _i1(I, 20)[0])
-    narrow = (_i1(I, 21), _i1(I, 22), _i1(I, 23), _f3(F, I, 24), _i1(I, 25), _f2(F, I, 26), _f2(F, I, 27),
-              _i1(I, 28), _i1(I, 29), _i1(I, 30), _i1(I, 31), _f2(F, I, 32), _f2(F, I, 33), _f2(F, I, 34),
-              _i1(I, 35))
-    return chain, broad, narrow, _i1(I, 36), _i1(I, 37), _f2(F, I, 38)
+             _f1(F, I, 20), _i1(I, 21), _i1(I, 22), _i1(I, 23), _i1(I, 24), _i1(I, 25)[0])
+    narrow = (_i1(I, 26), _i1(I, 27), _i1(I, 28), _f3(F, I, 29), _i1(I, 30), _f2(F, I, 31), _f2(F, I, 32),
+              _i1(I, 33), _i1(I, 34), _i1(I, 35), _i1(I, 36), _f2(F, I, 37), _f2(F, I, 38), _f2(F, I, 39),
+              _i1(I, 40))
+    return chain, broad, narrow, _i1(I, 41), _i1(I, 42), _f2(F, I, 43)
 
 
 @njit(cache=True)

@@ -236,8 +236,16 @@ class World:
             obs_slot=slot[g1[obs_pairs]], obs_o=o)
         bp = self.broad
         # The compiled bounds' arguments after the placements, in their order (_broad_kernel.lower_bounds).
+        # the obstacle pairs of moving geometry g are obs_pairs[slot_first[g] + o], o every obstacle in order
+        slot_first = np.full(len(moving), -1, dtype=np.int64)
+        if len(obs_pairs):
+            first = np.flatnonzero(np.r_[True, bp.obs_slot[1:] != bp.obs_slot[:-1]])
+            slot_first[bp.obs_slot[first]] = first
+        bp.grid, bp.grid_dims, bp.cell_start, bp.cell_obs = _obstacle_grid(obs_t, obs_R, obs_half)
+        bp.slot_first = slot_first
         bp.kernel_args = (bp.moving_joint, bp.local_h, obs_R, obs_t, obs_half, bp.obs_pairs, bp.obs_slot, bp.obs_o,
-                          bp.obs_r, bp.centres, bp.moving, bp.rr_pairs, bp.rr_g1, bp.rr_g2, bp.rr_r, self.n_pairs)
+                          bp.obs_r, bp.centres, bp.moving, bp.rr_pairs, bp.rr_g1, bp.rr_g2, bp.rr_r, bp.grid,
+                          bp.grid_dims, bp.cell_start, bp.cell_obs, bp.slot_first, self.n_pairs)
         for info in self.obstacle_info:  # the narrow phase places obstacles from the world (joint 0) too
             self.narrow.placement[info.geom_id] = self.geometry_model.geometryObjects[info.geom_id].placement.homogeneous
         self._pack()
@@ -453,6 +461,11 @@ class _BroadPhase:
     half_all: np.ndarray  # (O, 3) obstacle half extents
     obs_slot: np.ndarray  # (P_obs,) row among the moving geometries of each obstacle pair's side 1
     obs_o: np.ndarray  # (P_obs,) obstacle of each obstacle pair
+    grid: np.ndarray = None  # (4,) the obstacle grid's low corner (m) and cell edge (m) (_obstacle_grid)
+    grid_dims: np.ndarray = None  # (3,) its cells per axis; zeros: no grid (few obstacles)
+    cell_start: np.ndarray = None  # (C + 1,) cell c holds obstacles cell_obs[cell_start[c]:cell_start[c + 1]]
+    cell_obs: np.ndarray = None
+    slot_first: np.ndarray = None  # (Gm,) the first obstacle pair of each moving geometry, -1 for none
     kernel_args: tuple = ()  # the arguments of _broad_kernel.lower_bounds / candidates after H (set by World)
 
 
@@ -560,6 +573,40 @@ class _NarrowPhase:
                               narrow.kind, narrow.half, narrow.verts, narrow.nb_off, narrow.nbrs, narrow.vert_off,
                               narrow.vert_cnt, narrow.dop, narrow.box, narrow.block, narrow.block_start)
         return narrow
+
+
+GRID_FROM_OBSTACLES = 64  # the broad phase's obstacle grid from this many obstacles (below, a loop over all)
+GRID_CELL_M = 0.25  # its cell edge, m (larger when the obstacles span more than 64 cells along an axis)
+
+
+def _obstacle_grid(obs_t: np.ndarray, obs_R: np.ndarray, obs_half: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A uniform grid of the obstacles' world boxes (each in every cell its box overlaps), for
+    ``_broad_kernel.candidates``: (low corner and cell edge m, cells per axis, CSR cell starts, obstacle ids).
+    Zero cells below GRID_FROM_OBSTACLES obstacles."""
+    n = len(obs_t)
+    if n < GRID_FROM_OBSTACLES:
+        return np.zeros(4), np.zeros(3, np.int64), np.zeros(1, np.int64), np.zeros(0, np.int64)
+    hw = np.einsum("oij,oj->oi", np.abs(obs_R), obs_half)  # world box half extents, m
+    lo, hi = obs_t - hw, obs_t + hw
+    corner = lo.min(axis=0)
+    extent = hi.max(axis=0) - corner
+    cell = max(GRID_CELL_M, float(extent.max()) / 64)
+    dims = np.maximum(1, np.ceil(extent / cell).astype(np.int64))
+    i0 = np.clip(np.floor((lo - corner) / cell).astype(np.int64), 0, dims - 1)
+    i1 = np.clip(np.floor((hi - corner) / cell).astype(np.int64), 0, dims - 1)
+    cells, owners = [], []
+    for o in range(n):
+        r = [np.arange(i0[o, a], i1[o, a] + 1) for a in range(3)]
+        ijk = np.stack(np.meshgrid(*r, indexing="ij"), axis=-1).reshape(-1, 3)
+        cells.append((ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2])
+        owners.append(np.full(len(ijk), o, dtype=np.int64))
+    cells_a, owners_a = np.concatenate(cells), np.concatenate(owners)
+    order = np.argsort(cells_a, kind="stable")
+    start = np.zeros(int(np.prod(dims)) + 1, dtype=np.int64)
+    np.add.at(start, cells_a + 1, 1)
+    return (np.array([*corner, cell]), dims, np.cumsum(start).astype(np.int64),
+            np.ascontiguousarray(owners_a[order]))
 
 
 def _shape_radius(shape: Shape) -> float:
