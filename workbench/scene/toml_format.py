@@ -14,7 +14,7 @@ from workbench.scene._fields import (MAX_SIZE_M, Fields, in_user_names, normaliz
 from workbench.scene.model import DEFAULT_CLOUD_RESOLUTION_M, SHAPES, Obstacle, Payload, Pose, RobotSpec, Scene, Shape, Target
 
 MAX_FILE_BYTES = 5 * 1024 * 1024  # a hand-written scene is kilobytes; refuse before parsing a 100 MB file
-MAX_OBSTACLES = 2000
+MAX_OBSTACLES = 50_000  # the world gives the ones beyond reach no pairs; a file is capped at 5 MB anyway
 FORMAT_VERSION = 1
 MIN_CLOUD_RESOLUTION_M = 1e-3  # a finer voxel grid than a millimetre is beyond any depth sensor's noise
 MAX_CLOUD_RESOLUTION_M = 1.0
