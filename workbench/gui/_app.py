@@ -291,6 +291,23 @@ class Workbench:
         for o in self.view.obstacles:
             o.set_gizmo_visible(choice != NO_OBSTACLE and o.name == choice)
 
+    def show_cloud_layers(self) -> None:
+        """A point cloud's points and its voxels (collision model) by their checkboxes (display only)."""
+        assert self.view is not None and self.panels is not None
+        self.view.set_cloud_layers(points=bool(self.panels.show_cloud_points.value),
+                                   voxels=bool(self.panels.show_cloud_voxels.value))
+
+    def _cloud_panel(self, info: P.SceneInfo) -> None:
+        """The cloud checkboxes and what is drawn of each cloud, shown for a scene with a point-cloud obstacle."""
+        p = self.panels
+        assert p is not None
+        has_cloud = bool(info.clouds)
+        for h in (p.show_cloud_points, p.show_cloud_voxels, p.cloud_status):
+            h.visible = has_cloud
+        p.cloud_status.content = "  \n".join(f"**{_md_escape(c.name)}** (point cloud): {_md_escape(c.summary())}"
+                                             for _, c in sorted(info.clouds.items()))
+        self.show_cloud_layers()
+
     def visible_gizmos(self) -> list[str]:
         assert self.view is not None
         out = [f"{w} gizmo" for w, g in self.view.ghosts.items() if g.gizmo.visible]
@@ -364,8 +381,9 @@ class Workbench:
         with self.server.atomic():
             if self.view.build_robot(geometries=info.geometries, key=info.geometry_key):
                 W.wire_ghost_gizmos(self)
-            self.view.build_obstacles(info.problem.world.obstacles)
+            self.view.build_obstacles(info.problem.world.obstacles, clouds=info.clouds)
             W.wire_obstacle_gizmos(self)
+            self._cloud_panel(info)
             names = tuple(o.name for o in self.view.obstacles)
             self.panels.obstacle_gizmo.options = (NO_OBSTACLE,) + names
             self.panels.obstacle_gizmo.value = NO_OBSTACLE

@@ -3,7 +3,9 @@ scene, and the verified trajectory export. Called on the planner thread only."""
 
 from __future__ import annotations
 
+import os
 import re
+import shutil
 from dataclasses import replace
 from datetime import datetime
 from pathlib import Path
@@ -94,16 +96,48 @@ def _display_path(path: Path) -> str:
         return str(path)
 
 
-def save_scene(problem: Problem, ghosts: dict, export_dir: Path, spec: str) -> Path:
+def save_scene(problem: Problem, ghosts: dict, export_dir: Path, spec: str) -> tuple[Path, tuple[Path, ...]]:
+    """Write the edited scene as TOML under ``export_dir``; returns its path and the point-cloud files copied
+    beside it. A scene names its files relative to its own folder (or assets/) and reads none from elsewhere, so
+    a point cloud outside both is copied next to the saved scene, as ``<scene>-<obstacle>.<suffix>``."""
     from workbench.scene.toml_format import dump_scene_toml
     from workbench.trajectory.export import write_atomic
 
-    scene = replace(problem.scene, obstacles=problem.world.obstacles,
+    export_dir.mkdir(parents=True, exist_ok=True)
+    name = f"{stem(spec)}-edited"
+    obstacles, copied = [], []
+    for o in problem.world.obstacles:
+        if o.shape.kind == "pointcloud" and o.shape.cloud and not _inside_roots(Path(o.shape.cloud), export_dir):
+            source = Path(o.shape.cloud)
+            target = export_dir / sanitize_filename(f"{name}-{o.name}", suffix=source.suffix.lower())
+            _copy_atomic(source, target)
+            copied.append(target)
+            o = replace(o, shape=replace(o.shape, cloud=str(target)))
+        obstacles.append(o)
+    scene = replace(problem.scene, obstacles=tuple(obstacles),
                     start=Target(joints=tuple(float(x) for x in ghosts["start"].q)),
                     goal=Target(joints=tuple(float(x) for x in ghosts["goal"].q)))
-    export_dir.mkdir(parents=True, exist_ok=True)
     text = dump_scene_toml(scene, base_dir=export_dir)
-    return write_atomic(export_dir / f"{stem(spec)}-edited.toml", text)
+    return write_atomic(export_dir / f"{name}.toml", text), tuple(copied)
+
+
+def _inside_roots(path: Path, export_dir: Path) -> bool:
+    """Whether a saved scene under ``export_dir`` can name ``path``: inside that folder or the project's assets/."""
+    from workbench.paths import ASSETS_DIR
+
+    path = path.resolve()
+    return any(path.is_relative_to(root.resolve()) for root in (export_dir, ASSETS_DIR))
+
+
+def _copy_atomic(source: Path, target: Path) -> None:
+    tmp = target.with_name(f".{target.name}.tmp")
+    try:
+        shutil.copyfile(source, tmp)
+        os.replace(tmp, target)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise WorkbenchError(f"save scene: cannot copy the point cloud {source} to {target}: "
+                             f"{exc.strerror or exc}") from None
 
 
 def export_plan(problem: Problem, stepper, export_dir: Path, spec: str):

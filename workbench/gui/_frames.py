@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Mapping, Protocol
 
 import numpy as np
 
+from workbench.gui._cloud_display import CloudDisplay
 from workbench.gui._inspector import InspectorView
 from workbench.gui._runs import RunRecord
 from workbench.gui._scene_view import Placements, VisualGeometry
@@ -101,6 +102,7 @@ class SceneInfo:
     ghost_q: Mapping[str, np.ndarray]
     bounds: tuple[np.ndarray, np.ndarray]  # axis-aligned box of obstacles, start and goal arms, m
     params_reset: str = ""  # what the scene's parameters changed, said in the log
+    clouds: Mapping[int, CloudDisplay] = field(default_factory=dict)  # obstacle index -> its point cloud's display
 
 
 class Sink(Protocol):

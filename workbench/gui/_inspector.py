@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from workbench.gui import _palette as C
+from workbench.gui._cloud_display import MAX_DISPLAY_POINTS
 from workbench.gui._history import GraphSpan
 from workbench.planner.snapshot import CellView, GraphView, Snapshot
 
@@ -231,6 +232,10 @@ def legend_html() -> str:
         (_swatch(C.CENTRE), "dead-lock cell (graph centre)"),
         (_swatch(C.SELECTED, outline=True), "cell selected in the table"),
         (_swatch(C.ESCAPE_TREE), "escape: tree of runs"),
+        (grad(C.CLOUD_LOW, C.CLOUD_HIGH), f"point-cloud obstacle, by height in its frame (at most "
+                                          f"{MAX_DISPLAY_POINTS:,} points drawn; Display says how many)"),
+        (_swatch(C.VOXEL), "its collision model, the occupied voxels (Display: cloud voxels); its pairs name "
+                           "a tile of it, cloud#k"),
     ]
     return ("<div class='wb-legend' style='font-size:11px;line-height:1.35'>"
             + "".join(f"<div>{sw}{html.escape(text)}</div>" for sw, text in items) + "</div>")

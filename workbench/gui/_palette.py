@@ -26,6 +26,9 @@ CENTRE: Rgb = (20, 20, 20)
 SELECTED: Rgb = (0, 0, 0)
 ESCAPE_TREE: Rgb = (0, 140, 150)
 DEADLOCK_MARK: Rgb = (200, 30, 30)
+CLOUD_LOW: Rgb = (55, 60, 80)  # a point-cloud obstacle's lowest points (height in the cloud's frame)
+CLOUD_HIGH: Rgb = (140, 145, 165)  # its highest
+VOXEL: Rgb = (160, 130, 215)  # a point cloud's collision model: its occupied voxels
 
 STATUS_RGB: dict[str, Rgb] = {"collision": COLLISION, "unreachable": UNREACHABLE, "tabu": TABU, "centre": CENTRE}
 

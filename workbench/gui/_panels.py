@@ -9,6 +9,7 @@ from typing import Sequence
 import numpy as np
 import viser
 
+from workbench.gui._cloud_display import MAX_DISPLAY_POINTS
 from workbench.planner.params import METHODS, PRESETS, PlannerParams
 
 
@@ -89,6 +90,9 @@ class Panels:
     show_runs: viser.GuiCheckboxHandle
     show_ghost_gizmos: viser.GuiCheckboxHandle
     obstacle_gizmo: viser.GuiDropdownHandle[str]
+    show_cloud_points: viser.GuiCheckboxHandle
+    show_cloud_voxels: viser.GuiCheckboxHandle
+    cloud_status: viser.GuiMarkdownHandle
     legend: viser.GuiHtmlHandle
     run_boxes: dict[int, viser.GuiCheckboxHandle] = field(default_factory=dict)
     run_boxes_folder: viser.GuiFolderHandle | None = None
@@ -197,6 +201,14 @@ def build_panels(server: viser.ViserServer, *, scene_options: Sequence[str], sce
         show_ghost_gizmos = gui.add_checkbox("start/goal gizmos", True)
         obstacle_gizmo = gui.add_dropdown("move obstacle", (NO_OBSTACLE,), initial_value=NO_OBSTACLE,
                                           hint="Show the transform gizmo of one obstacle")
+        # Shown only for a scene with a point-cloud obstacle (``scene_loaded``).
+        show_cloud_points = gui.add_checkbox("cloud points", True, visible=False,
+                                             hint="A point-cloud obstacle's points (at most "
+                                                  f"{MAX_DISPLAY_POINTS:,} drawn, a random subset beyond)")
+        show_cloud_voxels = gui.add_checkbox("cloud voxels", False, visible=False,
+                                             hint="A point-cloud obstacle's collision model: its occupied voxels, "
+                                                  "what the planner keeps away from")
+        cloud_status = gui.add_markdown("", visible=False)
     with gui.add_folder("Legend"):
         legend = gui.add_html(legend_html)
     return Panels(story_text=story_text, story_continue=story_continue, story_enabled=story_enabled,
@@ -208,7 +220,9 @@ def build_panels(server: viser.ViserServer, *, scene_options: Sequence[str], sce
                   runs_table=runs_table, compare=compare, clear_runs=clear_runs, runs_folder=runs_folder,
                   export=export, look_at=look_at, show_pairs=show_pairs, show_vectors=show_vectors,
                   show_graph=show_graph, show_trace=show_trace, show_runs=show_runs,
-                  show_ghost_gizmos=show_ghost_gizmos, obstacle_gizmo=obstacle_gizmo, legend=legend)
+                  show_ghost_gizmos=show_ghost_gizmos, obstacle_gizmo=obstacle_gizmo,
+                  show_cloud_points=show_cloud_points, show_cloud_voxels=show_cloud_voxels,
+                  cloud_status=cloud_status, legend=legend)
 
 
 def short_joint_names(names: Sequence[str]) -> list[str]:

@@ -27,6 +27,7 @@ from workbench.gui._commands import (Call, ClearRuns, Command, CompareMethods, C
                                      LookAt, NextEvent, Pause, Plan, Refresh, ReloadScene, Replay, Reset, SaveScene,
                                      SelectCell, SetAutoPause, SetGhostJoint, SetGhostPose, SetMethod,
                                      SetObstaclePose, SetParams, SetSpeed, SetStory, Step, Upload, coalesce)
+from workbench.gui._cloud_display import CloudDisplay, cloud_displays
 from workbench.gui._fastforward import FastForward
 from workbench.gui._files import MAX_UPLOAD_BYTES, sanitize_filename
 from workbench.gui._frames import CameraGoal, Frame, GhostFrame, SceneInfo, Sink, Status, StoryFrame  # noqa: F401
@@ -125,6 +126,7 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
         self.compare: CompareJob | None = None
         self._compare_total = 0
         self.bounds: tuple[np.ndarray, np.ndarray] = (np.zeros(3), np.ones(3))
+        self.clouds: dict[int, CloudDisplay] = {}  # the scene's point-cloud obstacles as the page draws them
         self.last_export: Path | None = None
         self.last_saved_scene: Path | None = None
         self.last_upload: Path | None = None
@@ -263,6 +265,7 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
     # -------------------------------------------------------------------------------------------- scene
     def _load(self, spec: str, label: str) -> None:
         problem = load_problem(spec, robot_files=self.robot_files)
+        clouds = cloud_displays(problem.world.obstacles)  # before any state changes: a refusal keeps the scene
         robot = problem.world.robot
         geometries = robot_visuals(robot)
         if problem.world.payload is not None:
@@ -287,6 +290,7 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
             q = check.q if check.q is not None else robot.neutral()
             self.ghosts[which] = Ghost(np.array(q, dtype=float), check.valid,
                                        "" if check.valid else check.reason())
+        self.clouds = clouds
         self.bounds = self._scene_bounds()
         reset = ""
         if previous is not None and previous != params:
@@ -296,7 +300,7 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
         self.sink.scene_loaded(SceneInfo(spec=spec, label=label, problem=problem, geometries=geometries,
                                          geometry_key=key, params=params,
                                          ghost_q={w: g.q.copy() for w, g in self.ghosts.items()},
-                                         bounds=self.bounds, params_reset=reset))
+                                         bounds=self.bounds, params_reset=reset, clouds=self.clouds))
         self.sink.params_changed(params)
         self.story.enabled = shipped_scene(spec) if self.story_choice is None else self.story_choice
         self.sink.story_enabled(self.story.enabled)
@@ -315,9 +319,10 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
 
         problem = self._require_problem()
         pts = []
-        for o in problem.world.obstacles:
+        for i, o in enumerate(problem.world.obstacles):
             m = se3(o.pose)
-            v = np.asarray(display_mesh(o.shape).vertices, dtype=float)
+            cloud = self.clouds.get(i)
+            v = cloud.corners if cloud is not None else np.asarray(display_mesh(o.shape).vertices, dtype=float)
             pts.append(v @ np.asarray(m.rotation).T + np.asarray(m.translation))
         assert self._placements is not None
         for g in self.ghosts.values():
@@ -353,13 +358,16 @@ class PlannerThread(GhostCommands, RunCommands, StoryCommands, FastForwardComman
                           + (f"; {note}" if note else ""))
 
     def _on_SaveScene(self, cmd: SaveScene) -> None:
-        path = _files.save_scene(self._require_problem(), self.ghosts, self.export_dir, self.spec)
+        path, copied = _files.save_scene(self._require_problem(), self.ghosts, self.export_dir, self.spec)
         self.last_saved_scene = path
+        beside = (f" (its point cloud{'s' if len(copied) > 1 else ''} copied beside it: "
+                  f"{', '.join(p.name for p in copied)})") if copied else ""
         if cmd.client is not None:
             self.sink.download(cmd.client, path.name, path.read_bytes())
-            self.sink.message(f"saved scene to {path} and offered it as a download")
+            self.sink.message(f"saved scene to {path}{beside} and offered it as a download"
+                              + ("; the download holds the TOML only" if copied else ""))
         else:
-            self.sink.message(f"saved scene to {path}")
+            self.sink.message(f"saved scene to {path}{beside}")
 
     def _on_ReloadScene(self, cmd: ReloadScene) -> None:
         self._load(self.spec, self.spec)

@@ -1,4 +1,4 @@
-"""Robot, ghost, payload, obstacle and floor rendering.
+"""Robot, ghost, payload, obstacle and floor rendering (a point-cloud obstacle's points and voxels: ``_cloud_view``).
 
 Geometry comes from pinocchio: the robot's *visual* model gives one viser mesh per geometry object, and every frame
 moves each mesh to its ``oMg`` placement from ``pin.updateGeometryPlacements``. That pinocchio call lives in
@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 import threading
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -18,6 +18,8 @@ import trimesh
 import viser
 
 from workbench.geometry.shapes import display_mesh, se3
+from workbench.gui._cloud_display import CloudDisplay
+from workbench.gui._cloud_view import CloudView
 from workbench.model.robot import Robot
 from workbench.scene.model import Obstacle, Payload
 
@@ -320,23 +322,46 @@ class GhostView:
 
 
 class ObstacleView:
-    """A translucent obstacle mesh and, beside it (not its parent: hiding the gizmo must not hide the obstacle), a
-    transform gizmo that is hidden until this obstacle is picked for moving. The mesh follows the planner's pose."""
+    """A translucent obstacle mesh (a point cloud: its points and voxels, ``_cloud_view``) and, beside it (not its
+    parent: hiding the gizmo must not hide the obstacle), a transform gizmo that is hidden until this obstacle is
+    picked for moving. The body follows the planner's pose. A cloud's gizmo sits at the centre of its points'
+    bounding box (its frame's origin may be a sensor's, far from the points): ``pose_from_gizmo`` turns the
+    gizmo's pose back into the obstacle's."""
 
-    def __init__(self, server: viser.ViserServer, *, index: int, obstacle: Obstacle):
+    def __init__(self, server: viser.ViserServer, *, index: int, obstacle: Obstacle, cloud: CloudDisplay | None = None,
+                 cloud_layers: tuple[bool, bool] = (True, False)):
         self.name = obstacle.name
         m = se3(obstacle.pose)
         position, wxyz = np.asarray(m.translation), wxyz_from_se3(m)
+        self.gizmo_offset = np.zeros(3) if cloud is None else np.asarray(cloud.centre, dtype=float)
+        gizmo_position = position + np.asarray(m.rotation) @ self.gizmo_offset
         self.gizmo: viser.TransformControlsHandle = server.scene.add_transform_controls(
             f"/obstacle_gizmos/o{index}", scale=0.7 * GIZMO_SCALE, depth_test=False, line_width=1.5,
-            position=position, wxyz=wxyz, visible=False)
-        mesh = display_mesh(obstacle.shape)
-        self.mesh: viser.MeshHandle = server.scene.add_mesh_simple(
-            f"/obstacles/o{index}", np.asarray(mesh.vertices, dtype=np.float32),
-            np.asarray(mesh.faces, dtype=np.uint32), color=OBSTACLE_RGB, opacity=OBSTACLE_OPACITY, flat_shading=True,
-            cast_shadow=False, receive_shadow=False, position=position, wxyz=wxyz)
+            position=gizmo_position, wxyz=wxyz, visible=False)
+        self.cloud: CloudView | None = None
+        if obstacle.shape.kind == "pointcloud":
+            if cloud is None:
+                raise ValueError(f"obstacle {obstacle.name!r}: a point cloud needs its CloudDisplay")
+            self.cloud = CloudView(server, root=f"/obstacles/o{index}", display=cloud, position=position, wxyz=wxyz,
+                                   points=cloud_layers[0], voxels=cloud_layers[1])
+            self.mesh: viser.MeshHandle | viser.FrameHandle = self.cloud.frame
+        else:
+            mesh = display_mesh(obstacle.shape)
+            self.mesh = server.scene.add_mesh_simple(
+                f"/obstacles/o{index}", np.asarray(mesh.vertices, dtype=np.float32),
+                np.asarray(mesh.faces, dtype=np.uint32), color=OBSTACLE_RGB, opacity=OBSTACLE_OPACITY,
+                flat_shading=True, cast_shadow=False, receive_shadow=False, position=position, wxyz=wxyz)
         self.label: viser.LabelHandle = server.scene.add_label(f"/obstacle_gizmos/o{index}/label", obstacle.name,
                                                                font_screen_scale=0.8, visible=False)
+
+    def pose_from_gizmo(self, *, position, wxyz) -> tuple[tuple[float, float, float], tuple[float, ...]]:
+        """The obstacle's pose (position, wxyz) when its gizmo is at (``position``, ``wxyz``)."""
+        import viser.transforms as tf
+
+        q = np.asarray(wxyz, dtype=float)
+        q = q / (np.linalg.norm(q) or 1.0)
+        p = np.asarray(position, dtype=float) - tf.SO3(q).as_matrix() @ self.gizmo_offset
+        return tuple(float(v) for v in p), tuple(float(v) for v in q)  # type: ignore[return-value]
 
     def set_pose(self, *, position: np.ndarray, wxyz: np.ndarray) -> None:
         self.mesh.position = np.asarray(position, dtype=float)
@@ -346,9 +371,16 @@ class ObstacleView:
         self.gizmo.visible = visible
         self.label.visible = visible
 
+    def set_cloud_layers(self, *, points: bool, voxels: bool) -> None:
+        if self.cloud is not None:
+            self.cloud.set_layers(points=points, voxels=voxels)
+
     def remove(self) -> None:
         self.label.remove()
-        self.mesh.remove()
+        if self.cloud is not None:
+            self.cloud.remove()
+        else:
+            self.mesh.remove()
         self.gizmo.remove()
 
 
@@ -364,6 +396,8 @@ class SceneView:
         self.ghosts: dict[str, GhostView] = {}
         self.subgoal_arms: list[RobotView] = []  # the escape method's sub-goal configurations
         self.obstacles: list[ObstacleView] = []
+        self.cloud_layers = (True, False)  # a point cloud's (points, voxels) shown
+        self._cloud_lock = threading.Lock()
         self._geometry_key: tuple | None = None
 
     def build_robot(self, *, geometries: Sequence[VisualGeometry], key: tuple) -> bool:
@@ -395,10 +429,27 @@ class SceneView:
             else:
                 arm.set_visible(False)
 
-    def build_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
-        for o in self.obstacles:
-            o.remove()
-        self.obstacles = [ObstacleView(self.server, index=i, obstacle=o) for i, o in enumerate(obstacles)]
+    def build_obstacles(self, obstacles: Sequence[Obstacle], *, clouds: Mapping[int, CloudDisplay] | None = None
+                        ) -> None:
+        """(Re)create the obstacles; ``clouds``: the display of each point-cloud obstacle, by index."""
+        clouds = clouds or {}
+        with self._cloud_lock:
+            for o in self.obstacles:
+                o.remove()
+            self.obstacles = [ObstacleView(self.server, index=i, obstacle=o, cloud=clouds.get(i),
+                                           cloud_layers=self.cloud_layers) for i, o in enumerate(obstacles)]
+
+    @property
+    def clouds(self) -> list[CloudView]:
+        return [o.cloud for o in self.obstacles if o.cloud is not None]
+
+    def set_cloud_layers(self, *, points: bool, voxels: bool) -> None:
+        """Show a point cloud's points, its collision model (the voxels), both or neither. (A viser thread calls
+        this when a box is ticked while the planner thread may rebuild the obstacles: hence the lock.)"""
+        with self._cloud_lock:
+            self.cloud_layers = (bool(points), bool(voxels))
+            for o in self.obstacles:
+                o.set_cloud_layers(points=bool(points), voxels=bool(voxels))
 
 
 DEFAULT_VIEW_DIRECTION = np.array([0.65, -1.1, 0.55]) / np.linalg.norm([0.65, -1.1, 0.55])  # look_at -> camera

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from workbench.errors import WorkbenchError
 from workbench.gui._commands import SetGhostJoint, SetGhostPose, SetObstaclePose
 from workbench.gui._frames import Frame, GhostFrame
 from workbench.gui._ghost import GHOSTS, Ghost
@@ -75,13 +76,17 @@ class GhostCommands:
 
     def _on_SetObstaclePose(self, cmd: SetObstaclePose) -> None:
         problem = self._require_problem()
-        info = problem.world.obstacle_info[cmd.index]
+        # By the scene's obstacle index (the view's): a point cloud is several world obstacles (its tiles, all of
+        # one name, moved together by set_obstacle_pose), so obstacle_info's indices are not the scene's.
+        if not 0 <= cmd.index < len(problem.world.obstacles):
+            raise WorkbenchError(f"no obstacle {cmd.index} in this scene (it has {len(problem.world.obstacles)})")
+        name = problem.world.obstacles[cmd.index].name
         w, x, y, z = cmd.wxyz
         n = math.sqrt(w * w + x * x + y * y + z * z) or 1.0
         pose = Pose(tuple(float(v) for v in cmd.position), (x / n, y / n, z / n, w / n))  # type: ignore[arg-type]
         self._cancel_compare()
-        problem.world.set_obstacle_pose(info.name, pose)
-        problem.scene = problem.scene.with_obstacle_pose(info.name, pose)
+        problem.world.set_obstacle_pose(name, pose)
+        problem.scene = problem.scene.with_obstacle_pose(name, pose)
         for which in GHOSTS:  # validity may change; the q does not
             self.ghosts[which] = self._check_ghost(which, self.ghosts[which].q, None)
         moved = ((cmd.index, np.asarray(cmd.position, dtype=float), np.array([w, x, y, z], dtype=float) / n),)

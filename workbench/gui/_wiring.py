@@ -11,7 +11,7 @@ from workbench.gui import _commands as C
 from workbench.gui._panels import NO_OBSTACLE, PARAM_SPECS, Panels
 
 if TYPE_CHECKING:
-    from workbench.gui._scene_view import SceneView
+    from workbench.gui._scene_view import ObstacleView, SceneView
 
 
 class Workbench(Protocol):
@@ -27,6 +27,8 @@ class Workbench(Protocol):
     def scene_spec(self, label: str) -> str: ...
 
     def show_gizmos(self) -> None: ...
+
+    def show_cloud_layers(self) -> None: ...
 
 
 def user(fn: Callable[[Any], None]) -> Callable[[Any], None]:
@@ -99,6 +101,8 @@ def wire_panels(wb: "Workbench", p: Panels) -> None:
 
     p.show_ghost_gizmos.on_update(lambda e: wb.show_gizmos())
     p.obstacle_gizmo.on_update(lambda e: wb.show_gizmos())
+    p.show_cloud_points.on_update(lambda e: wb.show_cloud_layers())
+    p.show_cloud_voxels.on_update(lambda e: wb.show_cloud_layers())
 
 
 def wire_run_boxes(wb: "Workbench", boxes: dict[int, viser.GuiCheckboxHandle]) -> None:
@@ -129,11 +133,11 @@ def wire_ghost_gizmos(wb: "Workbench") -> None:
 def wire_obstacle_gizmos(wb: "Workbench") -> None:
     assert wb.view is not None
     for i, obstacle in enumerate(wb.view.obstacles):
-        def on_obstacle(e: Any, i: int = i, g: viser.TransformControlsHandle = obstacle.gizmo) -> None:
+        def on_obstacle(e: Any, i: int = i, o: "ObstacleView" = obstacle) -> None:
             if e.client is None:
                 return
-            wb.post(C.SetObstaclePose(index=i, position=tuple(float(v) for v in g.position),
-                                      wxyz=tuple(float(v) for v in g.wxyz)))
+            position, wxyz = o.pose_from_gizmo(position=o.gizmo.position, wxyz=o.gizmo.wxyz)
+            wb.post(C.SetObstaclePose(index=i, position=position, wxyz=wxyz))  # type: ignore[arg-type]
         obstacle.gizmo.on_update(on_obstacle)
 
 
