@@ -70,14 +70,19 @@ def main() -> int:
     ap.add_argument("--out", type=Path, required=True, help="folder for the generated scenes")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--methods", default="full,escape")
-    ap.add_argument("--boxes", default="0,10,100,1000,10000")
+    ap.add_argument("--boxes", default="10,100,1000,3000,10000")
     ap.add_argument("--points", default="10000,100000,1000000")
+    ap.add_argument("--near-max", type=int, default=3000,
+                    help="boxes within reach only up to this count (each is a pinocchio object: its cost grows as "
+                         "the cube of their number)")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
     cases = [("u_trap", "primitives", 3, U_TRAP)]
     for n in [int(x) for x in args.boxes.split(",") if int(x) > 0]:
         for kind, make in (("far", far_boxes), ("near", near_boxes)):
+            if kind == "near" and n > args.near_max:
+                continue
             path = args.out / f"{kind}{n}.toml"
             path.write_text(make(n))
             cases.append((f"+{n} boxes {'beyond reach' if kind == 'far' else 'within reach'}", "primitives",

@@ -102,3 +102,18 @@ def close_notifications(page) -> None:
             close.nth(0).click(force=True, timeout=5_000)
         except PlaywrightError:
             break
+
+
+def row_of(page, label: str):
+    """The row of the GUI control whose label text is exactly ``label`` (checkbox, dropdown, number, slider)."""
+    lab = page.locator(f"xpath=//label[normalize-space(.)='{label}']").first
+    return lab.locator("xpath=ancestor::div[contains(@class,'mantine-Flex-root')][1]")
+
+
+def set_checkbox(page, label: str, value: bool) -> None:
+    from playwright.sync_api import expect
+
+    box = row_of(page, label).locator("input[type=checkbox]")
+    if box.is_checked() != value:
+        box.click(force=True)
+    expect(box).to_be_checked(checked=value)

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from browser_support import (FRAME_RATE_JS, SCENE, browser, close_notifications, wait_settled,  # noqa: F401
-                             workbench)
+from browser_support import (FRAME_RATE_JS, SCENE, browser, close_notifications, row_of, set_checkbox,  # noqa: F401
+                             wait_settled, workbench)
 from playwright.sync_api import expect
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
@@ -279,19 +279,6 @@ def test_dragging_the_start_gizmo_solves_ik(page, workbench):
 
 
 # ---------------------------------------------------------------------------------------------- why
-def row_of(page, label: str):
-    """The row of the GUI control whose label text is exactly ``label`` (checkbox, dropdown, number, slider)."""
-    lab = page.locator(f"xpath=//label[normalize-space(.)='{label}']").first
-    return lab.locator("xpath=ancestor::div[contains(@class,'mantine-Flex-root')][1]")
-
-
-def set_checkbox(page, label: str, value: bool) -> None:
-    box = row_of(page, label).locator("input[type=checkbox]")
-    if box.is_checked() != value:
-        box.click(force=True)
-    expect(box).to_be_checked(checked=value)
-
-
 def choose(page, label: str, option: str) -> None:
     row_of(page, label).locator("input[role=combobox]").click(force=True)
     opt = page.get_by_role("option", name=option, exact=True)

@@ -8,7 +8,8 @@ import time
 from pathlib import Path
 
 import pytest
-from browser_support import CHROMIUM_FLAGS, browser, close_notifications, free_port, wait_settled  # noqa: F401
+from browser_support import (CHROMIUM_FLAGS, browser, close_notifications, free_port, row_of,  # noqa: F401
+                             set_checkbox, wait_settled)
 from playwright.sync_api import expect
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
@@ -16,18 +17,6 @@ pytestmark = [pytest.mark.browser, pytest.mark.slow]
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"  # gitignored; CI keeps it
 TIMEOUT_MS = 90_000
 expect.set_options(timeout=20_000)
-
-
-def row_of(page, label: str):  # copied from tests/test_gui_browser.py, not imported
-    lab = page.locator(f"xpath=//label[normalize-space(.)='{label}']").first
-    return lab.locator("xpath=ancestor::div[contains(@class,'mantine-Flex-root')][1]")
-
-
-def set_checkbox(page, label: str, value: bool) -> None:
-    box = row_of(page, label).locator("input[type=checkbox]")
-    if box.is_checked() != value:
-        box.click(force=True)
-    expect(box).to_be_checked(checked=value)
 
 
 @pytest.fixture(scope="module")

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from browser_support import SCENE, browser, wait_settled, workbench  # noqa: F401  (pytest fixtures)
+from browser_support import row_of, SCENE, browser, wait_settled, workbench  # noqa: F401  (pytest fixtures)
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
@@ -47,14 +47,6 @@ METHODS = ("full", "constraints", "apf")
 SLIDERS = {"xi": ("xi_m", 0.001, 0.10, 0.001), "d_i": ("d_i_m", 0.02, 0.40, 0.005),
            "d_s": ("d_s_m", 0.0, 0.10, 0.001), "zeta": ("zeta", 0.1, 10.0, 0.1),
            "step": ("step_rad", 0.005, 0.20, 0.005), "cell": ("graph_cell_m", 0.01, 0.20, 0.005)}
-
-
-# ---------------------------------------------------------------------------------------------- helpers (copied
-# from tests/test_gui_browser.py, not imported)
-def row_of(page, label: str):
-    """The row (label + control) of the GUI element whose label text is exactly ``label``."""
-    lab = page.locator(f"xpath=//label[normalize-space(.)='{label}']")
-    return lab.locator("xpath=ancestor::div[contains(@class,'mantine-Flex-root')][1]")
 
 
 def rss_mb() -> float:
