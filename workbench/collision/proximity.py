@@ -257,25 +257,6 @@ def near_pairs(world: World, q: np.ndarray, d_i: float) -> tuple[np.ndarray, np.
     return np.array(keep, dtype=int), np.array(d_list, dtype=float)
 
 
-def compiled_distances(world: World, pairs: np.ndarray, H: np.ndarray | None) -> np.ndarray:
-    """Signed distances (m) of the world pairs ``pairs`` at the joint placements ``H``, by the compiled narrow
-    phase without a distance limit; NaN where it leaves a pair to coal (or everywhere without numba, H None)."""
-    d = np.full(len(pairs), np.nan)
-    if _gjk_kernel is None or H is None:
-        return d
-    keep, dist, _, _, _ = _gjk_kernel.candidates_distances(H, np.ascontiguousarray(pairs, dtype=np.int64),
-                                                          *world.narrow.kernel_args, np.inf)
-    d[np.searchsorted(pairs, keep)] = dist  # keep is in the order of pairs (increasing)
-    return d
-
-
-def coal_distances_placed(world: World, pairs: Sequence[int]) -> list[float]:
-    """Signed distances (m) of the world pairs ``pairs`` by coal at pinocchio's current geometry placements."""
-    gm, gd = world.geometry_model, world.geometry_data
-    compute = pin.computeDistance
-    return [compute(gm, gd, int(k)).min_distance for k in pairs]
-
-
 def coal_distances(world: World, q: np.ndarray, pairs: Sequence[int]) -> list[float]:
     """Signed distances (m) of the world pairs ``pairs`` at ``q``, by coal (its EPA inside a penetration): what
     the compiled GJK certifies in contact without measuring it."""

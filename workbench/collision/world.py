@@ -333,8 +333,6 @@ class World:
         out = np.empty(len(self.cloud_pairs))
         n_moving = len(moving)
         if n_moving:
-            from workbench.collision.proximity import coal_distances_placed, compiled_distances
-
             d = compiled_distances(self, moving, self.chain.placements(q) if self.chain is not None else None)
             out[:n_moving] = d
             todo = np.flatnonzero(np.isnan(d))
@@ -342,8 +340,6 @@ class World:
                 out[todo] = coal_distances_placed(self, moving[todo])
         if n_moving < len(self.cloud_pairs):
             if self._static_cloud_d is None:
-                from workbench.collision.proximity import coal_distances_placed
-
                 gm, gd = self.geometry_model, self.geometry_data
                 for k in self.cloud_pairs[n_moving:].tolist():
                     for g in (gm.collisionPairs[k].first, gm.collisionPairs[k].second):
@@ -357,12 +353,16 @@ class World:
         their broad-phase bounds, each measured (coal; a cloud's by the compiled narrow phase) until the next
         bound is no lower than the best so far (or, inside a penetration, until the bounds are no longer
         negative: a bound holds for separated shapes only), then the static pairs (measured once)."""
-        from workbench.collision.proximity import compiled_distances, pair_lower_bounds
-
         H = self.update_placements(q)
         best, k_best = math.inf, -1
         if self.n_pairs:
-            lower = pair_lower_bounds(self, H)
+            broad_kernel, _ = _kernels()
+            if broad_kernel is None:  # without the compiled bounds: every pair
+                d = self.distances(q)
+                k = int(np.argmin(d))
+                p = self.geometry_model.collisionPairs[k]
+                return float(d[k]), f"{self.geom_names[p.first]} / {self.geom_names[p.second]}"
+            lower = broad_kernel.lower_bounds(H, *self.broad.kernel_args)
             cloud = np.zeros(self.n_pairs, dtype=bool)
             cloud[self.cloud_pairs[self.cloud_pairs < self.n_pairs]] = True
             gm, gd = self.geometry_model, self.geometry_data
@@ -607,6 +607,34 @@ def _obstacle_grid(obs_t: np.ndarray, obs_R: np.ndarray, obs_half: np.ndarray
     np.add.at(start, cells_a + 1, 1)
     return (np.array([*corner, cell]), dims, np.cumsum(start).astype(np.int64),
             np.ascontiguousarray(owners_a[order]))
+
+
+def _kernels():
+    """(the compiled broad phase, the compiled narrow phase), or (None, None) without numba."""
+    from workbench._numba import kernel_modules
+
+    return kernel_modules("workbench.collision._broad_kernel", "workbench.collision._gjk_kernel")
+
+
+def compiled_distances(world: World, pairs: np.ndarray, H: np.ndarray | None) -> np.ndarray:
+    """Signed distances (m) of the world pairs ``pairs`` (increasing) at the joint placements ``H``, by the
+    compiled narrow phase without a distance limit; NaN where it leaves a pair to coal (or everywhere without
+    numba, H None)."""
+    d = np.full(len(pairs), np.nan)
+    _, gjk_kernel = _kernels()
+    if gjk_kernel is None or H is None:
+        return d
+    keep, dist, _, _, _ = gjk_kernel.candidates_distances(H, np.ascontiguousarray(pairs, dtype=np.int64),
+                                                         *world.narrow.kernel_args, np.inf)
+    d[np.searchsorted(pairs, keep)] = dist  # keep is in the order of pairs
+    return d
+
+
+def coal_distances_placed(world: World, pairs) -> list[float]:
+    """Signed distances (m) of the world pairs ``pairs`` by coal at pinocchio's current geometry placements."""
+    gm, gd = world.geometry_model, world.geometry_data
+    compute = pin.computeDistance
+    return [compute(gm, gd, int(k)).min_distance for k in pairs]
 
 
 def _shape_radius(shape: Shape) -> float:
