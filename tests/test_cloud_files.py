@@ -295,15 +295,21 @@ def test_directory(tmp_path):
     refused(tmp_path / "dir.pcd", "is a directory")
 
 
-@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="needs file permissions that bind")
-def test_unreadable_file(tmp_path):
+def test_unreadable_file(tmp_path, monkeypatch):
+    """A file the process may not read (the OS's refusal, as root would not get it from chmod: simulated)."""
+    import builtins
+
     path = tmp_path / "locked.npy"
     np.save(path, POINTS_M)
-    path.chmod(0)
-    try:
-        refused(path, "cannot read file", "Permission denied")
-    finally:
-        path.chmod(0o600)
+    real_open = builtins.open
+
+    def refusing_open(file, *args, **kwargs):
+        if str(file) == str(path):
+            raise PermissionError(13, "Permission denied", str(file))
+        return real_open(file, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "open", refusing_open)
+    refused(path, "cannot read file", "Permission denied")
 
 
 @pytest.mark.parametrize("name", ["cloud.xyz", "cloud.stl", "cloud.ply.gz"])

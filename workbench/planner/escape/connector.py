@@ -20,8 +20,13 @@ import numpy as np
 from workbench.errors import NoSolutionFound
 from workbench.planner.displacement import FacetSwitchDisplacement, GoalDisplacement
 from workbench.planner.local_step import LocalStep
+from workbench.planner.segment_checker import SegmentChecker
 
 RUNNING, REACHED, STALLED, BUDGET, BLOCKED = "running", "reached", "stalled", "budget", "blocked"
+# A step that ends within this of a point cloud's tile is certified whole (conservative advancement, margin 0):
+# over a voxel staircase the damper's linearisation can let a step graze a cube between two clear configurations
+CLOUD_STEP_NEAR_M = 0.005
+CLOUD_STEP_QUERIES = 64  # distance queries a certification may take; beyond, the step counts as blocked
 RUN_TIMINGS = ("proximity", "facet", "qp", "displacement")  # the parts a run's time is split into (StepOutput's)
 
 
@@ -64,6 +69,19 @@ class Connector:
         # its last configuration (``Run._end_check``).
         displacement = FacetSwitchDisplacement() if facet else GoalDisplacement()
         self.local = LocalStep(world, q_start, q_goal, self.params, displacement=displacement, sweep_clamp=False)
+        self.cloud_obstacles = np.array([info.shape is None for info in world.obstacle_info], dtype=bool)
+        self.step_checker = (SegmentChecker(world, margin_m=0.0, max_queries=CLOUD_STEP_QUERIES)
+                             if self.cloud_obstacles.any() else None)
+
+    def step_clear(self, a: np.ndarray, b: np.ndarray, pairs) -> bool:
+        """Is the step a -> b clear, given the pairs at b? Certified when b is within CLOUD_STEP_NEAR_M of a
+        point cloud's tile, else taken as the damper leaves it."""
+        if self.step_checker is None or not len(pairs):
+            return True
+        near = (pairs.obstacle >= 0) & (pairs.d < CLOUD_STEP_NEAR_M)
+        if not near.any() or not self.cloud_obstacles[pairs.obstacle[near]].any():
+            return True
+        return self.step_checker.segment_free(a, b)
 
     @property
     def d_s_pair(self) -> np.ndarray:
@@ -108,9 +126,11 @@ class Run:
         pairs = c.local.pairs(self.q)
         self.timings_ms["proximity"] += (time.perf_counter() - tp) * 1e3
         self.last_pairs = pairs
-        if self.iterations and len(pairs) and pairs.min_distance < 0.0:
+        if self.iterations and len(pairs) and (pairs.min_distance < 0.0
+                                               or not c.step_clear(self.path[-2], self.q, pairs)):
             # The last step went further than the pairs in influence could see (a pair beyond d_i at the previous
-            # configuration, with a step that moves a link more than d_i): undo it, the run ends there.
+            # configuration, with a step that moves a link more than d_i), or grazed a cloud between two clear
+            # configurations: undo it, the run ends there.
             self._undo()
             return self.status
         if len(pairs):
@@ -156,5 +176,8 @@ class Run:
 
     def _end_check(self) -> None:
         """The last configuration was not seen by a proximity query: check it before it becomes a node."""
-        if len(self.path) > 1 and self.connector.world.in_collision(self.q):
+        c = self.connector
+        if len(self.path) > 1 and (c.world.in_collision(self.q)
+                                   or (c.step_checker is not None
+                                       and not c.step_clear(self.path[-2], self.q, c.local.pairs(self.q)))):
             self._undo()
