@@ -15,7 +15,7 @@ from workbench.cli import main
 ROOT = Path(__file__).resolve().parents[1]
 DATA = Path(__file__).resolve().parent / "data" / "mbm"
 BOX1 = f"{DATA / 'box.json'}#box/1"
-KEYS = {"problem", "robot", "dof", "joint_names", "ee_frame", "obstacles", "payload", "pairs", "self_pairs_source",
+KEYS = {"problem", "robot", "dof", "joint_names", "ee_frame", "obstacles", "payload", "pairs", "beyond_reach", "self_pairs_source",
         "robot_origins", "locked_joints", "start", "goal"}
 TARGET_KEYS = {"q", "valid", "reason", "in_limits", "in_collision", "clearance_m", "closest_pair"}
 
