@@ -88,7 +88,7 @@ def test_the_archive_is_a_problem_set(tmp_path: Path, cache: Path) -> None:
     assert [(r.family, r.index) for r in refs] == [("box_panda", "1"), ("box_panda", "2")]
     p = load_problem(f"{archive}#box_panda/2")
     assert np.allclose(p.q_goal, load_problem(f"{DATA / 'box.json'}#box/2").q_goal)
-    assert len(list(cache.iterdir())) == 1  # unpacked once, keyed by content
+    assert len(list((cache / "problems").iterdir())) == 1  # unpacked once, keyed by content (the robot caches beside)
 
 
 def test_unpack_command_writes_the_families(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
