@@ -88,33 +88,14 @@ def write_cloud_folder(scene: Scene, out: Path, *, density_per_m2: float, resolu
                        seed: int = 0) -> tuple[int, float]:
     """DIR/cloud.npy and DIR/scene.toml, written into a temporary folder next to ``out`` and renamed (whole or
     not at all); the scene file is read back before. Returns (points, sampled area m^2)."""
-    import os
-    import shutil
-    import tempfile
-
-    from workbench.atomic import write_atomic
-    from workbench.errors import SceneError
+    from workbench.atomic import folder_atomic, write_atomic
     from workbench.paths import ASSETS_DIR
     from workbench.scene.cloud_form import total_area_m2, with_cloud, write_cloud
     from workbench.scene.toml_format import dump_scene_toml, load_scene_toml
 
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    except OSError as exc:
-        raise SceneError(out, "", f"cannot create the output folder: {exc.strerror or exc}") from None
-    try:
+    with folder_atomic(out) as tmp:
         cloud = write_cloud(scene, density_per_m2=density_per_m2, resolution_m=resolution_m,
                             cloud_path=tmp / CLOUD_FILE, seed=seed)
         write_atomic(tmp / SCENE_FILE, dump_scene_toml(with_cloud(scene, cloud), base_dir=tmp))
         load_scene_toml(tmp / SCENE_FILE, assets_root=ASSETS_DIR)  # what `workbench check DIR/scene.toml` reads
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o777 & ~umask)  # mkdtemp made it private
-        if out.exists():
-            out.rmdir()  # empty (checked before)
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return cloud.points, total_area_m2(scene.obstacles)

@@ -20,13 +20,12 @@ from __future__ import annotations
 import hashlib
 import os
 import re
-import shutil
 import tarfile
-import tempfile
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+from workbench.atomic import folder_atomic
 from workbench.errors import SceneError
 
 ARCHIVE_SUFFIXES = (".tar.bz2", ".tar.gz", ".tgz", ".tar")
@@ -201,12 +200,7 @@ def unpack(archive: Path, out: Path) -> list[str]:
         raise SceneError(out, "", "exists and is not a folder")
     if out.exists() and any(out.iterdir()):
         raise SceneError(out, "", "the output folder exists and is not empty")
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    except OSError as exc:
-        raise SceneError(out, "", f"cannot create the output folder: {exc.strerror or exc}") from None
-    try:
+    with folder_atomic(out) as tmp:
         try:
             with tarfile.open(archive) as tar:
                 members, total = [], 0
@@ -224,13 +218,4 @@ def unpack(archive: Path, out: Path) -> list[str]:
             first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             raise SceneError(archive, "", f"not a readable problem archive ({first})") from None
         families(tmp)  # holds problems, every pair complete
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o777 & ~umask)  # mkdtemp made it private
-        if out.exists():
-            out.rmdir()
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
     return list(families(out))
