@@ -23,6 +23,49 @@ def _centres(H, joint, local_h):
     return c
 
 
+@njit(inline="always", cache=True)  # inlined: it runs once per pair, a call would cost more than its arithmetic
+def _box_gap(c, g, obs_R, obs_t, obs_half, o):
+    """The distance (m) from sphere centre c[g] to obstacle o's oriented box (0 inside): the centre in the box
+    frame, R^T (c - t), outside the half extents."""
+    s2 = 0.0
+    for a in range(3):
+        x = 0.0
+        for i in range(3):
+            x += obs_R[o, i, a] * (c[g, i] - obs_t[o, i])
+        e = abs(x) - obs_half[o, a]
+        if e > 0.0:
+            s2 += e * e
+    return np.sqrt(s2)
+
+
+@njit("float64[:](float64[:, :], float64[:, :], int64[:], int64[:], int64[:], float64[:])", cache=True)
+def _robot_pair_bounds(c, centres, moving, rr_g1, rr_g2, rr_r):
+    """The lower bounds (m) of the robot/robot pairs: sphere against sphere, the moving spheres' centres ``c``
+    written into ``centres`` (whose fixed rows stay as the world wrote them)."""
+    for g in range(moving.shape[0]):
+        for a in range(3):
+            centres[moving[g], a] = c[g, a]
+    out = np.empty(rr_g1.shape[0])
+    for p in range(rr_g1.shape[0]):
+        s2 = 0.0
+        for a in range(3):
+            x = centres[rr_g1[p], a] - centres[rr_g2[p], a]
+            s2 += x * x
+        out[p] = np.sqrt(s2) - rr_r[p]
+    return out
+
+
+@njit(inline="always", cache=True)
+def _push(out, m, value):
+    """``out`` with ``value`` at m, doubled first when full."""
+    if m == out.shape[0]:
+        grown = np.empty(2 * max(m, 1), np.int64)
+        grown[:m] = out
+        out = grown
+    out[m] = value
+    return out
+
+
 _BROAD = ("float64[:, :, :], int64[:], float64[:, :], float64[:, :, :], float64[:, :], float64[:, :], int64[:], "
           "int64[:], int64[:], float64[:], float64[:, :], int64[:], int64[:], int64[:], int64[:], float64[:], "
           "float64[:], int64[:], int64[:], int64[:], int64[:], int64")  # H, then World.broad.kernel_args
@@ -33,30 +76,14 @@ def lower_bounds(H, moving_joint, local_h, obs_R, obs_t, obs_half, obs_pairs, ob
                  centres, moving, rr_pairs, rr_g1, rr_g2, rr_r, grid, grid_dims, cell_start, cell_obs, slot_first,
                  n_pairs):
     """Per pair, the lower bound (m) of its distance from the bounding volumes."""
-    gm = moving.shape[0]
     c = _centres(H, moving_joint, local_h)
     lower = np.full(n_pairs, np.inf)
     for p in range(obs_pairs.shape[0]):
-        g, o = obs_slot[p], obs_o[p]
-        s2 = 0.0
-        for a in range(3):  # the centre in the box frame, R^T (c - t), outside the half extents
-            x = 0.0
-            for i in range(3):
-                x += obs_R[o, i, a] * (c[g, i] - obs_t[o, i])
-            e = abs(x) - obs_half[o, a]
-            if e > 0.0:
-                s2 += e * e
-        lower[obs_pairs[p]] = np.sqrt(s2) - obs_r[p]
+        lower[obs_pairs[p]] = _box_gap(c, obs_slot[p], obs_R, obs_t, obs_half, obs_o[p]) - obs_r[p]
     if rr_pairs.shape[0]:
-        for g in range(gm):
-            for a in range(3):
-                centres[moving[g], a] = c[g, a]
+        rr = _robot_pair_bounds(c, centres, moving, rr_g1, rr_g2, rr_r)
         for p in range(rr_pairs.shape[0]):
-            s2 = 0.0
-            for a in range(3):
-                x = centres[rr_g1[p], a] - centres[rr_g2[p], a]
-                s2 += x * x
-            lower[rr_pairs[p]] = np.sqrt(s2) - rr_r[p]
+            lower[rr_pairs[p]] = rr[p]
     return lower
 
 
@@ -109,36 +136,14 @@ def candidates(H, moving_joint, local_h, obs_R, obs_t, obs_half, obs_pairs, obs_
                         if seen[o] == g:
                             continue
                         seen[o] = g
-                        s2 = 0.0
-                        for a in range(3):  # as lower_bounds: the centre in the box frame, outside the box
-                            x = 0.0
-                            for b in range(3):
-                                x += obs_R[o, b, a] * (c[g, b] - obs_t[o, b])
-                            ee = abs(x) - obs_half[o, a]
-                            if ee > 0.0:
-                                s2 += ee * ee
-                        if np.sqrt(s2) - obs_r[f + o] < d_i:
-                            if m == out.shape[0]:
-                                grown = np.empty(2 * m, np.int64)
-                                grown[:m] = out
-                                out = grown
-                            out[m] = obs_pairs[f + o]
+                        if _box_gap(c, g, obs_R, obs_t, obs_half, o) - obs_r[f + o] < d_i:
+                            out = _push(out, m, obs_pairs[f + o])
                             m += 1
     if rr_pairs.shape[0]:
-        for g in range(moving.shape[0]):
-            for a in range(3):
-                centres[moving[g], a] = c[g, a]
+        rr = _robot_pair_bounds(c, centres, moving, rr_g1, rr_g2, rr_r)
         for p in range(rr_pairs.shape[0]):
-            s2 = 0.0
-            for a in range(3):
-                x = centres[rr_g1[p], a] - centres[rr_g2[p], a]
-                s2 += x * x
-            if np.sqrt(s2) - rr_r[p] < d_i:
-                if m == out.shape[0]:
-                    grown = np.empty(2 * m, np.int64)
-                    grown[:m] = out
-                    out = grown
-                out[m] = rr_pairs[p]
+            if rr[p] < d_i:
+                out = _push(out, m, rr_pairs[p])
                 m += 1
     return np.sort(out[:m])
 
