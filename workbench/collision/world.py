@@ -131,7 +131,6 @@ class World:
         # a pair): ``distances`` leaves them out of pinocchio's loop, and a static one is measured once.
         all_pairs = [(a, b) for a, b, _ in pairs] + self.static_pairs
         self.cloud_pairs = np.array([k for k, (_, b) in enumerate(all_pairs) if b in self.cloud_tiles], dtype=np.int64)
-        self._static_cloud_d: np.ndarray | None = None
         for k in self.cloud_pairs.tolist():
             self.geometry_data.deactivateCollisionPair(k)
         for req in self.geometry_data.distanceRequests:
@@ -204,8 +203,7 @@ class World:
 
     def _refresh_obstacle_arrays(self) -> None:
         self._static_collision: bool | None = None  # static_collision, recomputed on demand
-        self._static_cloud_d = None  # the static cloud pairs' distances, likewise
-        self._static_d: np.ndarray | None = None  # every static pair's, for clearance
+        self._static_d: np.ndarray | None = None  # every static pair's distance (_static_distances), likewise
         n = len(self.obstacle_info)
         obs_R = np.array([o.rotation for o in self.obstacle_info]).reshape(n, 3, 3)
         obs_t = np.array([o.translation for o in self.obstacle_info]).reshape(n, 3)
@@ -339,13 +337,7 @@ class World:
             if todo.size:
                 out[todo] = coal_distances_placed(self, moving[todo])
         if n_moving < len(self.cloud_pairs):
-            if self._static_cloud_d is None:
-                gm, gd = self.geometry_model, self.geometry_data
-                for k in self.cloud_pairs[n_moving:].tolist():
-                    for g in (gm.collisionPairs[k].first, gm.collisionPairs[k].second):
-                        gd.oMg[g] = gm.geometryObjects[g].placement  # fixed geometries: their placements
-                self._static_cloud_d = np.array(coal_distances_placed(self, self.cloud_pairs[n_moving:]))
-            out[n_moving:] = self._static_cloud_d
+            out[n_moving:] = self._static_distances()[self.cloud_pairs[n_moving:] - self.n_pairs]
         return out
 
     def clearance(self, q: np.ndarray) -> tuple[float, str]:
