@@ -51,12 +51,10 @@ def test_the_one_call_facet_displacement_matches_the_piecewise_one(panda, monkey
     assert checked > 50 and switched > 50
 
 
-def test_a_pair_on_another_shape_takes_the_piecewise_path(panda, monkeypatch):
-    """The one-call kernel handles boxes only and checks that itself: with a cylinder among the active
-    obstacles it declines, and the result is the piecewise path's (the cylinder's pairs get no V_i)."""
-    rng = np.random.default_rng(8)
-    cylinder = Obstacle("pillar", Shape("cylinder", radius=0.05, length=0.6), Pose((0.45, 0.0, 0.3)))
-    world = World(panda, random_boxes(rng)[:4] + (cylinder,))
+def _one_call_against_piecewise(world, rng, monkeypatch, n: int = 300):
+    """At ``n`` random configurations: ``facet_displacement`` (one compiled call when the kernel takes the rows)
+    against its piecewise path, asserted equal; yields (pairs, rows, whether the kernel declined the rows; None
+    without numba)."""
     declined = []
     real = fs._kernels.facet_step if fs._kernels is not None else None
 
@@ -67,9 +65,7 @@ def test_a_pair_on_another_shape_takes_the_piecewise_path(panda, monkeypatch):
 
     if real is not None:
         monkeypatch.setattr(fs._kernels, "facet_step", spy)
-    mixed = 0
-    for ps, rows in _obstacle_pairs(world, rng, n=300):
-        boxes = world.obs_is_box[ps.obstacle[rows]]
+    for ps, rows in _obstacle_pairs(world, rng, n=n):
         dq_goal = rng.normal(scale=0.03, size=7)
         kw = dict(facet_step_m=0.03, damping=1e-4, step_rad=0.05)
         fast = fs.facet_displacement(world, ps, rows, np.full(len(ps), 0.01), 0.15, dq_goal, **kw)
@@ -78,8 +74,21 @@ def test_a_pair_on_another_shape_takes_the_piecewise_path(panda, monkeypatch):
             ref = fs.facet_displacement(world, ps, rows, np.full(len(ps), 0.01), 0.15, dq_goal, **kw)
         assert np.array_equal(fast[0].pair, ref[0].pair)
         np.testing.assert_allclose(fast[1], ref[1], atol=1e-9)
-        if real is not None:
-            assert declined[-1] == (not boxes.all())
+        np.testing.assert_allclose(fast[3], ref[3], atol=1e-12)
+        yield ps, rows, (declined[-1] if real is not None else None)
+
+
+def test_a_pair_on_another_shape_takes_the_piecewise_path(panda, monkeypatch):
+    """The one-call kernel handles boxes only and checks that itself: with a cylinder among the active
+    obstacles it declines, and the result is the piecewise path's (the cylinder's pairs get no V_i)."""
+    rng = np.random.default_rng(8)
+    cylinder = Obstacle("pillar", Shape("cylinder", radius=0.05, length=0.6), Pose((0.45, 0.0, 0.3)))
+    world = World(panda, random_boxes(rng)[:4] + (cylinder,))
+    mixed = 0
+    for ps, rows, declined in _one_call_against_piecewise(world, rng, monkeypatch):
+        boxes = world.obs_is_box[ps.obstacle[rows]]
+        if declined is not None:
+            assert declined == (not boxes.all())
         mixed += int(not boxes.all())
     assert mixed > 5
 
@@ -102,29 +111,10 @@ def test_smooth_obstacles_stay_in_the_one_call_path(panda, monkeypatch, tmp_path
     ball = Obstacle("ball", Shape("sphere", radius=0.06), Pose((0.45, 0.25, 0.4)))
     cloud = Obstacle("cloud", Shape("pointcloud", cloud=str(tmp_path / "c.npy"), resolution=0.02))
     world = World(panda, random_boxes(rng)[:3] + (ball, cloud))
-    declined = []
-    real = fs._kernels.facet_step if fs._kernels is not None else None
-
-    def spy(*args):
-        out = real(*args)
-        declined.append(not out[-1])
-        return out
-
-    if real is not None:
-        monkeypatch.setattr(fs._kernels, "facet_step", spy)
     smooth = 0
-    for ps, rows in _obstacle_pairs(world, rng, n=300):
-        dq_goal = rng.normal(scale=0.03, size=7)
-        kw = dict(facet_step_m=0.03, damping=1e-4, step_rad=0.05)
-        fast = fs.facet_displacement(world, ps, rows, np.full(len(ps), 0.01), 0.15, dq_goal, **kw)
-        with monkeypatch.context() as m:
-            m.setattr(fs, "_kernels", None)
-            ref = fs.facet_displacement(world, ps, rows, np.full(len(ps), 0.01), 0.15, dq_goal, **kw)
-        assert np.array_equal(fast[0].pair, ref[0].pair)
-        np.testing.assert_allclose(fast[1], ref[1], atol=1e-9)
-        np.testing.assert_allclose(fast[3], ref[3], atol=1e-12)
+    for ps, rows, declined in _one_call_against_piecewise(world, rng, monkeypatch):
         has_smooth = bool((world.obs_facets[ps.obstacle[rows]] == 0).any())
         smooth += int(has_smooth)
-        if real is not None and has_smooth:
-            assert not declined[-1]
+        if declined is not None and has_smooth:
+            assert not declined
     assert smooth > 5
