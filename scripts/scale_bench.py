@@ -72,9 +72,7 @@ def main() -> int:
     ap.add_argument("--methods", default="full,escape")
     ap.add_argument("--boxes", default="10,100,1000,3000,10000")
     ap.add_argument("--points", default="10000,100000,1000000")
-    ap.add_argument("--near-max", type=int, default=3000,
-                    help="boxes within reach only up to this count (each is a pinocchio object: its cost grows as "
-                         "the cube of their number)")
+    ap.add_argument("--near-max", type=int, default=10000, help="boxes within reach only up to this count")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []

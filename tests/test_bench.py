@@ -308,12 +308,12 @@ def test_peer_motion_check_step_keeps_every_point_within_a_centimetre(panda) -> 
     step = verifier_check_step_rad(world)
     assert 0.002 < step < 0.01  # the Panda: about 5 mrad
     assert np.all(motion_reach(world) > 0)
-    verts = [(k, np.asarray(g.geometry.points())) for k, g in enumerate(world.geometry_model.geometryObjects)
+    verts = [(k, np.asarray(g.geometry.points())) for k, g in enumerate(world.robot_geometry_model.geometryObjects)
              if g.parentJoint > 0 and hasattr(g.geometry, "points")]
     assert verts
     rng = np.random.default_rng(0)
     data = world.model.createData()
-    gd = pin.GeometryData(world.geometry_model)
+    gd = pin.GeometryData(world.robot_geometry_model)
     worst = 0.0
     for _ in range(200):
         q = rng.uniform(panda.q_lower, panda.q_upper)
@@ -322,7 +322,7 @@ def test_peer_motion_check_step_keeps_every_point_within_a_centimetre(panda) -> 
         pts = []
         for qq in (q, q + d):
             pin.forwardKinematics(world.model, data, qq)
-            pin.updateGeometryPlacements(world.model, data, world.geometry_model, gd)
+            pin.updateGeometryPlacements(world.model, data, world.robot_geometry_model, gd)
             pts.append(np.vstack([v @ gd.oMg[k].rotation.T + gd.oMg[k].translation for k, v in verts]))
         worst = max(worst, float(np.linalg.norm(pts[1] - pts[0], axis=1).max()))
     assert worst <= 0.01, worst

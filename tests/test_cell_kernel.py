@@ -165,10 +165,11 @@ def test_what_gjk_cannot_decide_goes_to_the_reference(trap_deadlock):
 @pytest.mark.parametrize("spec", [SCENES / "u_trap.toml", f"{ROOT / 'tests/data/mbm/box.json'}#box/1"],
                          ids=["u_trap", "box_1"])
 def test_the_segment_contact_test_is_coals_collision_test(spec):
-    """``_contact`` (the segment test: its candidates deepest first, its GJK stopping at the first pair in
-    contact) says BLOCKED exactly where ``world.in_collision`` (coal) reports a collision, over configurations
-    around the dead-lock, many of them in contact. Among boxes and the Panda's hulls GJK decides every pair:
-    nothing is UNKNOWN."""
+    """``contact`` (the segment test and ``world.in_collision``: its GJK stopping at the first pair in contact)
+    says BLOCKED exactly where coal's test reports a collision (``world.coal_in_collision``), over
+    configurations around the dead-lock, many of them in contact. Among boxes and the Panda's hulls GJK decides
+    every pair: nothing is UNKNOWN."""
+    from workbench.collision import _proximity_kernel as PK
     from workbench.planner import _cell_kernel as CK
 
     problem, st = _deadlock(spec)
@@ -179,9 +180,10 @@ def test_the_segment_contact_test_is_coals_collision_test(spec):
     outcomes = {CK._CLEAR: 0, CK._BLOCKED: 0, CK._UNKNOWN: 0}
     for _ in range(300):
         q = np.clip(st.q + rng.normal(0.0, 0.25, st.q.shape), robot.q_lower, robot.q_upper)
-        got = CK._contact(np.ascontiguousarray(q), chain, broad, narrow)
+        got = PK.contact(np.ascontiguousarray(q), chain, broad, narrow)
         outcomes[got] += 1
-        assert got != CK._UNKNOWN and (got == CK._BLOCKED) == problem.world.in_collision(q), q
+        assert got != CK._UNKNOWN and (got == CK._BLOCKED) == problem.world.coal_in_collision(q), q
+        assert problem.world.in_collision(q) == (got == CK._BLOCKED)
     assert outcomes[CK._BLOCKED] >= 30 and outcomes[CK._CLEAR] >= 30, outcomes
 
 

@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 from workbench.collision import proximity as P
-from workbench.collision.world import World
+from workbench.collision.world import GRID_FROM_OBSTACLES, World
 from workbench.errors import SceneError
 from workbench.geometry.cloud import voxelize
 from workbench.model.reach import REACH_MARGIN_M, robot_reach
@@ -96,7 +96,8 @@ def test_compiled_cloud_distances_are_coals_octree_and_the_cubes_one_by_one(clou
     for q in qs:
         ps = P.active_pairs(w, q, d_i)
         w.update_pinocchio(q)
-        gm, gd = w.geometry_model, w.geometry_data
+        gm, gd = w.pinocchio_geometry()  # the whole world in pinocchio: coal through pinocchio's own loop
+        pin.updateGeometryPlacements(w.model, w.data, gm, gd)
         kept = dict(zip(ps.pair.tolist(), ps.d.tolist()))
         for k in w.cloud_pairs[w.cloud_pairs < w.n_pairs].tolist():
             coal_d = pin.computeDistance(gm, gd, k).min_distance
@@ -124,7 +125,9 @@ def test_world_distances_of_cloud_pairs_match_coal(cloud_world):
     w = cloud_world
     d = w.distances(START)
     w.update_pinocchio(START)
-    coal_d = [pin.computeDistance(w.geometry_model, w.geometry_data, k).min_distance for k in w.cloud_pairs.tolist()]
+    gm, gd = w.pinocchio_geometry()
+    pin.updateGeometryPlacements(w.model, w.data, gm, gd)
+    coal_d = [pin.computeDistance(gm, gd, k).min_distance for k in w.cloud_pairs.tolist()]
     assert np.allclose(d[w.cloud_pairs], coal_d, atol=1e-8)
 
 
@@ -163,16 +166,16 @@ def test_plan_on_the_cloud_reaches_and_verifies_against_the_same_voxels(tmp_path
 
 def test_reach_ball_holds_the_robot_at_random_configurations(panda):
     w = World(panda)
-    centre, radius = robot_reach(w.model, w.geometry_model)
+    centre, radius = robot_reach(w.model, w.robot_geometry_model)
     rng = np.random.default_rng(3)
     lo, hi = w.model.lowerPositionLimit, w.model.upperPositionLimit
     far = 0.0
     for _ in range(200):
         q = lo + (hi - lo) * rng.random(len(lo))
         w.update_pinocchio(q)
-        for g, go in enumerate(w.geometry_model.geometryObjects):
+        for g, go in enumerate(w.robot_geometry_model.geometryObjects):
             pts = np.asarray(go.geometry.points()) if hasattr(go.geometry, "points") else np.zeros((1, 3))
-            M = w.geometry_data.oMg[g]
+            M = w.robot_geometry_data.oMg[g]
             world_pts = pts @ np.asarray(M.rotation).T + np.asarray(M.translation)
             far = max(far, float(np.linalg.norm(world_pts - centre, axis=1).max()))
     assert far <= radius
@@ -186,10 +189,10 @@ def test_obstacles_beyond_reach_get_no_pairs_and_come_back_when_moved_near(panda
     w_near = World(panda, (near,))
     w = World(panda, (near,) + far)
     assert w.n_pairs == w_near.n_pairs and w.beyond_reach == list(range(1, 51))
-    assert len(w.geometry_model.geometryObjects) == len(w_near.geometry_model.geometryObjects)
+    assert len(w.geometries) == len(w_near.geometries)
     # a far box moved onto the hand: rebuilt with its pairs, and in collision there
     w.update_pinocchio(START)
-    elbow = np.asarray(w.geometry_data.oMg[w.geometry_model.getGeometryId("panda_link4_0")].translation)
+    elbow = np.asarray(w.robot_geometry_data.oMg[w.robot_geometry_model.getGeometryId("panda_link4_0")].translation)
     w.set_obstacle_pose("far7", Pose(tuple(elbow)))
     assert 8 not in w.beyond_reach and w.n_pairs > w_near.n_pairs
     assert w.in_collision(START)
@@ -245,16 +248,15 @@ def _off_the_base(rng) -> np.ndarray:
 def test_clearance_by_bounds_is_the_minimum_over_every_pair(panda, n_boxes, cloud_file):
     """``World.clearance`` measures pairs in the order of their bounds and stops early: the same minimum as
     every pair's distance, at random configurations (many in collision), with boxes, a sphere and a cloud;
-    ``in_collision``'s broad phase (a tree above TREE_FROM_OBSTACLES) gives pinocchio's plain answer."""
-    from workbench.collision.world import TREE_FROM_OBSTACLES
-
+    ``in_collision`` (its broad phase through the obstacle grid above GRID_FROM_OBSTACLES) gives the answer of
+    pinocchio's plain loop over the whole world."""
     rng = np.random.default_rng(n_boxes)
     boxes = tuple(Obstacle(f"b{i}", Shape("box", size=tuple(rng.uniform(0.02, 0.2 if n_boxes < 10 else 0.06, 3))),
                            Pose(tuple(_off_the_base(rng)))) for i in range(n_boxes))
     cloud = Obstacle("cloud", Shape("pointcloud", cloud=str(cloud_file), resolution=0.02))
     w = World(panda, boxes + (Obstacle("ball", Shape("sphere", radius=0.08), Pose((0.4, 0.4, 0.4))), cloud))
-    assert (type(w._collision_manager).__name__.startswith("BroadPhaseManager_DynamicAABBTree")
-            == (len(w.obstacle_info) > TREE_FROM_OBSTACLES))
+    assert (w.broad.grid_dims.sum() > 0) == (len(w.obstacle_info) >= GRID_FROM_OBSTACLES)
+    gm, _ = w.pinocchio_geometry()
     lo, hi = w.model.lowerPositionLimit, w.model.upperPositionLimit
     hits = 0
     for _ in range(60):
@@ -262,8 +264,7 @@ def test_clearance_by_bounds_is_the_minimum_over_every_pair(panda, n_boxes, clou
         d_all = w.distances(q)
         got, name = w.clearance(q)
         assert got == pytest.approx(float(d_all.min()), abs=1e-9) and name
-        plain = bool(pin.computeCollisions(w.model, w.model.createData(), w.geometry_model,
-                                           pin.GeometryData(w.geometry_model), q, True))
+        plain = bool(pin.computeCollisions(w.model, w.model.createData(), gm, pin.GeometryData(gm), q, True))
         assert w.in_collision(q) == plain
         hits += plain
     assert 0 < hits < 60
@@ -273,7 +274,6 @@ def test_the_obstacle_grid_gives_the_loops_candidates(panda):
     """With many obstacles the broad phase takes each moving sphere's obstacles from a grid: the same
     candidate pairs, in the same order, as the loop over every pair, at random configurations."""
     from workbench.collision import _broad_kernel as BK
-    from workbench.collision.world import GRID_FROM_OBSTACLES
 
     if BK is None:
         pytest.skip("numba not installed: the grid is the compiled broad phase's")

@@ -79,7 +79,7 @@ def _geom_aabb(world, q, indices) -> tuple[np.ndarray, np.ndarray]:
     import coal
 
     world.update_placements(q)
-    gm, gd = world.geometry_model, world.geometry_data
+    gm, gd = world.robot_geometry_model, world.robot_geometry_data
     pts = []
     for i in indices:
         g = gm.geometryObjects[i].geometry
@@ -199,7 +199,7 @@ def _sealed_problem(tmp: Path, u_trap, *, closed: bool) -> Path:
     """
     problem, qs, qg = u_trap
     world = problem.world
-    names = [g.name for g in world.geometry_model.geometryObjects]
+    names = [g.name for g in world.robot_geometry_model.geometryObjects]
     hand = [i for i, n in enumerate(names) if n.startswith(("panda_hand", "panda_leftfinger", "panda_rightfinger"))]
     link7 = [i for i, n in enumerate(names) if n.startswith("panda_link7")]
     hlo, hhi = _geom_aabb(world, qg, hand)
@@ -291,14 +291,16 @@ def test_degenerate_proximity_never_gives_nan(monkeypatch, u_trap, mode, method)
     (p2 - p1) / d with d > 1 nm, never degenerate: tests/test_gjk_kernel.py)."""
     problem = u_trap[0]
     monkeypatch.setattr(prox, "_gjk_kernel", None)
-    real = pin.computeDistance
+    from workbench.collision.coal_pairs import CoalPairs
+
+    real = CoalPairs.distance
     hits = [0]
 
-    def fake(gm, gd, k):
+    def fake(self, k, gd):
         hits[0] += 1
-        return _FakeDistance(real(gm, gd, k), mode)
+        return _FakeDistance(real(self, k, gd), mode)
 
-    monkeypatch.setattr(pin, "computeDistance", fake)
+    monkeypatch.setattr(CoalPairs, "distance", fake)
     stepper = Stepper(problem.world, problem.q_start, problem.q_goal,
                       params=problem.params.replace(time_budget_s=BUDGET_S, max_iterations=400), method=method)
     snap, n = _run_checked(stepper)

@@ -27,7 +27,8 @@ CURVED_TOL = 5e-4  # m for witness points, unit for normals
 
 def _coal(world, cand):
     """Per candidate pair: coal's (distance, robot-side witness, other-side witness, normal)."""
-    gm, gd = world.geometry_model, world.geometry_data
+    gm, gd = world.pinocchio_geometry()  # the whole world in pinocchio, at the world's joint placements
+    pin.updateGeometryPlacements(world.model, world.data, gm, gd)
     out = {}
     for k in cand:
         r = pin.computeDistance(gm, gd, int(k))

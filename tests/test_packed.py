@@ -123,7 +123,7 @@ def test_the_packed_arrays_follow_an_obstacle_move(panda, monkeypatch):
         return
     assert world.packed is not before
     g = next(info.geom_id for info in world.obstacle_info if info.name == "b0")
-    np.testing.assert_array_equal(world.narrow.placement[g], world.geometry_model.geometryObjects[g].placement.homogeneous)
+    np.testing.assert_array_equal(world.narrow.placement[g], world.geom_placement[g].homogeneous)
     assert np.shares_memory(world.narrow.placement, world.packed.F)
     compared = 0
     for _ in range(80):

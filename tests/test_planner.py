@@ -268,20 +268,20 @@ def test_sweep_limit_bounds_the_motion_of_every_robot_point(u_trap):
     sweep = SweepLimit(world)
     rng = np.random.default_rng(3)
     lo, hi = world.robot.q_lower, world.robot.q_upper
-    gm = world.geometry_model
+    gm = world.robot_geometry_model
     moving = np.flatnonzero(world.geom_parent > 0)
     for _ in range(20):
         q = rng.uniform(lo, hi)
         dq = rng.uniform(-0.05, 0.05, size=q.shape)
         world.update_placements(q)
         bound = float(np.abs(dq) @ sweep.reach_m())
-        before = [world.geometry_data.oMg[int(g)].copy() for g in moving]
+        before = [world.robot_geometry_data.oMg[int(g)].copy() for g in moving]
         world.update_placements(q + dq)
         worst = 0.0
         for g, M0 in zip(moving, before):
             obj = gm.geometryObjects[int(g)]
             pts = np.asarray(obj.geometry.points()) if hasattr(obj.geometry, "points") else np.zeros((1, 3))
-            M1 = world.geometry_data.oMg[int(g)]
+            M1 = world.robot_geometry_data.oMg[int(g)]
             worst = max(worst, float(np.max(np.linalg.norm((pts @ M1.rotation.T + M1.translation)
                                                          - (pts @ M0.rotation.T + M0.translation), axis=1))))
         assert worst <= 1.1 * bound + 1e-9

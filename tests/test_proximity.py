@@ -171,9 +171,11 @@ def test_witness_points_and_jacobians_match_the_per_pair_bindings(panda):
     for _ in range(60):
         q = rng.uniform(panda.q_lower, panda.q_upper)
         ps = active_pairs(world, q, 0.2)
-        world.update_pinocchio(q, jacobians=True)  # the compiled layer skips the geometry placements coal reads
+        world.update_pinocchio(q, jacobians=True)
+        gm, gd = world.pinocchio_geometry()  # the whole world in pinocchio: the reference
+        pin.updateGeometryPlacements(world.model, world.data, gm, gd)
         for i in range(len(ps)):
-            res = pin.computeDistance(world.geometry_model, world.geometry_data, int(ps.pair[i]))
+            res = pin.computeDistance(gm, gd, int(ps.pair[i]))
             if res.min_distance > 1e-6:  # coal's penetration witnesses move between calls: separated pairs only
                 # 10 µm: witness points are ill-conditioned along nearly parallel faces (test_gjk_kernel)
                 assert np.allclose(ps.p1[i], res.getNearestPoint1(), atol=1e-5)
@@ -191,8 +193,8 @@ def test_witness_points_and_jacobians_match_the_per_pair_bindings(panda):
 
 
 def test_in_collision_agrees_with_compute_collisions(panda):
-    """World.in_collision (pinocchio's broad-phase manager) against every pair checked by computeCollisions,
-    also after an obstacle moved in place."""
+    """World.in_collision (the broad-phase bounds, then coal on the pairs they leave) against every pair of the
+    whole world checked by pinocchio's computeCollisions, also after an obstacle moved in place."""
     world = _world(panda)
     rng = np.random.default_rng(13)
     hits = 0
@@ -200,9 +202,10 @@ def test_in_collision_agrees_with_compute_collisions(panda):
         if trial == 200:
             world.set_obstacle_pose("b0", Pose((0.35, 0.0, 0.45)))
         q = rng.uniform(panda.q_lower, panda.q_upper)
-        ref = bool(pin.computeCollisions(world.model, world.model.createData(), world.geometry_model,
-                                         pin.GeometryData(world.geometry_model), q, True))
+        gm, _ = world.pinocchio_geometry()
+        ref = bool(pin.computeCollisions(world.model, world.model.createData(), gm, pin.GeometryData(gm), q, True))
         assert world.in_collision(q) == ref, trial
+        assert (world.static_collision() or world.coal_in_collision(q)) == ref, trial  # the fallback, alone
         hits += ref
     assert 20 < hits < 380, hits
 

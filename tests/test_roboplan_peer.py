@@ -38,9 +38,9 @@ def test_the_written_urdf_has_our_joints_and_one_link_per_geometry(tmp_path: Pat
     world = load_problem(U_TRAP).world
     urdf, srdf, names = world_description(world, tmp_path)
     assert tuple(names) == world.robot.joint_names
-    n = len(world.geometry_model.geometryObjects)
+    n = len(world.geometries)
     assert all(f'<link name="g{k}">' in urdf for k in range(n))
-    pairs = {frozenset((int(p.first), int(p.second))) for p in world.geometry_model.collisionPairs}
+    pairs = {frozenset(p) for p in world.coal.pairs.tolist()}  # the planner's pairs and the static ones
     assert srdf.count("<disable_collisions") == n * (n - 1) // 2 - len(pairs)
     assert (f'link1="g{min(next(iter(pairs)))}" link2="g{max(next(iter(pairs)))}"' not in srdf)
     # obstacles are geometry k >= n_robot_geoms: no obstacle/obstacle pair is left enabled

@@ -214,7 +214,8 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
     world = problem.world
     path = np.array(stepper.path)
     idx = np.unique(np.linspace(0, len(path) - 1, min(N_SAMPLES, len(path))).round().astype(int))
-    model, data, gm, gd = world.model, world.data, world.geometry_model, world.geometry_data
+    model, data = world.model, world.data
+    gm, gd = world.pinocchio_geometry()  # the floor: pinocchio's distance loop over every pair
     nv = model.nv
     P = np.eye(nv)
     lower, upper = world.robot.q_lower, world.robot.q_upper
@@ -258,7 +259,7 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
                iteration_ms_median=bd.get("iteration_us_median", 0.0) / 1e3,
                iteration_ms_median_single_run=float(st["iteration_time_ms_median"]),
                per_iteration_ms_mean={k: float(v) for k, v in st["time_per_iteration_ms"].items()},
-               pairs_total=int(len(world.geometry_model.collisionPairs)), obstacles=len(world.obstacles))
+               pairs_total=int(world.n_pairs + len(world.static_pairs)), obstacles=len(world.obstacles))
     dist_us, qp_us = _median_us(t_dist), _median_us(t_qp)
     floor_us = (dist_us or 0.0) + (qp_us or 0.0)
     qps_us = _median_us(t_qp_qpsolvers)

@@ -42,7 +42,8 @@ SETTINGS = {
     "library": "pyroboplan 1.3.1 (installed with --no-deps beside pinocchio 4.1)",
     "planner": "RRTPlanner with RRTPlannerOptions(rrt_connect=True, bidirectional_rrt=True), other options "
                "at their defaults (max_connection_dist inf, goal_biasing_probability 0, no RRT*)",
-    "collision_model": "the world's pinocchio GeometryModel (convex hulls, obstacles, SRDF self-collision pairs); "
+    "collision_model": "the world as one pinocchio GeometryModel (World.pinocchio_geometry: convex hulls, obstacles, "
+                       "SRDF self-collision pairs); "
                        "pyroboplan's own check: pinocchio.computeCollisions per state",
     "max_step_size": "1 cm / ||r|| rad (L2 in joint space), as the OMPL peer: at most 1 cm of any robot point "
                      "between checks",
@@ -77,7 +78,8 @@ def plan_pyroboplan_rrtconnect(problem: Problem, *, time_limit_s: float, params:
         np.random.seed(int(seed) % (2 ** 32))
     options = RRTPlannerOptions(max_step_size=step, rrt_connect=True, bidirectional_rrt=True,
                                 max_planning_time=float(time_limit_s), rng_seed=seed, fast_return=True)
-    planner = RRTPlanner(world.model, world.geometry_model, options=options)
+    gm, _ = world.pinocchio_geometry()
+    planner = RRTPlanner(world.model, gm, options=options)
     q_start = np.array(problem.q_start, dtype=float)
     q_goal = np.array(problem.q_goal, dtype=float)
     quiet = io.StringIO()
@@ -102,7 +104,7 @@ def plan_pyroboplan_rrtconnect(problem: Problem, *, time_limit_s: float, params:
     short = [np.asarray(q) for q in path]
     if SHORTCUT:
         with contextlib.redirect_stdout(quiet):
-            short = shortcut_path(world.model, world.geometry_model, short, max_iters=SHORTCUT_ITERATIONS,
+            short = shortcut_path(world.model, gm, short, max_iters=SHORTCUT_ITERATIONS,
                                   max_step_size=step)
     stats["simplify_time_s"] = time.perf_counter() - t1
     stats["plan_time_s"] = solve_s + stats["simplify_time_s"]

@@ -111,7 +111,7 @@ def world_description(world, mesh_dir: Path) -> tuple[str, str, list[str]]:
     """(URDF, SRDF, joint names) of the world as roboplan loads it: the reduced arm, one link ``g<k>`` per
     collision geometry ``k`` of ours, obstacles fixed to the root link, and an SRDF that disables every link
     pair that is not one of the world's collision pairs. Meshes go to ``mesh_dir``."""
-    model, gm = world.model, world.geometry_model
+    model, (gm, _) = world.model, world.pinocchio_geometry()
     links = ['<link name="root"/>']
     joints = []
     body = {0: "root"}

@@ -104,7 +104,37 @@ def active_rows_packed(q, F, I, d_i, J):
     return active_rows(q, chain, broad, narrow, d_i, J, pair_joint1, pair_joint2, support_mask)
 
 
-CACHED = (active_rows, active_rows_packed)  # the functions that embed kernels of other files
+UNKNOWN, CLEAR, BLOCKED = 0, 1, 2  # ``contact``'s answers
+CLEAR_M = 1e-6  # ``contact``: a pair whose broad-phase bound is above this (m) is not in contact
+
+
+@njit(cache=True)
+def contact(q, chain, broad, narrow):
+    """At configuration q (rad): CLEAR (every pair certified more than 1 nm apart), BLOCKED (a pair certified
+    in contact or intersecting: GJK's origin inside a simplex, or within 1 nm of one) or UNKNOWN (a pair GJK
+    cannot decide: another shape, no convergence). The pairs of the broad phase's candidates below CLEAR_M
+    (through its obstacle grid), GJK ending at the first contact: the answer does not depend on their order."""
+    H = kinematics_kernel.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
+    cand = broad_kernel.candidates(H, *broad, CLEAR_M)
+    if cand.shape[0] == 0:
+        return CLEAR
+    _, _, _, _, left, left_hit = gjk_kernel.pair_distances(H, cand, *narrow, CLEAR_M, True)
+    out = CLEAR
+    for j in range(left.shape[0]):
+        if left_hit[j]:
+            return BLOCKED
+        out = UNKNOWN
+    return out
+
+
+@njit(cache=True)
+def contact_packed(q, F, I):
+    """``contact`` on the world's arrays in two buffers (``World.packed``)."""
+    chain, broad, narrow, _, _, _ = unpack(F, I)
+    return contact(q, chain, broad, narrow)
+
+
+CACHED = (active_rows, active_rows_packed, contact, contact_packed)  # the functions that embed kernels of other files
 
 
 def _flush_if_dependencies_changed() -> None:

@@ -16,7 +16,7 @@ from workbench._arrays import writable
 from workbench._numba import kernel_modules
 from workbench._records import fast_frozen
 from workbench.geometry.polytope import Feature
-from workbench.collision.world import PAYLOAD_OBSTACLE, ROBOT_OBSTACLE, World
+from workbench.collision.world import PAYLOAD_OBSTACLE, ROBOT_OBSTACLE, World, lower_bounds_numpy
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -102,25 +102,6 @@ def pair_lower_bounds(world: World, H: np.ndarray | None = None) -> np.ndarray:
     return lower_bounds_numpy(world, H)
 
 
-def lower_bounds_numpy(world: World, H: np.ndarray) -> np.ndarray:
-    """The numpy form of ``pair_lower_bounds`` (the reference of the compiled one), from every joint's placement
-    ``H`` (njoints, 4, 4)."""
-    bp = world.broad
-    c = np.einsum("gij,gj->gi", H[bp.moving_joint, :3], bp.local_h)  # (Gm, 3) world sphere centres
-    lower = np.full(world.n_pairs, np.inf)
-    if len(bp.obs_pairs):
-        local = (c @ bp.R_side - bp.RTt).reshape(len(c), -1, 3)  # (Gm, O, 3): each centre in each box frame
-        outside = np.maximum(np.abs(local) - bp.half_all, 0.0)
-        d2 = np.einsum("goi,goi->go", outside, outside)
-        lower[bp.obs_pairs] = np.sqrt(d2[bp.obs_slot, bp.obs_o]) - bp.obs_r
-    if len(bp.rr_pairs):
-        centres = bp.centres  # static rows (the base) stay as written at build time
-        centres[bp.moving] = c
-        diff = centres[bp.rr_g1] - centres[bp.rr_g2]
-        lower[bp.rr_pairs] = np.sqrt(np.einsum("ni,ni->n", diff, diff)) - bp.rr_r
-    return lower
-
-
 def near_witnesses(world: World, d_i: float, H: np.ndarray | None = None
                    ) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray]:
     """(pair indices, signed distances m, robot-side witness points, raw normals) of every pair closer than
@@ -152,11 +133,10 @@ def _with_coal(world: World, keep: np.ndarray, d: np.ndarray, p1: np.ndarray, n:
 def _coal_witnesses(world: World, cand: list[int], d_i: float) -> tuple[list[int], np.ndarray, np.ndarray, np.ndarray]:
     """``near_witnesses`` of the pairs ``cand`` by one coal call each (pinocchio's geometry placements must be
     those of the configuration: ``update_placements`` sets them)."""
-    gm, gd = world.geometry_model, world.geometry_data
-    compute = pin.computeDistance
+    distance = world.coal_distance
     keep, d_list, p1_list, n_list = [], [], [], []
     for k in cand:
-        res = compute(gm, gd, k)
+        res = distance(k)
         d = res.min_distance
         if d < d_i:
             keep.append(k)
@@ -176,9 +156,8 @@ def unit_normals(world: World, keep: list[int], d: np.ndarray, p1: np.ndarray,
     norm = np.sqrt(np.einsum("ni,ni->n", n, n))
     bad = np.flatnonzero(~(norm >= 0.5))  # rare
     p2_bad = None
-    if bad.size:
-        gd = world.geometry_data
-        p2_bad = np.array([gd.distanceResults[keep[i]].getNearestPoint2() for i in bad.tolist()])
+    if bad.size:  # p2 from coal at the configuration's placements (which its callers have set)
+        p2_bad = np.array([world.coal_distance(keep[i]).getNearestPoint2() for i in bad.tolist()])
         n = n.copy()
         n[bad] = _safe_normals(n[bad], p1[bad], p2_bad, d[bad])
         norm[bad] = 1.0
@@ -246,11 +225,10 @@ def near_pairs(world: World, q: np.ndarray, d_i: float) -> tuple[np.ndarray, np.
     if _gjk_kernel is not None:
         keep, d, _, _ = near_witnesses(world, d_i, H)
         return np.array(keep, dtype=int), d
-    gm, gd = world.geometry_model, world.geometry_data
-    compute = pin.computeDistance
+    distance = world.coal_distance
     keep, d_list = [], []
     for k in broad_phase(world, d_i, H).tolist():
-        d = compute(gm, gd, k).min_distance
+        d = distance(k).min_distance
         if d < d_i:
             keep.append(k)
             d_list.append(d)
@@ -261,9 +239,7 @@ def coal_distances(world: World, q: np.ndarray, pairs: Sequence[int]) -> list[fl
     """Signed distances (m) of the world pairs ``pairs`` at ``q``, by coal (its EPA inside a penetration): what
     the compiled GJK certifies in contact without measuring it."""
     world.update_pinocchio(q)
-    gm, gd = world.geometry_model, world.geometry_data
-    compute = pin.computeDistance
-    return [compute(gm, gd, int(k)).min_distance for k in pairs]
+    return [world.coal_distance(int(k)).min_distance for k in pairs]
 
 
 def _features(world: World, obstacle: np.ndarray, p2: np.ndarray) -> tuple[Feature | None, ...]:

@@ -1,6 +1,9 @@
-"""The world: a robot, its payload and the obstacles of a scene as one pinocchio geometry model.
+"""The world: a robot, its payload and the obstacles of a scene, their pairs and the broad and narrow phases.
 
-Pairs are ordered so that side 1 is always a moving (robot or payload) geometry: the normal of a result points
+Pinocchio places the robot's and the payload's geometries; the obstacles are coal geometries at fixed world
+placements beside them (``coal_pairs``), so that building a world costs a list entry per obstacle, not a
+pinocchio object and its pairs. Geometry ids run over the robot, the payload, then the obstacles (a cloud's
+tiles). Pairs are ordered so that side 1 is always a moving (robot or payload) geometry: the normal of a result points
 from the robot side to the other side, and ``p2 - p1 == d * n`` (signed distance, negative in penetration).
 """
 
@@ -14,7 +17,9 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from workbench._arrays import writable
 from workbench.collision._packed import Packed
+from workbench.collision.coal_pairs import CoalPairs
 from workbench.geometry.cloud import CloudTile, load_voxel_cloud
 from workbench.geometry.polytope import Polytope
 from workbench.geometry.shapes import collision_geometry, local_aabb_half, polytope, se3
@@ -26,7 +31,7 @@ from workbench.scene.model import Obstacle, Payload, Pose, Scene, Shape
 ROBOT_OBSTACLE, PAYLOAD_OBSTACLE, PAYLOAD_ROBOT, SELF = 0, 1, 2, 3
 PAIR_KINDS = ("robot-obstacle", "payload-obstacle", "payload-robot", "self")
 GJK_TOLERANCE = 1e-10  # tighter than coal's 1e-6 default: finite-difference gradients need it, costs nothing
-TREE_FROM_OBSTACLES = 32  # in_collision's broad phase: coal's AABB tree above this many obstacles, else naive
+CONTACT_SLACK_M = 1e-6  # in_collision tests every pair whose broad-phase bound is below this (bounds are exact)
 GJK_MAX_ITERATIONS = 1000  # the default 128 stops short on some box/hull pairs, giving 0.1 mm noise
 
 
@@ -70,8 +75,9 @@ class World:
     # ------------------------------------------------------------------------------------------ building
     def _build(self) -> None:
         self._constraint_ids = None  # local_graph.constraint_ids: per-pair constraint numbers, recomputed on demand
+        self._pinocchio_geometry = None  # pinocchio_geometry(): the whole world in pinocchio, built on demand
         robot = self.robot
-        cm = pin.GeometryModel()
+        cm = pin.GeometryModel()  # the robot and its payload: the geometries the joints place
         for g in robot.collision_model.geometryObjects:
             cm.addGeometryObject(g.copy())
         self.n_robot_geoms = len(cm.geometryObjects)
@@ -82,6 +88,12 @@ class World:
             go = pin.GeometryObject(self.payload.name, int(ee.parentJoint), placement,
                                     collision_geometry(self.payload.shape))
             self.payload_geom = int(cm.addGeometryObject(go))
+        # Every geometry by id: the robot's and the payload's (pinocchio's ids), then each obstacle (or cloud
+        # tile) at a fixed world placement, outside pinocchio (coal_pairs.py says why).
+        self.geometries = [g.geometry for g in cm.geometryObjects]
+        self.geom_placement: list[pin.SE3] = [pin.SE3(g.placement) for g in cm.geometryObjects]
+        parent = [int(g.parentJoint) for g in cm.geometryObjects]
+        self.geom_names = [g.name for g in cm.geometryObjects]
         self.obstacle_info: list[ObstacleInfo] = []
         self.cloud_tiles: dict[int, CloudTile] = {}  # geometry id -> the cloud tile it models
         # What matters: an obstacle (or a cloud's tile) farther than the robot's reach plus REACH_MARGIN_M from
@@ -90,17 +102,16 @@ class World:
         self.beyond_reach: list[int] = []  # scene indices of the obstacles left out whole
         for i, o in enumerate(self.obstacles):
             if o.shape.kind == "pointcloud":
-                self._add_cloud(cm, i, o)
+                self._add_cloud(i, o, parent)
                 continue
             m = se3(o.pose)
             if self._beyond_reach(np.array(m.translation), _shape_radius(o.shape)):
                 self.beyond_reach.append(i)
                 continue
-            gid = int(cm.addGeometryObject(pin.GeometryObject(o.name, 0, m, collision_geometry(o.shape))))
+            gid = self._add_fixed(o.name, collision_geometry(o.shape), m, parent)
             self.obstacle_info.append(ObstacleInfo(i, o.name, gid, np.array(m.rotation), np.array(m.translation),
                                                    local_aabb_half(o.shape), o.shape, o.shape.kind == "box"))
 
-        parent = [int(g.parentJoint) for g in cm.geometryObjects]
         moving = [k for k in range(self.n_robot_geoms) if parent[k] != 0]
         pairs: list[tuple[int, int, int]] = []  # (geom1, geom2, kind)
         for k in moving:
@@ -120,33 +131,21 @@ class World:
         # Fixed robot geometry (the base) against obstacles: never changes, only checked for validity.
         self.static_pairs = [(k, info.geom_id) for k in range(self.n_robot_geoms) if parent[k] == 0
                              for info in self.obstacle_info]
-        for a, b, _ in pairs:
-            cm.addCollisionPair(pin.CollisionPair(a, b))
-        for a, b in self.static_pairs:
-            cm.addCollisionPair(pin.CollisionPair(a, b))
         self.n_pairs = len(pairs)
-        self.geometry_model = cm
-        self.geometry_data = pin.GeometryData(cm)  # must be rebuilt after any structural change
-        # A cloud tile's pairs are measured by the compiled narrow phase (coal's octree distance costs ~0.1 ms
-        # a pair): ``distances`` leaves them out of pinocchio's loop, and a static one is measured once.
+        self.robot_geometry_model = cm  # the robot and the payload, no pairs (coal_pairs measures the pairs)
+        self.robot_geometry_data = pin.GeometryData(cm)  # their placements, which coal reads
+        self._collision_gdata = pin.GeometryData(cm)  # in_collision's, so that it leaves robot_geometry_data alone
+        self._collision_pdata = self.model.createData()
         all_pairs = [(a, b) for a, b, _ in pairs] + self.static_pairs
+        self.coal = CoalPairs(geometries=self.geometries, placements=self.geom_placement, parents=np.array(parent),
+                              pairs=np.array(all_pairs, dtype=np.int64).reshape(-1, 2), gjk_tolerance=GJK_TOLERANCE,
+                              gjk_max_iterations=GJK_MAX_ITERATIONS)
+        # A cloud tile's pairs are measured by the compiled narrow phase (coal's octree distance costs ~0.1 ms
+        # a pair), a static one once.
         self.cloud_pairs = np.array([k for k, (_, b) in enumerate(all_pairs) if b in self.cloud_tiles], dtype=np.int64)
-        for k in self.cloud_pairs.tolist():
-            self.geometry_data.deactivateCollisionPair(k)
-        for req in self.geometry_data.distanceRequests:
-            req.gjk_tolerance = GJK_TOLERANCE
-            req.gjk_max_iterations = GJK_MAX_ITERATIONS
-        # in_collision's broad phase: its own geometry data (kept alive here: the manager holds a reference).
-        self._collision_data = pin.GeometryData(cm)
-        # coal's naive manager (AABB overlap before each pair's narrow phase) is the fastest for a few obstacles;
-        # its dynamic AABB tree is sublinear in their number (13x faster at 1,000 boxes, 2x slower at 3)
-        manager = (pin.BroadPhaseManager_DynamicAABBTreeCollisionManager if len(self.obstacle_info) > TREE_FROM_OBSTACLES
-                   else pin.BroadPhaseManager_NaiveCollisionManager)
-        self._collision_manager = manager(self.model, cm, self._collision_data)
         self.pair_geoms = np.array([(a, b) for a, b, _ in pairs], dtype=int).reshape(-1, 2)
         self.pair_kind = np.array([k for _, _, k in pairs], dtype=int)
         self.geom_parent = np.array(parent, dtype=int)
-        self.geom_names = [g.name for g in cm.geometryObjects]
         obstacle_of_geom = {info.geom_id: k for k, info in enumerate(self.obstacle_info)}  # world obstacle
         self.pair_obstacle = np.array([obstacle_of_geom.get(b, -1) if k in (ROBOT_OBSTACLE, PAYLOAD_OBSTACLE) else -1
                                        for a, b, k in pairs], dtype=int)
@@ -156,10 +155,10 @@ class World:
 
         # Broad phase: a bounding sphere per moving geometry (in its joint frame), a box per obstacle.
         centres, radii = [], []
-        for gid, g in enumerate(cm.geometryObjects):
+        for gid, (geom, m) in enumerate(zip(self.geometries, self.geom_placement)):
             tile = self.cloud_tiles.get(gid)
-            c, r = (np.zeros(3), float(np.linalg.norm(tile.half))) if tile is not None else _bounding_sphere(g.geometry)
-            centres.append(np.array(g.placement.act(c)))
+            c, r = (np.zeros(3), float(np.linalg.norm(tile.half))) if tile is not None else _bounding_sphere(geom)
+            centres.append(np.array(m.act(c)))
             radii.append(r)
         self.geom_centre_local = np.array(centres)
         self.geom_radius = np.array(radii)
@@ -172,10 +171,19 @@ class World:
             for s in model.supports[j]:
                 if s > 0:
                     self.support_mask[j, model.idx_vs[s]: model.idx_vs[s] + model.nvs[s]] = 1.0
-        self.narrow = _NarrowPhase.build(cm, self.pair_geoms, self.cloud_tiles)
+        self.narrow = _NarrowPhase.build(self.geometries, self.geom_placement, self.geom_parent, self.pair_geoms,
+                                         self.cloud_tiles)
         self._refresh_obstacle_arrays()
 
-    def _add_cloud(self, cm: pin.GeometryModel, index: int, o: Obstacle) -> None:
+    def _add_fixed(self, name: str, geometry, placement: pin.SE3, parent: list[int]) -> int:
+        """A geometry fixed in the world (an obstacle or a cloud's tile): its id."""
+        self.geometries.append(geometry)
+        self.geom_placement.append(placement)
+        self.geom_names.append(name)
+        parent.append(0)
+        return len(self.geometries) - 1
+
+    def _add_cloud(self, index: int, o: Obstacle, parent: list[int]) -> None:
         """A point cloud's tiles, each a world obstacle: coal's octree of the tile's voxels (the verifier's and
         coal's model) and, for the compiled narrow phase, its voxel blocks (``geometry/cloud.py``)."""
         cloud = load_voxel_cloud(str(o.shape.cloud), float(o.shape.resolution))
@@ -187,7 +195,7 @@ class World:
                 continue
             kept += 1
             octree = coal.makeOctree(tile.centres, cloud.resolution)
-            gid = int(cm.addGeometryObject(pin.GeometryObject(f"{o.name}#{t}", 0, m, octree)))
+            gid = self._add_fixed(f"{o.name}#{t}", octree, m, parent)
             self.cloud_tiles[gid] = tile
             self.obstacle_info.append(ObstacleInfo(index, o.name, gid, np.array(m.rotation), np.array(m.translation),
                                                    tile.half, None, False, tile.origin))
@@ -202,6 +210,7 @@ class World:
         return bool(np.linalg.norm(centre - c) - radius_m > r + REACH_MARGIN_M)
 
     def _refresh_obstacle_arrays(self) -> None:
+        self._pinocchio_geometry = None  # pinocchio_geometry(), rebuilt at its next call
         self._static_collision: bool | None = None  # static_collision, recomputed on demand
         self._static_d: np.ndarray | None = None  # every static pair's distance (_static_distances), likewise
         n = len(self.obstacle_info)
@@ -245,7 +254,7 @@ class World:
                           bp.obs_r, bp.centres, bp.moving, bp.rr_pairs, bp.rr_g1, bp.rr_g2, bp.rr_r, bp.grid,
                           bp.grid_dims, bp.cell_start, bp.cell_obs, bp.slot_first, self.n_pairs)
         for info in self.obstacle_info:  # the narrow phase places obstacles from the world (joint 0) too
-            self.narrow.placement[info.geom_id] = self.geometry_model.geometryObjects[info.geom_id].placement.homogeneous
+            self.narrow.placement[info.geom_id] = self.geom_placement[info.geom_id].homogeneous
         self._pack()
 
     def _pack(self) -> None:
@@ -286,7 +295,7 @@ class World:
             return
         for k, info in enumerate(self.obstacle_info):
             if info.index == index:
-                self.geometry_model.geometryObjects[info.geom_id].placement = m
+                self.geom_placement[info.geom_id] = m
                 self.obstacle_info[k] = replace(info, rotation=np.array(m.rotation), translation=np.array(m.translation))
         self._refresh_obstacle_arrays()
 
@@ -313,12 +322,21 @@ class World:
 
     def update_geometry_placements(self) -> None:
         """The geometry placements at the joint placements of the last kinematics call."""
-        pin.updateGeometryPlacements(self.model, self.data, self.geometry_model, self.geometry_data)
+        pin.updateGeometryPlacements(self.model, self.data, self.robot_geometry_model, self.robot_geometry_data)
+
+    def coal_distance(self, k: int) -> "coal.DistanceResult":
+        """Pair ``k``'s distance result by coal at the geometry placements of the last
+        ``update_geometry_placements`` (``coal_pairs.CoalPairs.distance``)."""
+        return self.coal.distance(k, self.robot_geometry_data)
 
     def distances(self, q: np.ndarray) -> np.ndarray:
-        """Signed distance (m) of every pair (the planner's pairs, then the static ones), no broad phase."""
-        pin.computeDistances(self.model, self.data, self.geometry_model, self.geometry_data, q)
-        d = np.array([r.min_distance for r in self.geometry_data.distanceResults])
+        """Signed distance (m) of every pair (the planner's pairs, then the static ones), no broad phase: coal's
+        for each, a cloud tile's by the compiled narrow phase."""
+        self.update_pinocchio(q)
+        cloud = set(self.cloud_pairs.tolist())
+        gd, distance = self.robot_geometry_data, self.coal.distance
+        d = np.array([math.nan if k in cloud else distance(k, gd).min_distance
+                      for k in range(self.n_pairs + len(self.static_pairs))])
         if self.cloud_pairs.size:
             d[self.cloud_pairs] = self._cloud_distances(q)
         return d
@@ -335,10 +353,15 @@ class World:
             out[:n_moving] = d
             todo = np.flatnonzero(np.isnan(d))
             if todo.size:
-                out[todo] = coal_distances_placed(self, moving[todo])
+                out[todo] = [self.coal_distance(int(k)).min_distance for k in moving[todo].tolist()]
         if n_moving < len(self.cloud_pairs):
             out[n_moving:] = self._static_distances()[self.cloud_pairs[n_moving:] - self.n_pairs]
         return out
+
+    def pair_label(self, k: int) -> str:
+        """'geometry / geometry' of pair ``k`` (the planner's pairs, then the static ones)."""
+        a, b = self.coal.pairs[k].tolist()
+        return f"{self.geom_names[a]} / {self.geom_names[b]}"
 
     def clearance(self, q: np.ndarray) -> tuple[float, str]:
         """Smallest signed distance (m) over all pairs and the pair's names: the planner's pairs in the order of
@@ -352,19 +375,17 @@ class World:
             if broad_kernel is None:  # without the compiled bounds: every pair
                 d = self.distances(q)
                 k = int(np.argmin(d))
-                p = self.geometry_model.collisionPairs[k]
-                return float(d[k]), f"{self.geom_names[p.first]} / {self.geom_names[p.second]}"
+                return float(d[k]), self.pair_label(k)
             lower = broad_kernel.lower_bounds(H, *self.broad.kernel_args)
             cloud = np.zeros(self.n_pairs, dtype=bool)
             cloud[self.cloud_pairs[self.cloud_pairs < self.n_pairs]] = True
-            gm, gd = self.geometry_model, self.geometry_data
             for k in np.argsort(lower, kind="stable").tolist():
                 if lower[k] >= max(best, 0.0):
                     break
                 d = (compiled_distances(self, np.array([k]), H if self.chain is not None else None)[0] if cloud[k]
                      else math.nan)
                 if math.isnan(d):
-                    d = pin.computeDistance(gm, gd, k).min_distance
+                    d = self.coal_distance(k).min_distance
                 if d < best or (d == best and k < k_best):
                     best, k_best = float(d), k
         if self.static_pairs:
@@ -374,43 +395,82 @@ class World:
                 best, k_best = float(static[j]), self.n_pairs + j
         if k_best < 0:
             return float("inf"), ""
-        p = self.geometry_model.collisionPairs[k_best]
-        return best, f"{self.geom_names[p.first]} / {self.geom_names[p.second]}"
+        return best, self.pair_label(k_best)
 
     def _static_distances(self) -> np.ndarray:
-        """The static pairs' signed distances (m), measured once until an obstacle moves."""
+        """The static pairs' signed distances (m), measured once until an obstacle moves (both sides are fixed:
+        coal places them at their own placements)."""
         if self._static_d is None:
-            gm, gd = self.geometry_model, self.geometry_data
-            out = []
-            for k in range(self.n_pairs, self.n_pairs + len(self.static_pairs)):
-                for g in (gm.collisionPairs[k].first, gm.collisionPairs[k].second):
-                    gd.oMg[g] = gm.geometryObjects[g].placement  # fixed geometries: their placements
-                out.append(pin.computeDistance(gm, gd, k).min_distance)
-            self._static_d = np.array(out)
+            gd = self.robot_geometry_data
+            self._static_d = np.array([self.coal.distance(k, gd).min_distance
+                                       for k in range(self.n_pairs, self.n_pairs + len(self.static_pairs))])
         return self._static_d
 
     def in_collision(self, q: np.ndarray) -> bool:
-        """Any pair in collision at ``q``: the same pairs and the same answer as ``pin.computeCollisions`` over
-        the geometry model, through pinocchio's broad-phase manager (coal's naive manager: AABB overlap before
-        the narrow phase), 3-5x cheaper on the scenes' segment checks. This check runs 4 times per graph cell
-        and as RRTConnect's validity checker. It writes its own geometry data, not ``geometry_data``."""
-        return bool(pin.computeCollisions(self.model, self.data, self._collision_manager, q, True))
+        """Any pair in collision at ``q`` (the planner's pairs and the static ones), in time sublinear in the
+        obstacles. Compiled (``_proximity_kernel.contact``): the pairs whose broad-phase bound is below 1 µm,
+        then GJK on them, which certifies a pair clear, or in contact (closer than 1 nm or intersecting: the
+        conservative side of coal's zero). What GJK cannot decide, and every pair without numba, goes to coal's
+        test. The answer of ``pin.computeCollisions`` over the whole world (``pinocchio_geometry``) but within
+        1 nm. This check runs 4 times per graph cell, in every segment check and as RRTConnect's validity
+        checker. It leaves ``data`` and ``robot_geometry_data`` alone."""
+        if self.static_collision():
+            return True
+        if not self.n_pairs:
+            return False
+        _, _, proximity_kernel = _kernels(proximity=True)
+        if proximity_kernel is not None and self.packed is not None:
+            state = proximity_kernel.contact_packed(writable(np.ascontiguousarray(q, dtype=float)), self.packed.F,
+                                                    self.packed.I)
+            if state != proximity_kernel.UNKNOWN:
+                return state == proximity_kernel.BLOCKED
+        return self.coal_in_collision(q)
+
+    def coal_in_collision(self, q: np.ndarray) -> bool:
+        """``in_collision`` by coal's test on every pair the broad phase leaves (its bound below 1 µm), the
+        planner's pairs only (``static_collision`` has the others): the reference of the compiled test, and
+        its fallback. It leaves ``data`` and ``robot_geometry_data`` alone."""
+        broad_kernel, _ = _kernels()
+        data, gd = self._collision_pdata, self._collision_gdata
+        pin.forwardKinematics(self.model, data, q)
+        pin.updateGeometryPlacements(self.model, data, self.robot_geometry_model, gd)
+        H = np.array([data.oMi[j].homogeneous for j in range(self.model.njoints)])
+        cand = (broad_kernel.candidates(H, *self.broad.kernel_args, CONTACT_SLACK_M) if broad_kernel is not None
+                else np.flatnonzero(lower_bounds_numpy(self, H) < CONTACT_SLACK_M))
+        collide = self.coal.collide
+        return any(collide(k, gd) for k in cand.tolist())
 
     def static_collision(self) -> bool:
         """A fixed robot geometry (the base) in collision with an obstacle, by coal: the pairs ``in_collision``
-        checks beyond the planner's (``static_pairs``), the same at every configuration. Their placements are
-        those of joint 0, written here; the answer is kept until an obstacle moves."""
+        checks beyond the planner's (``static_pairs``), the same at every configuration; the answer is kept
+        until an obstacle moves."""
         if self._static_collision is None:
-            gm, gd = self.geometry_model, self.geometry_data
-            hit = False
-            for k in range(self.n_pairs, self.n_pairs + len(self.static_pairs)):
-                for g in (gm.collisionPairs[k].first, gm.collisionPairs[k].second):
-                    gd.oMg[g] = gm.geometryObjects[g].placement
-                if pin.computeCollision(gm, gd, k):
-                    hit = True
-                    break
-            self._static_collision = hit
+            gd = self.robot_geometry_data
+            self._static_collision = any(self.coal.collide(k, gd)
+                                         for k in range(self.n_pairs, self.n_pairs + len(self.static_pairs)))
         return self._static_collision
+
+    def pinocchio_geometry(self) -> tuple[pin.GeometryModel, pin.GeometryData]:
+        """The whole world as one pinocchio geometry model (the robot, the payload, every obstacle in reach as
+        a ``GeometryObject`` at its geometry id, every pair at its pair index, the planner's then the static
+        ones) and its data: what peers built on pinocchio take (pyroboplan, roboplan's URDF), and a reference
+        for tests. Built at the first call, after every obstacle move; its cost grows as the cube of the
+        obstacle count (pinocchio resizes its pair table at each object), which the world itself never pays."""
+        if self._pinocchio_geometry is None:
+            gm = pin.GeometryModel()
+            for g in self.robot_geometry_model.geometryObjects:
+                gm.addGeometryObject(g.copy())
+            for gid in range(len(gm.geometryObjects), len(self.geometries)):
+                gm.addGeometryObject(pin.GeometryObject(self.geom_names[gid], 0, self.geom_placement[gid],
+                                                        self.geometries[gid]))
+            for a, b in self.coal.pairs.tolist():
+                gm.addCollisionPair(pin.CollisionPair(a, b))
+            gd = pin.GeometryData(gm)
+            for req in gd.distanceRequests:
+                req.gjk_tolerance = GJK_TOLERANCE
+                req.gjk_max_iterations = GJK_MAX_ITERATIONS
+            self._pinocchio_geometry = (gm, gd)
+        return self._pinocchio_geometry
 
     def ee_pose(self, q: np.ndarray) -> pin.SE3:
         pin.forwardKinematics(self.model, self.data, q)  # the end-effector frame alone, not every frame
@@ -484,7 +544,7 @@ class _NarrowPhase:
     kernel_args: tuple = ()  # the arguments of _gjk_kernel.candidates_distances after H and the candidates
 
     @classmethod
-    def build(cls, cm: pin.GeometryModel, pair_geoms: np.ndarray,
+    def build(cls, geometries: list, placements: list[pin.SE3], parents: np.ndarray, pair_geoms: np.ndarray,
               cloud_tiles: dict[int, CloudTile] | None = None) -> "_NarrowPhase":
         from workbench.collision import _shape_kinds as shape_kinds
 
@@ -492,8 +552,7 @@ class _NarrowPhase:
         # every cloud tile's boxes, tile after tile, and their blocks (ranges into the boxes)
         blocks, starts, cloud_boxes = [np.zeros((0, 4))], [np.zeros(1, np.int64)], [np.zeros((0, 6))]
         n_verts = n_blocks = n_cloud = 0
-        for gid, g in enumerate(cm.geometryObjects):
-            geom = g.geometry
+        for gid, geom in enumerate(geometries):
             name = type(geom).__name__
             tile = (cloud_tiles or {}).get(gid)
             if tile is not None:  # its boxes (the union of its cubes) and their blocks
@@ -550,8 +609,8 @@ class _NarrowPhase:
                 dop[gid] = np.inf
             elif kind == shape_kinds.CLOUD:  # a tile: its box's half extents about its origin
                 dop[gid, :3] = cloud_tiles[gid].half
-        narrow = cls(joint=np.array([int(g.parentJoint) for g in cm.geometryObjects], dtype=np.int64),
-                     placement=np.array([g.placement.homogeneous for g in cm.geometryObjects]).reshape(-1, 4, 4),
+        narrow = cls(joint=np.asarray(parents, dtype=np.int64).copy(),
+                     placement=np.array([m.homogeneous for m in placements]).reshape(-1, 4, 4),
                      kind=np.array(kinds, dtype=np.int64), half=np.array(halves).reshape(-1, 3),
                      verts=np.concatenate(verts) if verts else np.zeros((0, 3)),
                      nb_off=np.cumsum([0] + [len(x) for x in nbl]).astype(np.int64),
@@ -601,11 +660,39 @@ def _obstacle_grid(obs_t: np.ndarray, obs_R: np.ndarray, obs_half: np.ndarray
             np.ascontiguousarray(owners_a[order]))
 
 
-def _kernels():
-    """(the compiled broad phase, the compiled narrow phase), or (None, None) without numba."""
-    from workbench._numba import kernel_modules
+def lower_bounds_numpy(world: "World", H: np.ndarray) -> np.ndarray:
+    """The numpy form of ``pair_lower_bounds`` (the reference of the compiled one), from every joint's placement
+    ``H`` (njoints, 4, 4)."""
+    bp = world.broad
+    c = np.einsum("gij,gj->gi", H[bp.moving_joint, :3], bp.local_h)  # (Gm, 3) world sphere centres
+    lower = np.full(world.n_pairs, np.inf)
+    if len(bp.obs_pairs):
+        local = (c @ bp.R_side - bp.RTt).reshape(len(c), -1, 3)  # (Gm, O, 3): each centre in each box frame
+        outside = np.maximum(np.abs(local) - bp.half_all, 0.0)
+        d2 = np.einsum("goi,goi->go", outside, outside)
+        lower[bp.obs_pairs] = np.sqrt(d2[bp.obs_slot, bp.obs_o]) - bp.obs_r
+    if len(bp.rr_pairs):
+        centres = bp.centres  # static rows (the base) stay as written at build time
+        centres[bp.moving] = c
+        diff = centres[bp.rr_g1] - centres[bp.rr_g2]
+        lower[bp.rr_pairs] = np.sqrt(np.einsum("ni,ni->n", diff, diff)) - bp.rr_r
+    return lower
 
-    return kernel_modules("workbench.collision._broad_kernel", "workbench.collision._gjk_kernel")
+
+_KERNELS: dict[bool, tuple] = {}  # _kernels' answers, looked up once (the lookup costs 6 µs)
+
+
+def _kernels(*, proximity: bool = False):
+    """(the compiled broad phase, the compiled narrow phase[, the compiled proximity call]), or Nones without
+    numba."""
+    found = _KERNELS.get(proximity)
+    if found is None:
+        from workbench._numba import kernel_modules
+
+        names = ("workbench.collision._broad_kernel", "workbench.collision._gjk_kernel")
+        found = _KERNELS[proximity] = kernel_modules(
+            *names, *(("workbench.collision._proximity_kernel",) if proximity else ()))
+    return found
 
 
 def compiled_distances(world: World, pairs: np.ndarray, H: np.ndarray | None) -> np.ndarray:
@@ -620,13 +707,6 @@ def compiled_distances(world: World, pairs: np.ndarray, H: np.ndarray | None) ->
                                                          *world.narrow.kernel_args, np.inf)
     d[np.searchsorted(pairs, keep)] = dist  # keep is in the order of pairs
     return d
-
-
-def coal_distances_placed(world: World, pairs) -> list[float]:
-    """Signed distances (m) of the world pairs ``pairs`` by coal at pinocchio's current geometry placements."""
-    gm, gd = world.geometry_model, world.geometry_data
-    compute = pin.computeDistance
-    return [compute(gm, gd, int(k)).min_distance for k in pairs]
 
 
 def _shape_radius(shape: Shape) -> float:

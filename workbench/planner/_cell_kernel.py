@@ -26,35 +26,15 @@ from numba import njit
 
 from workbench.collision import _broad_kernel as broad_kernel
 from workbench.collision import _gjk_kernel as gjk_kernel
+from workbench.collision import _proximity_kernel as proximity_kernel
 from workbench.model import _kinematics_kernel as kinematics_kernel
 from workbench import _cholesky_kernel
 from workbench._kernel_cache import flush_if_changed
 
 FREE, COLLISION, UNREACHABLE, UNDECIDED = 0, 1, 2, 3
-CLEAR_M = 1e-6  # the segment test: a pair whose broad-phase bound is above this is not in contact
+CLEAR_M = proximity_kernel.CLEAR_M  # the segment test: a pair whose broad-phase bound is above this is not in contact
 MAX_CONTACTS = 8  # pairs in contact a cell reports for coal; a cell with more is evaluated the reference way
-_UNKNOWN, _CLEAR, _BLOCKED = 0, 1, 2
-
-
-@njit(cache=True)
-def _contact(q, chain, broad, narrow):
-    """At configuration q (rad): _CLEAR (every pair certified more than 1 nm apart), _BLOCKED (a pair in
-    contact or intersecting) or _UNKNOWN (a pair GJK cannot decide)."""
-    H = kinematics_kernel.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
-    lower = broad_kernel.lower_bounds(H, *broad)
-    cand = np.nonzero(lower < CLEAR_M)[0]
-    if cand.shape[0] == 0:
-        return _CLEAR
-    # the deepest bounds first, and the GJK loop ends at the first pair in contact: the answer is the same
-    # for any order (BLOCKED when any pair is in contact), a blocked point costs one or two pairs
-    cand = cand[np.argsort(lower[cand], kind="mergesort")]
-    _, _, _, _, left, left_hit = gjk_kernel.pair_distances(H, cand, *narrow, CLEAR_M, True)
-    out = _CLEAR
-    for j in range(left.shape[0]):
-        if left_hit[j]:
-            return _BLOCKED
-        out = _UNKNOWN
-    return out
+_UNKNOWN, _CLEAR, _BLOCKED = proximity_kernel.UNKNOWN, proximity_kernel.CLEAR, proximity_kernel.BLOCKED
 
 
 @njit(cache=True)
@@ -140,7 +120,7 @@ def neighbour_cells(seed_q, targets, postures, lower, upper, ik_tol_m, ik_iterat
             for s in fractions:
                 for j in range(nv):
                     point[j] = seed_q[j] + s * (q[j] - seed_q[j])
-                seg = _contact(point, chain, broad, narrow)
+                seg = proximity_kernel.contact(point, chain, broad, narrow)
                 if seg != _CLEAR:
                     break
             if seg == _UNKNOWN:
@@ -175,11 +155,11 @@ def neighbour_cells(seed_q, targets, postures, lower, upper, ik_tol_m, ik_iterat
     return status, q_out, k_out, d_out, n_contact, contacts
 
 
-CACHED = (_contact, _cell_test, neighbour_cells)  # the functions that embed kernels of other files
+CACHED = (_cell_test, neighbour_cells)  # the functions that embed kernels of other files
 
 
 def _flush_if_dependencies_changed() -> None:
-    flush_if_changed(CACHED, (broad_kernel, gjk_kernel, kinematics_kernel, _cholesky_kernel, __file__),
+    flush_if_changed(CACHED, (broad_kernel, gjk_kernel, proximity_kernel, kinematics_kernel, _cholesky_kernel, __file__),
                      "_cell_kernel.dependencies")
 
 

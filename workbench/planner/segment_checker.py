@@ -18,7 +18,6 @@ the placements, so nothing relies on what another caller left there.
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
 from workbench.collision import proximity as _prox
 from workbench.collision.proximity import pair_lower_bounds
@@ -53,14 +52,12 @@ class SegmentChecker:
         lower = pair_lower_bounds(w, H)
         cand = np.flatnonzero(lower < self.lookahead_m)
         self.exact += len(cand)
-        gm, gd = w.geometry_model, w.geometry_data
-        compute = pin.computeDistance
         if _prox._gjk_kernel is not None:
             keep, d, _, _, left = _prox._gjk_kernel.candidates_distances(H, cand, *w.narrow.kernel_args, np.inf)
             lower[keep] = d
             cand = left
         for k in cand.tolist():
-            lower[k] = compute(gm, gd, k).min_distance
+            lower[k] = w.coal_distance(k).min_distance
         return lower
 
     def _within_limits(self, q: np.ndarray) -> bool:
@@ -152,11 +149,8 @@ def _geometry_reach(world) -> np.ndarray:
     """(G, nv): for each geometry, per joint, an upper bound of the distance (m) from the joint's origin to any
     point of the geometry, for every configuration; 0 for joints that do not move it."""
     model = world.model
-    gm = world.geometry_model
-    G = len(gm.geometryObjects)
-    out = np.zeros((G, model.nv))
-    for g, obj in enumerate(gm.geometryObjects):
-        j = int(obj.parentJoint)
+    out = np.zeros((len(world.geom_parent), model.nv))
+    for g, j in enumerate(world.geom_parent.tolist()):
         if j == 0:
             continue
         own = float(np.linalg.norm(world.geom_centre_local[g])) + float(world.geom_radius[g])
