@@ -1,6 +1,7 @@
 """The collision world and its distance queries: ``World`` (the robot and its payload placed by pinocchio,
-the obstacles as coal geometries beside them, their pairs and broad/narrow-phase tables) and ``active_pairs`` (every pair closer than d_i with
-witness points, normals and the gradients of the velocity dampers), with their compiled kernels."""
+the obstacles as coal geometries beside them, their pairs and broad/narrow-phase tables) and ``active_pairs``
+(every pair closer than d_i with witness points, normals and the gradients of the velocity dampers), with their
+compiled kernels."""
 
 from __future__ import annotations
 
