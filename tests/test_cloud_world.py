@@ -245,6 +245,40 @@ def _off_the_base(rng) -> np.ndarray:
 
 
 @pytest.mark.parametrize("n_boxes", [3, 60])
+def test_distances_below_a_cap_and_the_security_rule_they_serve(panda, n_boxes, cloud_file):
+    """``distances_below(q, cap)`` is ``distances`` on every pair nearer than the cap and no smaller than the
+    cap elsewhere (never above the distance); the security rule built on it gives the d_s of every pair that
+    every pair's distance gives, for a small d_s and after d_s grows."""
+    from workbench.planner.local_step import SecurityRule
+    from workbench.planner.params import PlannerParams
+
+    rng = np.random.default_rng(10 + n_boxes)
+    boxes = tuple(Obstacle(f"b{i}", Shape("box", size=tuple(rng.uniform(0.02, 0.2, 3))),
+                           Pose(tuple(_off_the_base(rng)))) for i in range(n_boxes))
+    cloud = Obstacle("cloud", Shape("pointcloud", cloud=str(cloud_file), resolution=0.02))
+    w = World(panda, boxes + (Obstacle("ball", Shape("sphere", radius=0.08), Pose((0.4, 0.4, 0.4))), cloud))
+    n = w.n_pairs
+    lo, hi = w.model.lowerPositionLimit, w.model.upperPositionLimit
+    qs = [lo + (hi - lo) * rng.random(len(lo)) for _ in range(30)]
+    measured = 0
+    for q, cap in zip(qs, np.tile([0.02, 0.1, 0.5], 10)):
+        d_all = w.distances(q)[:n]
+        below = w.distances_below(q, cap)
+        near = d_all < cap
+        np.testing.assert_allclose(below[near], d_all[near], rtol=0, atol=1e-12)
+        assert np.all(below[~near] >= cap) and np.all(below[d_all > 0] <= d_all[d_all > 0] + 1e-12)
+        measured += int(near.sum())
+    assert measured > 30
+    free = [q for q in qs if not w.in_collision(q)][:2]
+    rule = SecurityRule(w, free[0], free[1])
+    tight = np.minimum(w.distances(free[0])[:n], w.distances(free[1])[:n])
+    for d_s in (0.01, 0.2, 0.05):  # grows, then shrinks: the second measurement serves the third
+        params = PlannerParams(d_s_m=d_s, d_i_m=max(0.3, 2 * d_s))
+        got = rule(params).pair_m
+        np.testing.assert_allclose(got, np.minimum(d_s, np.maximum(0.5 * tight, 0.0)), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("n_boxes", [3, 60])
 def test_clearance_by_bounds_is_the_minimum_over_every_pair(panda, n_boxes, cloud_file):
     """``World.clearance`` measures pairs in the order of their bounds and stops early: the same minimum as
     every pair's distance, at random configurations (many in collision), with boxes, a sphere and a cloud;

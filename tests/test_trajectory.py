@@ -290,7 +290,7 @@ def test_the_verifiers_broad_phase_gives_the_plain_loops_collisions_and_clearanc
         assert hit == (min(plain) <= 0.0)
         if not hit:
             d, name = near.clearance(gd, np.inf)
-            assert d == pytest.approx(min(plain), abs=1e-6) and name
+            assert d == pytest.approx(min(plain), abs=1e-6) and name()
             clear += 1
         hits += hit
     assert 20 < hits < 280 and clear > 20

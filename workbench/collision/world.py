@@ -341,6 +341,25 @@ class World:
             d[self.cloud_pairs] = self._cloud_distances(q)
         return d
 
+    def distances_below(self, q: np.ndarray, cap_m: float) -> np.ndarray:
+        """Per planner pair (``n_pairs``): its signed distance (m) where its broad-phase bound is below
+        ``cap_m``, as ``distances`` gives it, elsewhere that bound (no smaller than cap_m, and no larger than
+        the distance): what a rule capped at ``cap_m`` needs, in time that follows the pairs near the robot."""
+        H = self.update_placements(q)
+        broad_kernel, _ = _kernels()
+        out = np.array(broad_kernel.lower_bounds(H, *self.broad.kernel_args) if broad_kernel is not None
+                       else lower_bounds_numpy(self, H), dtype=float)
+        near = np.flatnonzero(out < cap_m)
+        cloud = np.isin(near, self.cloud_pairs)
+        if cloud.any():
+            d = compiled_distances(self, near[cloud], H if self.chain is not None else None)
+            out[near[cloud]] = d
+            todo = near[cloud][np.isnan(d)]
+            out[todo] = [self.coal_distance(int(k)).min_distance for k in todo.tolist()]
+        for k in near[~cloud].tolist():
+            out[k] = self.coal_distance(k).min_distance
+        return out
+
     def _cloud_distances(self, q: np.ndarray) -> np.ndarray:
         """Signed distances (m) of the cloud tiles' pairs (``cloud_pairs``; pinocchio's placements at ``q``):
         the compiled narrow phase with no distance limit (its nearest-first search stops early), coal for

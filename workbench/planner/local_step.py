@@ -17,6 +17,8 @@ feasible and the goal reachable (docs/planner.md). The local graph's cells use t
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,13 +49,25 @@ class SecurityRule:
     parameters: min(d_s, half the smaller clearance at the start or the goal), per pair and per joint."""
 
     def __init__(self, world: World, q_start: np.ndarray, q_goal: np.ndarray):
-        n = world.n_pairs
-        self.tight_m = np.minimum(world.distances(q_start)[:n], world.distances(q_goal)[:n])  # (n_pairs,)
+        self._world, self._ends = world, (q_start, q_goal)
+        self._cap_m = -math.inf  # tight_m holds every clearance below this (m); above it, a bound no smaller
+        self.tight_m = np.zeros(0)  # (n_pairs,) the smaller clearance at the start or the goal, m
         lo, hi = world.robot.q_lower, world.robot.q_upper
         self.margin_rad = np.minimum.reduce([q_start - lo, hi - q_start, q_goal - lo, hi - q_goal])  # (nv,)
 
+    def _tight(self, d_s_m: float) -> np.ndarray:
+        """``tight_m`` exact below 2 d_s: a clearance of 2 d_s or more gives d_s, as any bound beyond it does,
+        so only the pairs near the start or the goal are measured (re-measured when d_s grows)."""
+        cap_m = 2.0 * float(d_s_m)
+        if cap_m > self._cap_m:
+            (a, b), world = self._ends, self._world
+            self.tight_m = np.minimum(world.distances_below(a, cap_m), world.distances_below(b, cap_m))
+            self._cap_m = cap_m
+        return self.tight_m
+
     def __call__(self, params: PlannerParams) -> SecurityDistances:
-        return SecurityDistances(pair_m=np.minimum(params.d_s_m, np.maximum(0.5 * self.tight_m, 0.0)),
+        tight_m = self._tight(params.d_s_m)
+        return SecurityDistances(pair_m=np.minimum(params.d_s_m, np.maximum(0.5 * tight_m, 0.0)),
                                  joint_rad=np.minimum(params.joint_d_s_rad, np.maximum(0.5 * self.margin_rad, 0.0)))
 
 

@@ -21,7 +21,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import coal
 import numpy as np
@@ -271,9 +271,10 @@ class _Obstacles:
                     return f"{self.gm.geometryObjects[g].name} / {name}"
         return None
 
-    def clearance(self, gd: pin.GeometryData, d: float) -> tuple[float, str | None]:
-        """The smallest signed distance (m) from the robot to an obstacle if below ``d``, and the pair's name
-        (None: no obstacle nearer than d)."""
+    def clearance(self, gd: pin.GeometryData, d: float) -> tuple[float, Callable[[], str] | None]:
+        """The smallest signed distance (m) from the robot to an obstacle if below ``d``, and a call that names
+        the pair (None: no obstacle nearer than d). The name of a solid obstacle takes a scan of them all, so it
+        is found only when asked (for the smallest clearance of a whole trajectory, once)."""
         self.place(gd)
         best, label = d, None
         for g, obj in zip(self.robot, self.robot_objects):
@@ -296,8 +297,12 @@ class _Obstacles:
         if label is None:
             return best, None
         g, name = label
+        robot_name = self.gm.geometryObjects[g].name
+        if name is not None:
+            return best, lambda: f"{robot_name} / {name}"
         obj = self.robot_objects[self.robot.index(g)]
-        return best, f"{self.gm.geometryObjects[g].name} / {name if name is not None else self._nearest_solid(obj)}"
+        placed = coal.CollisionObject(obj.collisionGeometry(), coal.Transform3s(obj.getTransform()))
+        return best, lambda: f"{robot_name} / {self._nearest_solid(placed)}"
 
     def _nearest_solid(self, obj: coal.CollisionObject) -> str:
         """The solid obstacle nearest ``obj`` (a scan: only to name a pair)."""
@@ -418,13 +423,14 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
                     return _pair_name(gm, k)
         return near.collision(gd)
 
-    def clearance(qc: np.ndarray) -> tuple[float, str]:
+    def clearance(qc: np.ndarray) -> tuple[float, Callable[[], str]]:
+        """(the smallest signed distance m at qc, a call that names its pair)."""
         pin.forwardKinematics(model, data, qc)
         pin.updateGeometryPlacements(model, data, gm, gd)
-        d, name = math.inf, ""
+        d, name = math.inf, (lambda: "")
         if gm.collisionPairs:
             k = int(pin.computeDistances(gm, gd))
-            d, name = float(gd.distanceResults[k].min_distance), _pair_name(gm, k)
+            d, name = float(gd.distanceResults[k].min_distance), (lambda: _pair_name(gm, k))
         d2, name2 = near.clearance(gd, d)
         return (d2, name2) if name2 is not None else (d, name)
 
@@ -448,7 +454,7 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
                     collisions.append(f"straight segment {i - 1}->{i} at {s}/{n}: {hit}")
                     break
 
-    exec_clear, exec_pair, dev_rad, dev_m = math.inf, "", 0.0, 0.0
+    exec_clear, exec_pair, dev_rad, dev_m = math.inf, (lambda: ""), 0.0, 0.0
     if "executed" in curves and timed_ok:
         checks["executed"] += 1
         exec_clear, exec_pair = clearance(q[0])
@@ -479,7 +485,7 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
                 if d < exec_clear:
                     exec_clear, exec_pair = d, pair
                 if d <= 0.0 or collide(qc):
-                    hit = collide(qc) or pair
+                    hit = collide(qc) or pair()
                     collisions.append(f"executed interval {i - 1}->{i} at t = {t[i - 1] + taus[s]:.3f} s: {hit}")
                     break
         excess = quintic.limit_excess_per_interval(q, v, a, t, lower, upper)  # rad, exact where it matters
@@ -497,7 +503,7 @@ def verify_document(doc: dict[str, Any], *, resolution_m: float = DEFAULT_RESOLU
         not collisions and not violations, sum(checks.values()), max(len(q) - 1, 0), collisions, violations,
         float(resolution_m), tuple(curves), checks,
         executed_clearance_m=float(exec_clear) if executed and math.isfinite(exec_clear) else None,
-        executed_clearance_pair=exec_pair if executed else "",
+        executed_clearance_pair=exec_pair() if executed else "",
         executed_deviation_rad=dev_rad if executed else None,
         executed_deviation_m=dev_m if executed else None, models=_models(doc, n_beyond_reach))
 
