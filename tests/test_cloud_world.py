@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 from workbench.collision import proximity as P
-from workbench.collision.world import GRID_FROM_OBSTACLES, World
+from workbench.collision.world import CLEARANCE_FIRST_M, GRID_FROM_OBSTACLES, World
 from workbench.errors import SceneError
 from workbench.geometry.cloud import voxelize
 from workbench.model.reach import REACH_MARGIN_M, robot_reach
@@ -291,6 +291,7 @@ def test_clearance_by_bounds_is_the_minimum_over_every_pair(panda, n_boxes, clou
     w = World(panda, boxes + (Obstacle("ball", Shape("sphere", radius=0.08), Pose((0.4, 0.4, 0.4))), cloud))
     assert (w.broad.grid_dims.sum() > 0) == (len(w.obstacle_info) >= GRID_FROM_OBSTACLES)
     gm, _ = w.pinocchio_geometry()
+    beyond_first = 0
     lo, hi = w.model.lowerPositionLimit, w.model.upperPositionLimit
     hits = 0
     for _ in range(60):
@@ -298,10 +299,12 @@ def test_clearance_by_bounds_is_the_minimum_over_every_pair(panda, n_boxes, clou
         d_all = w.distances(q)
         got, name = w.clearance(q)
         assert got == pytest.approx(float(d_all.min()), abs=1e-9) and name
+        beyond_first += got >= CLEARANCE_FIRST_M  # found after the first prefix of bounds
         plain = bool(pin.computeCollisions(w.model, w.model.createData(), gm, pin.GeometryData(gm), q, True))
         assert w.in_collision(q) == plain
         hits += plain
     assert 0 < hits < 60
+    assert beyond_first > 0
 
 
 def test_the_obstacle_grid_gives_the_loops_candidates(panda):

@@ -31,6 +31,7 @@ from workbench.scene.model import Obstacle, Payload, Pose, Scene, Shape
 ROBOT_OBSTACLE, PAYLOAD_OBSTACLE, PAYLOAD_ROBOT, SELF = 0, 1, 2, 3
 PAIR_KINDS = ("robot-obstacle", "payload-obstacle", "payload-robot", "self")
 GJK_TOLERANCE = 1e-10  # tighter than coal's 1e-6 default: finite-difference gradients need it, costs nothing
+CLEARANCE_FIRST_M = 0.1  # clearance sorts the pairs with bounds below this first (then 4x, 16x, ...), m
 CONTACT_SLACK_M = 1e-6  # in_collision tests every pair whose broad-phase bound is below this (bounds are exact)
 GJK_MAX_ITERATIONS = 1000  # the default 128 stops short on some box/hull pairs, giving 0.1 mm noise
 
@@ -398,15 +399,27 @@ class World:
             lower = broad_kernel.lower_bounds(H, *self.broad.kernel_args)
             cloud = np.zeros(self.n_pairs, dtype=bool)
             cloud[self.cloud_pairs[self.cloud_pairs < self.n_pairs]] = True
-            for k in np.argsort(lower, kind="stable").tolist():
-                if lower[k] >= max(best, 0.0):
-                    break
-                d = (compiled_distances(self, np.array([k]), H if self.chain is not None else None)[0] if cloud[k]
-                     else math.nan)
-                if math.isnan(d):
-                    d = self.coal_distance(k).min_distance
-                if d < best or (d == best and k < k_best):
-                    best, k_best = float(d), k
+            # The pairs in the order of their bounds, taken in prefixes (the bounds below r, r growing) so that
+            # thousands of far pairs are never sorted: once the best is below r, no pair beyond r can beat it.
+            r, at, top = CLEARANCE_FIRST_M, 0, float(lower.max())
+            while True:
+                near = np.flatnonzero(lower < r)
+                order = near[np.argsort(lower[near], kind="stable")].tolist()
+                for k in order[at:]:
+                    if lower[k] >= max(best, 0.0):
+                        break
+                    d = (compiled_distances(self, np.array([k]), H if self.chain is not None else None)[0]
+                         if cloud[k] else math.nan)
+                    if math.isnan(d):
+                        d = self.coal_distance(k).min_distance
+                    if d < best or (d == best and k < k_best):
+                        best, k_best = float(d), k
+                    at += 1
+                else:
+                    if best >= r and r <= top:
+                        r *= 4.0
+                        continue
+                break
         if self.static_pairs:
             static = self._static_distances()
             j = int(np.argmin(static))
@@ -665,13 +678,14 @@ def _obstacle_grid(obs_t: np.ndarray, obs_R: np.ndarray, obs_half: np.ndarray
     dims = np.maximum(1, np.ceil(extent / cell).astype(np.int64))
     i0 = np.clip(np.floor((lo - corner) / cell).astype(np.int64), 0, dims - 1)
     i1 = np.clip(np.floor((hi - corner) / cell).astype(np.int64), 0, dims - 1)
-    cells, owners = [], []
-    for o in range(n):
-        r = [np.arange(i0[o, a], i1[o, a] + 1) for a in range(3)]
-        ijk = np.stack(np.meshgrid(*r, indexing="ij"), axis=-1).reshape(-1, 3)
-        cells.append((ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2])
-        owners.append(np.full(len(ijk), o, dtype=np.int64))
-    cells_a, owners_a = np.concatenate(cells), np.concatenate(owners)
+    # every (obstacle, cell of its box) in obstacle order, x slowest and z fastest within one obstacle
+    span = i1 - i0 + 1  # (n, 3) cells per axis of each box
+    count = span.prod(axis=1)
+    owners_a = np.repeat(np.arange(n, dtype=np.int64), count)
+    local = np.arange(int(count.sum()), dtype=np.int64) - np.repeat(np.cumsum(count) - count, count)
+    sy, sz = span[owners_a, 1], span[owners_a, 2]
+    ijk = i0[owners_a] + np.stack([local // (sy * sz), (local // sz) % sy, local % sz], axis=1)
+    cells_a = (ijk[:, 0] * dims[1] + ijk[:, 1]) * dims[2] + ijk[:, 2]
     order = np.argsort(cells_a, kind="stable")
     start = np.zeros(int(np.prod(dims)) + 1, dtype=np.int64)
     np.add.at(start, cells_a + 1, 1)
