@@ -298,7 +298,9 @@ def test_clearance_by_bounds_is_the_minimum_over_every_pair(panda, n_boxes, clou
         q = lo + (hi - lo) * rng.random(len(lo))
         d_all = w.distances(q)
         got, name = w.clearance(q)
-        assert got == pytest.approx(float(d_all.min()), abs=1e-9) and name
+        k = int(np.argmin(d_all))
+        assert got == pytest.approx(float(d_all[k]), abs=1e-9)
+        assert name == w.pair_label(k) or np.sum(np.abs(d_all - got) < 1e-9) > 1  # (unless a tie)
         beyond_first += got >= CLEARANCE_FIRST_M  # found after the first prefix of bounds
         plain = bool(pin.computeCollisions(w.model, w.model.createData(), gm, pin.GeometryData(gm), q, True))
         assert w.in_collision(q) == plain

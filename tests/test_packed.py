@@ -11,6 +11,7 @@ from workbench.collision import proximity as prox
 from workbench.collision._packed import HEADER, Packed
 from workbench.scene.model import Obstacle, Pose, Shape
 from workbench.collision.world import World
+from workbench.geometry.shapes import se3
 
 
 def test_views_hold_the_arrays_in_the_two_buffers():
@@ -123,7 +124,9 @@ def test_the_packed_arrays_follow_an_obstacle_move(panda, monkeypatch):
         return
     assert world.packed is not before
     g = next(info.geom_id for info in world.obstacle_info if info.name == "b0")
-    np.testing.assert_array_equal(world.narrow.placement[g], world.geom_placement[g].homogeneous)
+    moved = se3(Pose((0.35, -0.1, 0.55), turn)).homogeneous  # where the obstacle is now
+    np.testing.assert_array_equal(world.narrow.placement[g], moved)
+    np.testing.assert_array_equal(world.geom_placement[g].homogeneous, moved)
     assert np.shares_memory(world.narrow.placement, world.packed.F)
     compared = 0
     for _ in range(80):

@@ -277,6 +277,7 @@ def test_the_verifiers_broad_phase_gives_the_plain_loops_collisions_and_clearanc
     upper = np.array(doc["robot"]["position_upper_rad"])
     rng = np.random.default_rng(4)
     hits = clear = 0
+    labels = []  # (the clearance's naming call, the obstacle the loop finds nearest)
     for _ in range(300):
         q = rng.uniform(lower, upper)
         pin.forwardKinematics(model, data, q)
@@ -290,7 +291,14 @@ def test_the_verifiers_broad_phase_gives_the_plain_loops_collisions_and_clearanc
         assert hit == (min(plain) <= 0.0)
         if not hit:
             d, name = near.clearance(gd, np.inf)
-            assert d == pytest.approx(min(plain), abs=1e-6) and name()
+            assert d == pytest.approx(min(plain), abs=1e-6)
+            nearest = obstacles[int(np.argmin(plain)) % len(obstacles)][0]
+            if plain.count(min(plain)) == 1:
+                labels.append((name, nearest))
             clear += 1
         hits += hit
     assert 20 < hits < 280 and clear > 20
+    # each name is asked only after every later placement: it names the obstacle nearest at its own sample
+    assert len({n for _, n in labels}) > 1
+    for name, nearest in labels:
+        assert name().endswith(f"/ {nearest}"), (name(), nearest)

@@ -191,6 +191,7 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
     from workbench.planner.task import goal_step
     from workbench.problem import load_problem
     from workbench.collision.proximity import active_pairs
+    from workbench.collision.world import GJK_MAX_ITERATIONS, GJK_TOLERANCE
 
     problem = load_problem(spec)
     path_part, _, frag = str(spec).partition("#")
@@ -215,7 +216,12 @@ def scene_floor(spec: str, *, time_limit_s: float = 20.0, assignments: Sequence[
     path = np.array(stepper.path)
     idx = np.unique(np.linspace(0, len(path) - 1, min(N_SAMPLES, len(path))).round().astype(int))
     model, data = world.model, world.data
-    gm, gd = world.pinocchio_geometry()  # the floor: pinocchio's distance loop over every pair
+    gm, _ = world.pinocchio_geometry()  # the floor: pinocchio's distance loop over every pair
+    gd = pin.GeometryData(gm)
+    for req in gd.distanceRequests:
+        req.gjk_tolerance, req.gjk_max_iterations = GJK_TOLERANCE, GJK_MAX_ITERATIONS
+    for k in world.cloud_pairs.tolist():  # a cloud tile's octree (0.1 ms a pair in coal): the compiled phase's
+        gd.deactivateCollisionPair(k)
     nv = model.nv
     P = np.eye(nv)
     lower, upper = world.robot.q_lower, world.robot.q_upper

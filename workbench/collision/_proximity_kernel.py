@@ -11,6 +11,10 @@ last digit. What GJK leaves to coal (another shape, contact, penetration, no con
 ``World.packed`` (``collision/_packed.py``) and ``unpack`` takes them back as views, by position (``SIGNATURE``), so
 numba unboxes four arrays per call instead of 36. (Returning the rows in one buffer as well was tried: the views
 Python then makes cost what the boxing saved.)
+
+``contact`` (and ``contact_packed``) is the boolean collision test on the same parts: the broad phase's
+candidates below ``CLEAR_M``, GJK to the first pair in contact. ``World.in_collision`` and the local graph's
+segment test (``planner/_cell_kernel``) run it.
 """
 
 from __future__ import annotations

@@ -10,15 +10,12 @@ from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-import pinocchio as pin
 
 from workbench._arrays import writable
 from workbench._numba import kernel_modules
 from workbench._records import fast_frozen
 from workbench.geometry.polytope import Feature
 from workbench.collision.world import PAYLOAD_OBSTACLE, ROBOT_OBSTACLE, World, lower_bounds_numpy
-
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 _broad_kernel = None
 _gjk_kernel = None

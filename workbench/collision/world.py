@@ -401,7 +401,7 @@ class World:
             cloud[self.cloud_pairs[self.cloud_pairs < self.n_pairs]] = True
             # The pairs in the order of their bounds, taken in prefixes (the bounds below r, r growing) so that
             # thousands of far pairs are never sorted: once the best is below r, no pair beyond r can beat it.
-            r, at, top = CLEARANCE_FIRST_M, 0, float(lower.max())
+            r, at, top = CLEARANCE_FIRST_M, 0, float(lower[np.isfinite(lower)].max(initial=-math.inf))
             while True:
                 near = np.flatnonzero(lower < r)
                 order = near[np.argsort(lower[near], kind="stable")].tolist()
@@ -442,8 +442,8 @@ class World:
         """Any pair in collision at ``q`` (the planner's pairs and the static ones), in time sublinear in the
         obstacles. Compiled (``_proximity_kernel.contact``): the pairs whose broad-phase bound is below 1 µm,
         then GJK on them, which certifies a pair clear, or in contact (closer than 1 nm or intersecting: the
-        conservative side of coal's zero). What GJK cannot decide, and every pair without numba, goes to coal's
-        test. The answer of ``pin.computeCollisions`` over the whole world (``pinocchio_geometry``) but within
+        conservative side of coal's zero). When GJK cannot decide a pair (a shape it does not know, no
+        convergence), and always without numba, every candidate goes to coal's test (``coal_in_collision``). The answer of ``pin.computeCollisions`` over the whole world (``pinocchio_geometry``) but within
         1 nm. This check runs 4 times per graph cell, in every segment check and as RRTConnect's validity
         checker. It leaves ``data`` and ``robot_geometry_data`` alone."""
         if self.static_collision():

@@ -14,9 +14,10 @@ distance is not above 1 nm) makes the cell ``UNDECIDED``: the caller evaluates t
 with coal. A pair GJK certifies in contact (closer than 1 nm, or intersecting) is a collision, for the segment
 test as for the cell's; its signed distance needs coal's EPA: the kernel returns those pairs (at most
 ``MAX_CONTACTS`` per cell) and the caller asks coal for their distances alone, the smallest distance of the
-cell being the smaller of theirs and of the pairs GJK measured. ``world.in_collision`` (coal) reports contact
-at zero distance, this test within 1 nm: it rejects a segment that grazes an obstacle by less than a
-nanometre, the conservative side.
+cell being the smaller of theirs and of the pairs GJK measured. Coal's test (``world.coal_in_collision``)
+reports contact at zero distance, this one within 1 nm: it rejects a segment that grazes an obstacle by less
+than a nanometre, the conservative side. The segment test is ``_proximity_kernel.contact``, which
+``world.in_collision`` runs too.
 """
 
 from __future__ import annotations

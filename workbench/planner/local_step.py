@@ -45,13 +45,15 @@ class SecurityDistances:
 
 
 class SecurityRule:
-    """The clearances of a plan's start and goal (computed once), and the security distances they imply for given
-    parameters: min(d_s, half the smaller clearance at the start or the goal), per pair and per joint."""
+    """The clearances of a plan's start and goal, and the security distances they imply for given parameters:
+    min(d_s, half the smaller clearance at the start or the goal), per pair and per joint. The clearances are
+    measured at the first call, for the pairs within 2 d_s, and again when d_s grows beyond that."""
 
     def __init__(self, world: World, q_start: np.ndarray, q_goal: np.ndarray):
-        self._world, self._ends = world, (q_start, q_goal)
+        self._world, self._ends = world, (np.array(q_start, dtype=float), np.array(q_goal, dtype=float))
         self._cap_m = -math.inf  # tight_m holds every clearance below this (m); above it, a bound no smaller
-        self.tight_m = np.zeros(0)  # (n_pairs,) the smaller clearance at the start or the goal, m
+        self.tight_m = np.zeros(0)  # (n_pairs,) the smaller clearance at the start or the goal, m (beyond _cap_m:
+        # a lower bound of it, no smaller than _cap_m); empty until the first call
         lo, hi = world.robot.q_lower, world.robot.q_upper
         self.margin_rad = np.minimum.reduce([q_start - lo, hi - q_start, q_goal - lo, hi - q_goal])  # (nv,)
 
