@@ -20,6 +20,8 @@ import workbench.collision.proximity as prox
 import workbench.planner.displacement as D
 import workbench.planner.facet_switch as fs
 import workbench.planner.limits as limits
+import workbench.planner.local_step as local_step
+import workbench.planner.task as task
 from workbench.collision.world import World
 from workbench.problem import load_problem
 from workbench.scene.model import Obstacle, Pose, Shape
@@ -142,14 +144,19 @@ def _limits(world, monkeypatch):
         for _ in range(200):
             q = rng.uniform(-2.1, 2.1, 7)  # inside, near the limits and past them
             step = float(rng.uniform(0.001, 0.2))
+            target = q if rows % 7 == 0 else rng.uniform(-2.0, 2.0, 7)  # at the target too (no step)
             G, h = damper.rows(q)
             lb, ub = limits.step_bounds(q, lo, hi, step)
+            goal, lb2, ub2 = local_step.goal_and_bounds(q, target, lo, hi, step)
             with monkeypatch.context() as m:
                 m.setattr(limits, "_limit_kernel", None)
                 G_ref, h_ref = damper.rows(q)
                 lb_ref, ub_ref = limits.step_bounds(q, lo, hi, step)
+                goal_ref, lb2_ref, ub2_ref = local_step.goal_and_bounds(q, target, lo, hi, step)
             assert np.array_equal(G, G_ref) and np.array_equal(h, h_ref)
             assert np.array_equal(lb, lb_ref) and np.array_equal(ub, ub_ref)
+            assert np.array_equal(goal, goal_ref) and np.array_equal(goal, task.goal_step(q, target, step))
+            assert np.array_equal(lb2, lb_ref) and np.array_equal(ub2, ub_ref)
             rows += h.shape[0]
     return rows
 

@@ -30,11 +30,14 @@ from workbench._kernel_cache import flush_if_changed
 
 
 @njit(cache=True)
-def active_rows(q, chain, broad, narrow, d_i, J, pair_joint1, pair_joint2, support_mask):
-    """At configuration q (rad), with ``J`` pinocchio's world joint Jacobians at q: (joint placements H, kept
-    pair indices, distances m, robot-side witness points, raw normals, pairs left to coal, and when nothing is
-    left and every normal is sound (``ok``): unit normals, other-side witness points, J1, J2, dd/dq)."""
+def active_rows(q, chain, broad, narrow, d_i, pair_joint1, pair_joint2, support_mask):
+    """At configuration q (rad): (joint placements H, kept pair indices, distances m, robot-side witness points,
+    raw normals, pairs left to coal, and when nothing is left and every normal is sound (``ok``): unit normals,
+    other-side witness points, J1, J2, dd/dq). The world joint Jacobians are the chain's own at q
+    (``_kinematics_kernel.world_jacobian``: pinocchio's ``data.J`` to 1e-15, without its call), so pinocchio's
+    data is left as it was."""
     H = kinematics_kernel.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
+    J = kinematics_kernel.world_jacobian(H, chain[2], chain[3], chain[4], q.shape[0])  # idx_q: a chain's idx_v
     cand = broad_kernel.candidates(H, *broad, d_i)
     keep, d, p1, n_raw, left = gjk_kernel.candidates_distances(H, cand, *narrow, d_i)
     N = keep.shape[0]
@@ -102,10 +105,10 @@ def unpack(F, I):
 
 
 @njit(cache=True)
-def active_rows_packed(q, F, I, d_i, J):
-    """``active_rows`` on the world's arrays in two buffers (``World.packed``): four arrays to unbox, not 36."""
+def active_rows_packed(q, F, I, d_i):
+    """``active_rows`` on the world's arrays in two buffers (``World.packed``): three arrays to unbox, not 36."""
     chain, broad, narrow, pair_joint1, pair_joint2, support_mask = unpack(F, I)
-    return active_rows(q, chain, broad, narrow, d_i, J, pair_joint1, pair_joint2, support_mask)
+    return active_rows(q, chain, broad, narrow, d_i, pair_joint1, pair_joint2, support_mask)
 
 
 UNKNOWN, CLEAR, BLOCKED = 0, 1, 2  # ``contact``'s answers

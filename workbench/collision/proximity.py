@@ -170,17 +170,16 @@ def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = Tr
     model, data = world.model, world.data
     if (_proximity_kernel is not None and _gjk_kernel is not None and _broad_kernel is not None
             and world.chain is not None):  # one compiled call (``_proximity_kernel``, which embeds both)
-        world.update_joint_jacobians(q)  # data.J for the rows (coal's geometry placements only if it is asked)
-        packed = world.packed  # the world's arrays in two buffers: four arrays to unbox instead of 36
+        packed = world.packed  # the world's arrays in two buffers: three arrays to unbox instead of 36
         H, keep_a, d, p1, n, left, n_u, p2, J1, J2, grad, ok = _proximity_kernel.active_rows_packed(
-            writable(np.ascontiguousarray(q, dtype=float)), packed.F, packed.I, float(d_i), data.J)
+            writable(np.ascontiguousarray(q, dtype=float)), packed.F, packed.I, float(d_i))
         if ok:
             names = world.pair_names
             feats = (_features(world, world.pair_obstacle[keep_a], p2) if features and keep_a.shape[0]
                      else (None,) * keep_a.shape[0])
             return PairSet(keep_a, world.pair_kind[keep_a], world.pair_obstacle[keep_a], d, p1, p2, n_u, J1, J2,
                            grad, feats, tuple([names[k] for k in keep_a.tolist()]), H)
-        world.update_geometry_placements()  # what GJK left goes to coal, which reads them
+        world.update_pinocchio(q, jacobians=True)  # what GJK left goes to coal, which reads the placements; data.J
         keep, d, p1, n = _with_coal(world, keep_a, d, p1, n, left, d_i)
     else:
         H = world.update_placements(q, jacobians=True)
@@ -195,8 +194,9 @@ def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = Tr
     kind = world.pair_kind[idx]
     pair_names = world.pair_names
     names = tuple([pair_names[k] for k in keep])
-    if _broad_kernel is not None:
-        n_u, p2, J1, J2, grad, ok = _broad_kernel.pair_rows(data.J, p1, n, d, world.pair_joint1[idx],
+    if _broad_kernel is not None:  # the chain's world Jacobians when it is one, as the one-call form's
+        J = world.chain.world_jacobian(H) if world.chain is not None else data.J
+        n_u, p2, J1, J2, grad, ok = _broad_kernel.pair_rows(J, p1, n, d, world.pair_joint1[idx],
                                                             world.pair_joint2[idx], world.support_mask)
         if ok:
             feats = _features(world, obstacle, p2) if features else (None,) * len(keep)

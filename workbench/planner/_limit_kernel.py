@@ -1,5 +1,6 @@
 """The joint-limit damper rows of ``limits.JointLimitDamper.rows`` in one compiled loop (numba, cached on disk),
-and the per-iteration step bounds of ``limits.step_bounds``.
+the per-iteration step bounds of ``limits.step_bounds``, and those bounds with the goal step of
+``task.goal_step`` in one call (``goal_and_bounds``: each is a few microseconds of Python or of a call's entry).
 
 The numpy form builds them with a dozen array operations (about 12 µs when a joint is near a limit, which on
 the bookshelf problems is most iterations); this loop writes the same rows in about 1 µs. Same arithmetic,
@@ -45,3 +46,22 @@ def step_bounds(q, lower, upper, step_rad):
         lb[j] = min(max(-step_rad, lower[j] - q[j]), 0.0)
         ub[j] = max(min(step_rad, upper[j] - q[j]), 0.0)
     return lb, ub
+
+
+@njit("Tuple((float64[:], float64[:], float64[:]))(float64[:], float64[:], float64[:], float64[:], float64)",
+      cache=True)
+def goal_and_bounds(q, target, lower, upper, step_rad):
+    """(``task.goal_step(q, target, step_rad)``, then ``step_bounds``'s lb and ub), the same arithmetic: the
+    step along the straight line to ``target`` whose largest joint moves min(step_rad, max_i |q_i - target_i|)
+    (eq. 2, 3, 6), and |dq_j| <= step_rad within the position limits (rad)."""
+    nv = q.shape[0]
+    goal = np.zeros(nv)
+    largest = 0.0
+    for j in range(nv):
+        largest = max(largest, abs(q[j] - target[j]))
+    if largest >= 1e-12:
+        scale = min(step_rad, largest)
+        for j in range(nv):
+            goal[j] = -(q[j] - target[j]) / largest * scale
+    lb, ub = step_bounds(q, lower, upper, step_rad)
+    return goal, lb, ub

@@ -27,6 +27,7 @@ from workbench._arrays import all_finite
 from workbench.planner.constraints import stack
 from workbench.planner.damper import VelocityDamper
 from workbench.planner.displacement import StepInput, StepOutput
+from workbench.planner import limits as _limits
 from workbench.planner.limits import JointLimitDamper, SweepLimit, step_bounds
 from workbench.planner.params import PlannerParams
 from workbench.planner.task import goal_step
@@ -71,6 +72,16 @@ class SecurityRule:
         tight_m = self._tight(params.d_s_m)
         return SecurityDistances(pair_m=np.minimum(params.d_s_m, np.maximum(0.5 * tight_m, 0.0)),
                                  joint_rad=np.minimum(params.joint_d_s_rad, np.maximum(0.5 * self.margin_rad, 0.0)))
+
+
+def goal_and_bounds(q: np.ndarray, target: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                    step_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(the goal step toward ``target``, eq. 6: ``task.goal_step``; the step bounds: ``limits.step_bounds``), rad,
+    in one compiled call when numba is there (``_limit_kernel.goal_and_bounds``, the same arithmetic)."""
+    kernel = _limits._limit_kernel
+    if kernel is not None:  # (q and target writable float64, as the stepper's are; step_bounds asks the same)
+        return kernel.goal_and_bounds(q, target, lower, upper, float(step_rad))
+    return (goal_step(q, target, step_rad), *step_bounds(q, lower, upper, step_rad))
 
 
 class LocalStep:
@@ -124,8 +135,8 @@ class LocalStep:
         p = self.params
         world = self.world
         G, h, d_s = self.rows(q, pairs)
-        lb, ub = step_bounds(q, world.robot.q_lower, world.robot.q_upper, p.step_rad)
-        out = self.displacement(StepInput(world, q, pairs, d_s, goal_step(q, target, p.step_rad), G, h, lb, ub, p))
+        dq_goal, lb, ub = goal_and_bounds(q, target, world.robot.q_lower, world.robot.q_upper, p.step_rad)
+        out = self.displacement(StepInput(world, q, pairs, d_s, dq_goal, G, h, lb, ub, p))
         if self.sweep is not None and all_finite(out.dq):  # no point may jump a pair the dampers do not see yet
             scale = self.sweep.scale(out.dq, p.d_i_m - p.d_s_m, pairs.placements)
             if scale != 1.0:
