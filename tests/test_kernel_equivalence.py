@@ -161,6 +161,23 @@ def _limits(world, monkeypatch):
     return rows
 
 
+def _damper(world, monkeypatch):
+    import workbench.planner.damper as damper
+
+    seen = 0
+    for q in _free_configurations(world, 40, seed=8):
+        pairs = prox.active_pairs(world, q, 0.15, features=False)
+        d_s = np.minimum(0.01, np.maximum(0.5 * pairs.d, 0.0))  # per pair, some below the default
+        source = damper.VelocityDamper(pairs, 0.02, 0.15, d_s)
+        G, h = source.rows(q)
+        with monkeypatch.context() as m:
+            m.setattr(damper, "_damper_kernel", None)
+            G_ref, h_ref = source.rows(q)
+        assert np.array_equal(G, G_ref) and np.array_equal(h, h_ref)
+        seen += len(h)
+    return seen
+
+
 def _projection(world, monkeypatch):
     from workbench.planner.qp import StepQP
 
@@ -270,6 +287,7 @@ CASES = {
     "workbench.collision._gjk_kernel": _gjk,
     "workbench.collision._proximity_kernel": _proximity,
     "workbench.planner._limit_kernel": _limits,
+    "workbench.planner._damper_kernel": _damper,
     "workbench.planner._projection_kernel": _projection,
     "workbench.planner._facet_kernels": _facet,
     "workbench.planner._displacement_kernel": _displacement,

@@ -11,7 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from workbench._numba import kernel_module
 from workbench.collision.proximity import PairSet
+
+_damper_kernel = kernel_module("workbench.planner._damper_kernel")  # None: the numpy form below
 
 
 def alpha(d: np.ndarray, d_s: float, d_i: float) -> np.ndarray:
@@ -31,6 +34,13 @@ class VelocityDamper:
 
     def rows(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         del q  # the pairs were computed at this configuration
+        d_s = self.d_s_m
+        if _damper_kernel is not None and type(d_s) is np.ndarray and d_s.shape == self.pairs.d.shape:
+            try:  # one compiled call, the same floats (``_damper_kernel``)
+                return _damper_kernel.damper_rows(self.pairs.grad, self.pairs.d, d_s, float(self.xi_m),
+                                                  float(self.d_i_m))
+            except TypeError:  # an array the signature refuses (read-only, another layout): the numpy form
+                pass
         G = -self.pairs.grad
         h = self.xi_m * (self.pairs.d - self.d_s_m) / (self.d_i_m - self.d_s_m)  # eq. 4-5, m per iteration
         return G, h

@@ -134,7 +134,8 @@ class Stepper(StepperBase):
         self.path.append(self.q.copy())
         self.min_clearance_m = min(self.min_clearance_m, pairs.min_distance)
         mode = S.SUBGOAL if self.subgoal is not None else S.MOVING
-        if max_abs(self.q - self.q_goal) < p.goal_tolerance_rad:
+        to_goal = self.q - self.q_goal  # rad (also the detector's distance when no sub-goal is driven)
+        if max_abs(to_goal) < p.goal_tolerance_rad:
             return self._finish(S.REACHED, "goal reached", events, t0, pairs, out)
         if self.subgoal is not None and max_abs(self.q - self.subgoal) < p.subgoal_tolerance_rad:
             self._next_subgoal(events)
@@ -142,7 +143,8 @@ class Stepper(StepperBase):
 
         # 4. Dead-lock detection (section 3.1), then the unblocking.
         active = constraint_keys(self.world, pairs.pair) if p.same_constraints_window else None
-        verdict = self.detector.update(self.q, norm(self.q - self.target), active)
+        verdict = self.detector.update(self.q, norm(to_goal if self.subgoal is None else self.q - self.subgoal),
+                                       active)
         self._detector_view = self.detector.figures()  # the figures that fired, before a sub-goal resets them
         if (verdict is None and self.subgoal is not None and p.subgoal_max_iterations
                 and self.iteration - self._subgoal_since > p.subgoal_max_iterations):
