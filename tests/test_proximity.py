@@ -210,6 +210,34 @@ def test_in_collision_agrees_with_compute_collisions(panda):
     assert 20 < hits < 380, hits
 
 
+def test_in_collision_sends_only_the_pairs_gjk_cannot_decide_to_coal(panda, monkeypatch):
+    """With an obstacle whose shape the compiled narrow phase leaves to coal (its kind set to OTHER), in_collision
+    still gives the answer of pinocchio's loop over the whole world, and coal's test sees only that obstacle's
+    pairs (the other candidates are decided by GJK)."""
+    from workbench.collision import _shape_kinds
+    from workbench.collision.coal_pairs import CoalPairs
+
+    world = _world(panda)
+    g = next(info.geom_id for info in world.obstacle_info if info.name == "cyl")
+    if world.packed is not None:
+        world.narrow.kind[g] = _shape_kinds.OTHER  # a view into the packed buffers: the kernels see it
+    world.static_collision()  # (the base's pairs, measured once, before the spy)
+    seen = []
+    real = CoalPairs.collide
+    monkeypatch.setattr(CoalPairs, "collide", lambda self, k, gd: (seen.append(int(k)), real(self, k, gd))[1])
+    gm, _ = world.pinocchio_geometry()
+    rng = np.random.default_rng(19)
+    hits = 0
+    for _ in range(300):
+        q = rng.uniform(panda.q_lower, panda.q_upper)
+        ref = bool(pin.computeCollisions(world.model, world.model.createData(), gm, pin.GeometryData(gm), q, True))
+        assert world.in_collision(q) == ref
+        hits += ref
+    assert 10 < hits < 290 and seen
+    if world.packed is not None:
+        assert {int(world.pair_geoms[k, 1]) for k in seen} == {g}
+
+
 def test_pairs_do_not_depend_on_the_state_of_pinocchios_data(panda, monkeypatch):
     """The pairs at q are the same whether pinocchio's data was last updated at q or at another configuration:
     the compiled layer skips pinocchio's geometry placements, and updates them itself before it hands pairs to

@@ -141,7 +141,18 @@ def contact_packed(q, F, I):
     return contact(q, chain, broad, narrow)
 
 
-CACHED = (active_rows, active_rows_packed, contact, contact_packed)  # the functions that embed kernels of other files
+@njit(cache=True)
+def undecided_packed(q, F, I):
+    """The candidate pairs of ``contact`` that GJK cannot decide at q, when it answers UNKNOWN (no pair in
+    contact among the others): what coal's test must still see."""
+    chain, broad, narrow, _, _, _ = unpack(F, I)
+    H = kinematics_kernel.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
+    cand = broad_kernel.candidates(H, *broad, CLEAR_M)
+    _, _, _, _, left, _ = gjk_kernel.pair_distances(H, cand, *narrow, CLEAR_M, True)
+    return left
+
+
+CACHED = (active_rows, active_rows_packed, contact, contact_packed, undecided_packed)  # the functions that embed kernels of other files
 
 
 def _flush_if_dependencies_changed() -> None:

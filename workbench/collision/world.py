@@ -442,9 +442,9 @@ class World:
         """Any pair in collision at ``q`` (the planner's pairs and the static ones), in time sublinear in the
         obstacles. Compiled (``_proximity_kernel.contact``): the pairs whose broad-phase bound is below 1 µm,
         then GJK on them, which certifies a pair clear, or in contact (closer than 1 nm or intersecting: the
-        conservative side of coal's zero). When GJK cannot decide a pair (a shape it does not know, no
-        convergence), and always without numba, every candidate goes to coal's test (``coal_in_collision``). The answer of ``pin.computeCollisions`` over the whole world (``pinocchio_geometry``) but within
-        1 nm. This check runs 4 times per graph cell, in every segment check and as RRTConnect's validity
+        conservative side of coal's zero). The pairs GJK cannot decide (a shape it does not know, no
+        convergence) go to coal's test; without numba, every candidate does (``coal_in_collision``). The answer
+        of ``pin.computeCollisions`` over the whole world (``pinocchio_geometry``) but within 1 nm. This check runs 4 times per graph cell, in every segment check and as RRTConnect's validity
         checker. It leaves ``data`` and ``robot_geometry_data`` alone."""
         if self.static_collision():
             return True
@@ -452,10 +452,13 @@ class World:
             return False
         _, _, proximity_kernel = _kernels(proximity=True)
         if proximity_kernel is not None and self.packed is not None:
-            state = proximity_kernel.contact_packed(writable(np.ascontiguousarray(q, dtype=float)), self.packed.F,
-                                                    self.packed.I)
+            qc = writable(np.ascontiguousarray(q, dtype=float))
+            state = proximity_kernel.contact_packed(qc, self.packed.F, self.packed.I)
             if state != proximity_kernel.UNKNOWN:
                 return state == proximity_kernel.BLOCKED
+            undecided = proximity_kernel.undecided_packed(qc, self.packed.F, self.packed.I)
+            pin.forwardKinematics(self.model, self._collision_pdata, q)
+            return self._coal_collides(undecided)
         return self.coal_in_collision(q)
 
     def coal_in_collision(self, q: np.ndarray) -> bool:
@@ -463,14 +466,22 @@ class World:
         planner's pairs only (``static_collision`` has the others): the reference of the compiled test, and
         its fallback. It leaves ``data`` and ``robot_geometry_data`` alone."""
         broad_kernel, _ = _kernels()
-        data, gd = self._collision_pdata, self._collision_gdata
+        data = self._collision_pdata
         pin.forwardKinematics(self.model, data, q)
-        pin.updateGeometryPlacements(self.model, data, self.robot_geometry_model, gd)
         H = np.array([data.oMi[j].homogeneous for j in range(self.model.njoints)])
         cand = (broad_kernel.candidates(H, *self.broad.kernel_args, CONTACT_SLACK_M) if broad_kernel is not None
                 else np.flatnonzero(lower_bounds_numpy(self, H) < CONTACT_SLACK_M))
+        return self._coal_collides(cand)
+
+    def _coal_collides(self, pairs: np.ndarray) -> bool:
+        """Any of the planner's ``pairs`` in collision by coal's test, at the joint placements of in_collision's
+        own pinocchio data (after its forward kinematics)."""
+        if not len(pairs):
+            return False
+        data, gd = self._collision_pdata, self._collision_gdata
+        pin.updateGeometryPlacements(self.model, data, self.robot_geometry_model, gd)
         collide = self.coal.collide
-        return any(collide(k, gd) for k in cand.tolist())
+        return any(collide(k, gd) for k in pairs.tolist())
 
     def static_collision(self) -> bool:
         """A fixed robot geometry (the base) in collision with an obstacle, by coal: the pairs ``in_collision``
