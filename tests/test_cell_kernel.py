@@ -170,7 +170,6 @@ def test_the_segment_contact_test_is_coals_collision_test(spec):
     configurations around the dead-lock, many of them in contact. Among boxes and the Panda's hulls GJK decides
     every pair: nothing is UNKNOWN."""
     from workbench.collision import _proximity_kernel as PK
-    from workbench.collision.world import CONTACT_SLACK_M
     from workbench.planner import _cell_kernel as CK
 
     problem, st = _deadlock(spec)
@@ -185,7 +184,6 @@ def test_the_segment_contact_test_is_coals_collision_test(spec):
         outcomes[got] += 1
         assert got != CK._UNKNOWN and (got == CK._BLOCKED) == problem.world.coal_in_collision(q), q
         assert problem.world.in_collision(q) == (got == CK._BLOCKED)  # the world's check runs this test
-    assert PK.CLEAR_M == CONTACT_SLACK_M  # the compiled test and coal's fallback take the same candidates
     assert outcomes[CK._BLOCKED] >= 30 and outcomes[CK._CLEAR] >= 30, outcomes
 
 

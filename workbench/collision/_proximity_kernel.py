@@ -24,6 +24,7 @@ from numba import njit
 
 from workbench.collision import _broad_kernel as broad_kernel
 from workbench.collision import _gjk_kernel as gjk_kernel
+from workbench.collision import _shape_kinds
 from workbench.model import _kinematics_kernel as kinematics_kernel
 from workbench import _cholesky_kernel
 from workbench._kernel_cache import flush_if_changed
@@ -112,7 +113,19 @@ def active_rows_packed(q, F, I, d_i):
 
 
 UNKNOWN, CLEAR, BLOCKED = 0, 1, 2  # ``contact``'s answers
-CLEAR_M = 1e-6  # ``contact``: a pair whose broad-phase bound is above this (m) is not in contact
+CLEAR_M = _shape_kinds.CONTACT_CLEAR_M  # ``contact``: a pair whose broad-phase bound is above this (m) is clear
+
+
+@njit(cache=True)
+def _left_to_coal(q, chain, broad, narrow):
+    """(the candidate pairs below CLEAR_M that GJK leaves to coal at q, whether GJK certified each in contact),
+    GJK ending at the first pair in contact (the last one left)."""
+    H = kinematics_kernel.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
+    cand = broad_kernel.candidates(H, *broad, CLEAR_M)
+    if cand.shape[0] == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.bool_)
+    _, _, _, _, left, left_hit = gjk_kernel.pair_distances(H, cand, *narrow, CLEAR_M, True)
+    return left, left_hit
 
 
 @njit(cache=True)
@@ -121,11 +134,7 @@ def contact(q, chain, broad, narrow):
     in contact or intersecting: GJK's origin inside a simplex, or within 1 nm of one) or UNKNOWN (a pair GJK
     cannot decide: another shape, no convergence). The pairs of the broad phase's candidates below CLEAR_M
     (through its obstacle grid), GJK ending at the first contact: the answer does not depend on their order."""
-    H = kinematics_kernel.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
-    cand = broad_kernel.candidates(H, *broad, CLEAR_M)
-    if cand.shape[0] == 0:
-        return CLEAR
-    _, _, _, _, left, left_hit = gjk_kernel.pair_distances(H, cand, *narrow, CLEAR_M, True)
+    left, left_hit = _left_to_coal(q, chain, broad, narrow)
     out = CLEAR
     for j in range(left.shape[0]):
         if left_hit[j]:
@@ -146,17 +155,15 @@ def undecided_packed(q, F, I):
     """The candidate pairs of ``contact`` that GJK cannot decide at q, when it answers UNKNOWN (no pair in
     contact among the others): what coal's test must still see."""
     chain, broad, narrow, _, _, _ = unpack(F, I)
-    H = kinematics_kernel.forward(q, chain[0], chain[1], chain[2], chain[3], chain[4])
-    cand = broad_kernel.candidates(H, *broad, CLEAR_M)
-    _, _, _, _, left, _ = gjk_kernel.pair_distances(H, cand, *narrow, CLEAR_M, True)
-    return left
+    return _left_to_coal(q, chain, broad, narrow)[0]
 
 
-CACHED = (active_rows, active_rows_packed, contact, contact_packed, undecided_packed)  # the functions that embed kernels of other files
+CACHED = (active_rows, active_rows_packed, _left_to_coal, contact, contact_packed, undecided_packed)  # the functions that embed kernels of other files
 
 
 def _flush_if_dependencies_changed() -> None:
-    flush_if_changed(CACHED, (broad_kernel, gjk_kernel, kinematics_kernel, _cholesky_kernel, __file__),
+    flush_if_changed(CACHED, (broad_kernel, gjk_kernel, _shape_kinds, kinematics_kernel, _cholesky_kernel,
+                               __file__),
                      "_proximity_kernel.dependencies")
 
 

@@ -2,10 +2,12 @@
 ``world.py`` lays its tables out without importing numba, ``_gjk_kernel`` reads the same values)."""
 
 # a vertex list (convex hull), an oriented box, anything else (coal), a cylinder along its z axis (coal's: half
-# extents row = radius, half length), a sphere (row = radius), a point cloud's tile (its voxel cubes: half extents
-# row = half the voxel edge)
+# extents row = radius, half length), a sphere (row = radius), a point cloud's tile (its merged voxel boxes,
+# beside the table of kinds)
 POINTS, BOX, OTHER, CYLINDER, SPHERE, CLOUD = 0, 1, 2, 3, 4, 5
 SCAN_VERTICES = 24  # hulls up to this size are scanned whole, larger ones climbed
+CONTACT_CLEAR_M = 1e-6  # the collision test: a pair whose broad-phase bound is above this (m) is not in contact
+# (``_proximity_kernel.contact`` and ``World.coal_in_collision`` take the same candidates)
 
 
 def _dop_directions():

@@ -19,6 +19,7 @@ import pinocchio as pin
 
 from workbench._arrays import writable
 from workbench.collision._packed import Packed
+from workbench.collision._shape_kinds import CONTACT_CLEAR_M
 from workbench.collision.coal_pairs import CoalPairs
 from workbench.geometry.cloud import CloudTile, load_voxel_cloud
 from workbench.geometry.polytope import Polytope
@@ -32,7 +33,6 @@ ROBOT_OBSTACLE, PAYLOAD_OBSTACLE, PAYLOAD_ROBOT, SELF = 0, 1, 2, 3
 PAIR_KINDS = ("robot-obstacle", "payload-obstacle", "payload-robot", "self")
 GJK_TOLERANCE = 1e-10  # tighter than coal's 1e-6 default: finite-difference gradients need it, costs nothing
 CLEARANCE_FIRST_M = 0.1  # clearance sorts the pairs with bounds below this first (then 4x, 16x, ...), m
-CONTACT_SLACK_M = 1e-6  # in_collision tests every pair whose broad-phase bound is below this (bounds are exact)
 GJK_MAX_ITERATIONS = 1000  # the default 128 stops short on some box/hull pairs, giving 0.1 mm noise
 
 
@@ -330,17 +330,23 @@ class World:
         ``update_geometry_placements`` (``coal_pairs.CoalPairs.distance``)."""
         return self.coal.distance(k, self.robot_geometry_data)
 
+    def _measure(self, pairs: np.ndarray, H: np.ndarray) -> np.ndarray:
+        """Signed distances (m) of the planner's ``pairs`` at the placements of the last ``update_placements``
+        (which gave ``H``): a cloud tile's pair by the compiled narrow phase (coal's octree distance costs
+        ~0.1 ms a pair), every other pair, and what the compiled phase leaves, by coal."""
+        pairs = np.asarray(pairs, dtype=np.int64)
+        out = np.full(len(pairs), math.nan)
+        cloud = np.isin(pairs, self.cloud_pairs)
+        if cloud.any():
+            out[cloud] = compiled_distances(self, pairs[cloud], H if self.chain is not None else None)
+        for i in np.flatnonzero(np.isnan(out)).tolist():
+            out[i] = self.coal_distance(int(pairs[i])).min_distance
+        return out
+
     def distances(self, q: np.ndarray) -> np.ndarray:
-        """Signed distance (m) of every pair (the planner's pairs, then the static ones), no broad phase: coal's
-        for each, a cloud tile's by the compiled narrow phase."""
-        self.update_pinocchio(q)
-        cloud = set(self.cloud_pairs.tolist())
-        gd, distance = self.robot_geometry_data, self.coal.distance
-        d = np.array([math.nan if k in cloud else distance(k, gd).min_distance
-                      for k in range(self.n_pairs + len(self.static_pairs))])
-        if self.cloud_pairs.size:
-            d[self.cloud_pairs] = self._cloud_distances(q)
-        return d
+        """Signed distance (m) of every pair (the planner's pairs, then the static ones), no broad phase."""
+        H = self.update_placements(q)
+        return np.concatenate([self._measure(np.arange(self.n_pairs), H), self._static_distances()])
 
     def distances_below(self, q: np.ndarray, cap_m: float) -> np.ndarray:
         """Per planner pair (``n_pairs``): its signed distance (m) where its broad-phase bound is below
@@ -351,31 +357,7 @@ class World:
         out = np.array(broad_kernel.lower_bounds(H, *self.broad.kernel_args) if broad_kernel is not None
                        else lower_bounds_numpy(self, H), dtype=float)
         near = np.flatnonzero(out < cap_m)
-        cloud = np.isin(near, self.cloud_pairs)
-        if cloud.any():
-            d = compiled_distances(self, near[cloud], H if self.chain is not None else None)
-            out[near[cloud]] = d
-            todo = near[cloud][np.isnan(d)]
-            out[todo] = [self.coal_distance(int(k)).min_distance for k in todo.tolist()]
-        for k in near[~cloud].tolist():
-            out[k] = self.coal_distance(k).min_distance
-        return out
-
-    def _cloud_distances(self, q: np.ndarray) -> np.ndarray:
-        """Signed distances (m) of the cloud tiles' pairs (``cloud_pairs``; pinocchio's placements at ``q``):
-        the compiled narrow phase with no distance limit (its nearest-first search stops early), coal for
-        what it leaves and without numba; a static pair's, once."""
-        moving = self.cloud_pairs[self.cloud_pairs < self.n_pairs]
-        out = np.empty(len(self.cloud_pairs))
-        n_moving = len(moving)
-        if n_moving:
-            d = compiled_distances(self, moving, self.chain.placements(q) if self.chain is not None else None)
-            out[:n_moving] = d
-            todo = np.flatnonzero(np.isnan(d))
-            if todo.size:
-                out[todo] = [self.coal_distance(int(k)).min_distance for k in moving[todo].tolist()]
-        if n_moving < len(self.cloud_pairs):
-            out[n_moving:] = self._static_distances()[self.cloud_pairs[n_moving:] - self.n_pairs]
+        out[near] = self._measure(near, H)
         return out
 
     def pair_label(self, k: int) -> str:
@@ -397,8 +379,6 @@ class World:
                 k = int(np.argmin(d))
                 return float(d[k]), self.pair_label(k)
             lower = broad_kernel.lower_bounds(H, *self.broad.kernel_args)
-            cloud = np.zeros(self.n_pairs, dtype=bool)
-            cloud[self.cloud_pairs[self.cloud_pairs < self.n_pairs]] = True
             # The pairs in the order of their bounds, taken in prefixes (the bounds below r, r growing) so that
             # thousands of far pairs are never sorted: once the best is below r, no pair beyond r can beat it.
             r, at, top = CLEARANCE_FIRST_M, 0, float(lower[np.isfinite(lower)].max(initial=-math.inf))
@@ -408,12 +388,9 @@ class World:
                 for k in order[at:]:
                     if lower[k] >= max(best, 0.0):
                         break
-                    d = (compiled_distances(self, np.array([k]), H if self.chain is not None else None)[0]
-                         if cloud[k] else math.nan)
-                    if math.isnan(d):
-                        d = self.coal_distance(k).min_distance
+                    d = float(self._measure(np.array([k]), H)[0])
                     if d < best or (d == best and k < k_best):
-                        best, k_best = float(d), k
+                        best, k_best = d, k
                     at += 1
                 else:
                     if best >= r and r <= top:
@@ -469,8 +446,8 @@ class World:
         data = self._collision_pdata
         pin.forwardKinematics(self.model, data, q)
         H = np.array([data.oMi[j].homogeneous for j in range(self.model.njoints)])
-        cand = (broad_kernel.candidates(H, *self.broad.kernel_args, CONTACT_SLACK_M) if broad_kernel is not None
-                else np.flatnonzero(lower_bounds_numpy(self, H) < CONTACT_SLACK_M))
+        cand = (broad_kernel.candidates(H, *self.broad.kernel_args, CONTACT_CLEAR_M) if broad_kernel is not None
+                else np.flatnonzero(lower_bounds_numpy(self, H) < CONTACT_CLEAR_M))
         return self._coal_collides(cand)
 
     def _coal_collides(self, pairs: np.ndarray) -> bool:
