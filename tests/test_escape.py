@@ -138,6 +138,9 @@ def test_deadlock_memory_merges_and_widens():
     lo, hi = np.full(3, -5.0), np.full(3, 5.0)
     radii = [m.sample(rng, lo, hi)[2] for _ in range(4)]
     assert radii == [0.1, 0.2, 0.4, 0.8]
+    m.uses[0] = 5000  # a long plan: the radius stops at the joint span (2^5000 would overflow)
+    q, _, radius = m.sample(rng, lo, hi)
+    assert radius == 10.0 and np.all((q >= lo) & (q <= hi))
 
 
 def test_checker_never_calls_a_colliding_segment_free():
@@ -204,7 +207,7 @@ def test_a_run_steps_with_the_local_step_rows_and_the_steppers_d_s():
     """A run's step is the QP of the shared local step's rows (dampers and joint limits with the plan's security
     distances, the stepper's own): it matches an independent piqp solve of those rows, and the rows' d_s are
     the stepper's, per pair and per joint."""
-    from workbench.planner.escape.connector import Connector
+    from workbench.planner.local_run import Connector
     from workbench.planner.limits import step_bounds
     from workbench.planner.qp import solve_step
     from workbench.planner.task import goal_step
@@ -245,3 +248,27 @@ def test_escape_parameters_in_planner_params_match_and_override_escape_defaults(
         assert getattr(PlannerParams(), name) == getattr(base, name.removeprefix("escape_"))
     tuned = EscapeParams.from_planner_params(PlannerParams().with_strings(["escape_extend_iterations=12"]))
     assert tuned.extend_iterations == 12
+
+
+@pytest.mark.parametrize("spec_", [str(SCENES / "u_trap.toml"), str(SCENES / "paper_bar.toml"),
+                                   f"{MBM}/box.json#box/3"])
+def test_run_without_a_callback_is_step_after_step(spec_):
+    """``run()`` without a callback goes a whole local run per call and draws only the last snapshot: the same
+    iterations, events, runs, clearance and path as ``step()`` after ``step()``."""
+    problem = load_problem(spec_)
+    params = problem.params.replace(time_budget_s=1e6)
+    fast = make_stepper(problem.world, problem.q_start, problem.q_goal, params=params, method="escape")
+    fast.run()
+    stepped = make_stepper(problem.world, problem.q_start, problem.q_goal, params=params, method="escape")
+    snaps = 0
+    while not stepped.done:
+        stepped.step()
+        snaps += 1
+    assert fast.snapshot.mode == stepped.snapshot.mode == S.REACHED
+    assert fast.iteration == stepped.iteration == snaps == len(fast.iteration_times_ms)
+    assert [(e.iteration, e.kind, e.message) for e in fast.events] == [
+        (e.iteration, e.kind, e.message) for e in stepped.events]
+    assert (fast.runs, fast.subgoals, fast.deadlocks) == (stepped.runs, stepped.subgoals, stepped.deadlocks)
+    assert fast.min_clearance_m == stepped.min_clearance_m
+    assert np.array_equal(np.array(fast.path), np.array(stepped.path))
+    assert fast.snapshot.iteration == stepped.snapshot.iteration

@@ -280,6 +280,30 @@ def _cells(world, monkeypatch):
     return len(fast.cells)
 
 
+def _local_run(world, monkeypatch):
+    from workbench.planner.local_run import Connector
+    from workbench.planner.params import PlannerParams
+
+    configurations = _free_configurations(world, 16, 23)
+    connector = Connector(world, configurations[0], configurations[1], PlannerParams(), stall_window=5)
+    assert connector.compiled
+    compared = 0
+    for a, b in zip(configurations[::2], configurations[1::2]):
+        runs = []
+        for compiled in (True, False):
+            connector.compiled = compiled
+            run = connector.run(a, b, 120)
+            while not run.done:
+                run.advance(1000) if compiled else run._step_python()
+            runs.append(run)
+        fast, ref = runs
+        assert (fast.status, fast.iterations) == (ref.status, ref.iterations)
+        np.testing.assert_array_equal(np.array(fast.path), np.array(ref.path))
+        assert fast.min_distance_m == ref.min_distance_m
+        compared += fast.iterations
+    return compared
+
+
 CASES = {
     "workbench._cholesky_kernel": _cholesky,
     "workbench.model._kinematics_kernel": _kinematics,
@@ -292,6 +316,7 @@ CASES = {
     "workbench.planner._facet_kernels": _facet,
     "workbench.planner._displacement_kernel": _displacement,
     "workbench.planner._cell_kernel": _cells,
+    "workbench.planner._local_run_kernel": _local_run,
 }
 
 

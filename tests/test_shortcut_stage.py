@@ -11,7 +11,7 @@ from workbench.planner.run import plan
 from workbench.planner.shortcut import path_length
 from workbench.problem import load_problem
 
-from conftest import SCENES
+from conftest import DATA, SCENES
 
 
 @pytest.fixture(scope="module")
@@ -63,3 +63,29 @@ def test_the_stages_budgets_keep_their_former_names(u_trap):
     assert (p.shortcut_attempts, p.shortcut_queries) == (12, 90)
     with pytest.raises(Exception, match="shortcut"):
         u_trap.params.with_strings(["shortcut=maybe"])
+
+
+def test_the_bending_pass_shortens_around_an_obstacle_within_its_iterations():
+    """A ``full`` path on a box problem detours around the lid; the bending pass (local runs between two points of
+    the path, where the straight segment is not clear) makes it shorter than the straight shortcuts alone, within
+    its iteration budget, and the result verifies."""
+    problem = load_problem(f"{DATA}/mbm/box.json#box/3")
+    straight_only = plan(problem, method="full", params=problem.params.replace(shortcut_run_iterations=0))
+    bent = plan(problem, method="full", params=problem.params.replace(shortcut_run_iterations=300))
+    assert straight_only.success and bent.success, (straight_only.reason, bent.reason)
+    assert straight_only.stats["shortcut_run_iterations"] == 0
+    assert 0 < bent.stats["shortcut_run_iterations"] <= 300
+    assert bent.stats["path_length_rad"] < 0.5 * straight_only.stats["path_length_rad"]
+    assert np.array_equal(bent.path[0], problem.q_start) and np.array_equal(bent.path[-1], problem.q_goal)
+    assert float(np.max(np.abs(np.diff(bent.path, axis=0)))) <= problem.params.step_rad + 1e-9
+
+
+def test_a_nearly_straight_path_spends_almost_no_bending(u_trap):
+    """The runs' budget is also bounded per radian of the path's excess over the straight line start -> goal: a
+    path already that straight gets none."""
+    from workbench.planner.shortcut import shorten
+
+    q0, q1 = u_trap.q_start, u_trap.q_start + 0.2
+    mid = 0.5 * (q0 + q1) + 1e-3  # 1 mrad off the line: an excess of micro-radians
+    out = shorten(u_trap.world, np.array([q0, mid, q1]), u_trap.params, q_start=q0, q_goal=q1)
+    assert out.run_iterations == 0

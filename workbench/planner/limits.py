@@ -29,6 +29,11 @@ class JointLimitDamper:
         self._d_s = np.broadcast_to(np.asarray(self.d_s_rad, dtype=float), np.shape(self.lower)).copy()  # rad
         self._bounds = tuple(zip(np.asarray(self.lower, float).tolist(), np.asarray(self.upper, float).tolist()))
 
+    @property
+    def d_s_joint_rad(self) -> np.ndarray:
+        """(nv,) the security distance of each joint's limits, rad (never written)."""
+        return self._d_s
+
     def near_a_limit(self, q: np.ndarray) -> bool:
         """Some joint closer than d_i to a limit: q_j - lower_j < d_i or upper_j - q_j < d_i (the kernel's test)."""
         d_i = self.d_i_rad

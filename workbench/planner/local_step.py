@@ -8,7 +8,7 @@
   4. the sweep clamp (``limits.SweepLimit``): no robot point moves more than d_i - d_s in one step.
 
 ``Stepper.step()`` (the paper's loop: detection and unblocking around this step) and escape's local runs
-(``escape/connector.py``) both call it; neither writes a row of its own.
+(``local_run.py``) both call it; neither writes a row of its own.
 
 The security distance of each pair and joint (``SecurityDistances``) is fixed per plan by one rule: a pair (or a
 joint) already closer than d_s at the start or the goal gets half that clearance as its own d_s, so the start is

@@ -17,7 +17,7 @@ FACET_READINGS = ("binding", "active")
 CHOICES = {"facet_reading": FACET_READINGS, "graph_collision_rule": ("pair", "global"),
            "subgoal_path": ("cells", "last"), "shortcut": ("on", "off")}
 # Integer parameters for which 0 means "switched off".
-ZERO_IS_OFF = ("shortcut_attempts", "shortcut_queries", "shortcut_seed", "graph_max_cells", "graph_recurrence_levels", "graph_segment_checks", "same_constraints_window", "progress_window", "graph_max_level", "subgoal_max_iterations",
+ZERO_IS_OFF = ("shortcut_attempts", "shortcut_queries", "shortcut_run_iterations", "shortcut_seed", "graph_max_cells", "graph_recurrence_levels", "graph_segment_checks", "same_constraints_window", "progress_window", "graph_max_level", "subgoal_max_iterations",
                "max_deadlocks")
 
 # Presets: named groups of parameter values (``--set preset=paper``, the GUI's preset dropdown).
@@ -93,6 +93,9 @@ class PlannerParams:
     shortcut_attempts: int = 80  # random shortcuts between two points of the path, after the whole-path segment
     shortcut_queries: int = 200  # distance queries the whole stage may spend (0: unbounded)
     shortcut_margin_m: float = 0.003  # every new segment keeps at least this clearance (certified), m
+    shortcut_run_iterations: int = 400  # the bending pass: local-run iterations the stage may spend (0: off)
+    shortcut_run_iterations_per_rad: float = 200.0  # ... and at most this many per rad of the path's excess over
+    # the straight line start -> goal (a nearly straight path spends next to nothing)
     shortcut_seed: int = 1  # the random shortcuts' generator
     # APF (Khatib) baseline
     apf_eta: float = 0.002  # repulsive gain, m^3 per iteration

@@ -99,6 +99,7 @@ def finish(problem: Problem, stepper: PlanStepper, *, method: str, verify: bool 
         path = short.path
         stats.update(raw_path_length_rad=short.raw_length_rad, path_length_rad=short.length_rad,
                      waypoints=len(path), shortcut_time_s=short.time_s, shortcut_queries=short.queries,
+                     shortcut_run_iterations=short.run_iterations,
                      plan_time_s=stats["plan_time_s"] + short.time_s)
         stats["min_clearance_m"] = min(problem.world.clearance(q)[0] for q in path)  # of the exported path, m
     if reached:

@@ -27,7 +27,7 @@ from workbench.planner import snapshot as S
 from workbench.planner.damper import alpha
 from workbench.planner.segment_checker import SegmentChecker
 from workbench.planner.escape.config import EscapeParams
-from workbench.planner.escape.connector import BLOCKED, REACHED, STALLED, Connector, Straight
+from workbench.planner.local_run import BLOCKED, REACHED, STALLED, Connector, Straight
 from workbench.planner.shortcut import densify, path_length
 from workbench.planner.escape.tree import DeadlockMemory, Tree
 from workbench.collision.world import PAIR_KINDS
@@ -37,7 +37,7 @@ MAX_SUBGOALS_SHOWN = 8
 
 
 class EscapeStepper(StepperBase):
-    timing_parts = ("proximity", "facet", "qp", "displacement", "graph")
+    timing_parts = ("proximity", "facet", "qp", "displacement", "graph", "run")
 
     def __init__(self, world, q_start: np.ndarray, q_goal: np.ndarray, *, params, method: str = "escape",
                  escape: EscapeParams | None = None):
@@ -80,6 +80,22 @@ class EscapeStepper(StepperBase):
 
     # ------------------------------------------------------------------------------------------ stepping
     def step(self) -> S.Snapshot:
+        """One iteration of the current local run (the first of the next run when none is under way)."""
+        return self._advance(1, draw=True)
+
+    def run(self, *, callback=None):
+        """Step until the plan ends. Without ``callback`` the plan goes a whole local run per call (compiled,
+        ``local_run.Run.advance``) and builds a snapshot only at the end: the same iterations, events, path and
+        counts as ``step()`` after ``step()`` (tests/test_escape.py), without the snapshots nobody reads."""
+        if callback is not None:
+            return super().run(callback=callback)
+        while not self.done:
+            self._advance(self.escape.max_total_iterations, draw=False)
+        return self.snapshot
+
+    def _advance(self, calls: int, *, draw: bool) -> S.Snapshot:
+        """At most ``calls`` iterations of the current run (it starts the next run when none is under way), each
+        counted as a stepper iteration; ``draw``: the snapshot of the last one (else only when the plan ends)."""
         if self.done:
             return self.snapshot
         if self._take_params():
@@ -99,12 +115,19 @@ class EscapeStepper(StepperBase):
             self._start_next_run(events)
         run = self._run
         before = dict(run.timings_ms)
-        status = run.step()
+        made = run.advance(min(calls, e.max_total_iterations - self.iteration + 1))
+        self.iteration += max(made, 1) - 1  # a run done from the start still took this iteration
+        status = run.status
         timings = {k: run.timings_ms[k] - before[k] for k in before}
         if run.iterations and run.last_dq is not None:
             self.q = run.q.copy()
-        pairs = run.last_pairs if run.last_pairs is not None else self.connector.local.pairs(self.q)
-        self.min_clearance_m = min(self.min_clearance_m, pairs.min_distance)
+        if run.last_pairs is not None:
+            pairs = run.last_pairs
+            seen_m = run.last_seen_m
+        else:
+            pairs = self.connector.local.pairs(self.q)
+            seen_m = pairs.min_distance
+        self.min_clearance_m = min(self.min_clearance_m, seen_m)
         self.path = run.path  # the run being drawn; the solution replaces it at the end
         mode = S.MOVING if self.stage == DIRECT else S.SUBGOAL
         if run.done:
@@ -114,13 +137,14 @@ class EscapeStepper(StepperBase):
                                       self._ee()))
             solution = self._on_run_end(run, events)
             if solution is not None:
-                return self._finish_success(solution, events, t0, pairs, timings)
+                return self._finish_success(solution, events, t0, pairs, timings, max(made, 1))
             if status in (STALLED, BLOCKED):
                 mode = S.DEADLOCK
             if self.snapshot.done:
                 return self.snapshot
         dq = run.last_dq if run.last_dq is not None else np.zeros_like(self.q)
-        return self._record(mode, pairs, events, float(np.linalg.norm(dq)), timings, t0)
+        return self._record(mode, pairs, events, float(np.linalg.norm(dq)), timings, t0, iterations=max(made, 1),
+                            draw=draw)
 
     # ------------------------------------------------------------------------------------------ the tree
     def _start_next_run(self, events) -> None:
@@ -265,7 +289,7 @@ class EscapeStepper(StepperBase):
                 f"{len(self._memory)} dead-locks remembered)")
 
     # ------------------------------------------------------------------------------------------ the end
-    def _finish_success(self, joined: np.ndarray, events, t0, pairs, timings) -> S.Snapshot:
+    def _finish_success(self, joined: np.ndarray, events, t0, pairs, timings, iterations: int = 1) -> S.Snapshot:
         """The joined path, resampled at step_rad per joint; the shortcut stage (``planner/shortcut.py``, applied
         to every method's path before export) shortens it."""
         final = densify(joined, self._params.step_rad)
@@ -276,7 +300,7 @@ class EscapeStepper(StepperBase):
         self.stage = DONE
         events.append(S.Event(self.iteration, "reached", f"goal reached: a path of {path_length(final):.2f} rad "
                               f"through {self.runs} runs", self._ee()))
-        snap = self._record(S.REACHED, pairs, events, 0.0, timings, t0, "goal reached")
+        snap = self._record(S.REACHED, pairs, events, 0.0, timings, t0, "goal reached", iterations=iterations)
         self.min_clearance_m = min(self.min_clearance_m, min(self.world.clearance(q)[0] for q in final))
         return snap
 
@@ -295,15 +319,22 @@ class EscapeStepper(StepperBase):
     def _ee(self) -> tuple[float, float, float]:
         return tuple(float(x) for x in self._ee_of(self.q))  # type: ignore[return-value]
 
-    def _record(self, mode, pairs, events, step, timings, t0, reason="") -> S.Snapshot:
+    def _record(self, mode, pairs, events, step, timings, t0, reason="", *, iterations: int = 1,
+                draw: bool = True) -> S.Snapshot:
+        """The bookkeeping of ``iterations`` iterations that took the time since t0 (each gets its share in
+        ``iteration_times_ms``), and their snapshot when ``draw`` or when the plan ends."""
         elapsed = (time.perf_counter() - t0) * 1e3
         timings["total"] = elapsed
-        self.iteration_times_ms.append(elapsed)
+        if iterations == 1:
+            self.iteration_times_ms.append(elapsed)
+        else:
+            self.iteration_times_ms += [elapsed / iterations] * iterations
         for k in self.timing_totals_ms:
             self.timing_totals_ms[k] += timings.get(k, 0.0)
         self.plan_time_s = time.perf_counter() - (self._t_start or t0)
         self.events += events
-        self.snapshot = self._snapshot(mode, pairs, events, step, timings, reason)
+        if draw or mode in (S.REACHED, S.FAILED):
+            self.snapshot = self._snapshot(mode, pairs, events, step, timings, reason)
         return self.snapshot
 
     def _escape_view(self) -> S.EscapeView:

@@ -5,6 +5,8 @@ growing radius around it, and remember the minima already met so that the same o
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -80,7 +82,12 @@ class DeadlockMemory:
         hits, uses = np.array(self.hits, float), np.array(self.uses, float)
         w = hits / (1.0 + uses)
         i = int(rng.choice(len(self.q), p=w / w.sum()))
-        radius = min(self.radius_rad * self.growth ** self.uses[i], float(np.max(upper - lower)))
+        span = float(np.max(upper - lower))
+        # radius_rad x growth^uses, up to the joint span (in logarithms: a dead-lock used a thousand times in a
+        # long plan would overflow the power)
+        grown = self.uses[i] * math.log(max(self.growth, 1.0))
+        radius = span if grown >= math.log(max(span, 1e-12) / self.radius_rad) else self.radius_rad * self.growth ** self.uses[i]
+        radius = min(radius, span)
         self.uses[i] += 1
         q = self.q[i] + rng.uniform(-radius, radius, size=self.q[i].shape)
         return np.clip(q, lower, upper), i, radius

@@ -1,9 +1,9 @@
-"""The local connector: constraints-method runs (section 2.1 of the paper) from one configuration toward another.
+"""Local runs: constraints-method runs (section 2.1 of the paper) from one configuration toward another.
 
 A run is a sequence of ``LocalStep``s (``planner/local_step.py``, the stepper's own step: proximity, the velocity
 dampers of eq. 4-5 and the joint-limit dampers stacked, the QP of eq. 3 toward the straight C-space line to its
-target, eq. 2 and 6) without the snapshot and detector overhead, so that a tree can afford thousands of short
-runs. The damper lets a run slide along an obstacle instead of stopping at the first contact; a run ends when it
+target, eq. 2 and 6) without the snapshot and detector overhead, so that escape's tree (``escape/``) can afford
+thousands of short runs, and the shortcut stage (``shortcut.py``) can bend a shortcut around an obstacle. The damper lets a run slide along an obstacle instead of stopping at the first contact; a run ends when it
 reaches its target, when it stops progressing (a dead-lock), when its iteration budget is spent, or when a QP had
 to be relaxed (a relaxed step may violate a damper: never kept).
 
@@ -12,11 +12,15 @@ With ``facet=True`` a run's displacement is the paper's two-displacement step (e
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from workbench._numba import kernel_module
+from workbench.collision import proximity as _prox
+from workbench.collision.proximity import PairSet
 from workbench.errors import NoSolutionFound
 from workbench.planner.displacement import FacetSwitchDisplacement, GoalDisplacement
 from workbench.planner.local_step import LocalStep
@@ -27,7 +31,15 @@ RUNNING, REACHED, STALLED, BUDGET, BLOCKED = "running", "reached", "stalled", "b
 # over a voxel staircase the damper's linearisation can let a step graze a cube between two clear configurations
 CLOUD_STEP_NEAR_M = 0.005
 CLOUD_STEP_QUERIES = 64  # distance queries a certification may take; beyond, the step counts as blocked
-RUN_TIMINGS = ("proximity", "facet", "qp", "displacement")  # the parts a run's time is split into (StepOutput's)
+RUN_TIMINGS = ("proximity", "facet", "qp", "displacement", "run")  # the parts a run's time is split into:
+# StepOutput's for an iteration made in Python, "run" for iterations of the compiled run (all parts in one call)
+_kernel = kernel_module("workbench.planner._local_run_kernel")  # None: every iteration in Python
+
+
+def _distance_rad(a: np.ndarray, b: np.ndarray) -> float:
+    """||a - b|| (rad), the squares summed in joint order, as the compiled run sums them (numpy's norm sums in
+    another order, which can differ in the last bit and so decide a stall test otherwise)."""
+    return math.sqrt(sum([v * v for v in (a - b).tolist()]))
 
 
 class Straight:
@@ -53,6 +65,9 @@ class Straight:
     def step(self) -> str:
         return self.status
 
+    def advance(self, calls: int) -> int:
+        return 0
+
 
 class Connector:
     """Everything a run needs that does not change during a plan (one per problem and parameter set)."""
@@ -72,6 +87,11 @@ class Connector:
         self.cloud_obstacles = np.array([info.shape is None for info in world.obstacle_info], dtype=bool)
         self.step_checker = (SegmentChecker(world, margin_m=0.0, max_queries=CLOUD_STEP_QUERIES)
                              if self.cloud_obstacles.any() else None)
+        # The compiled run (``_local_run_kernel``) makes the iterations of the plain step (the goal displacement,
+        # the compiled projection) on a chain robot without point clouds; anything else runs in Python.
+        self.compiled = (_kernel is not None and _prox._proximity_kernel is not None and world.chain is not None
+                         and getattr(world, "packed", None) is not None and not facet
+                         and self.params.qp_solver == "active_set" and self.step_checker is None)
 
     def step_clear(self, a: np.ndarray, b: np.ndarray, pairs) -> bool:
         """Is the step a -> b clear, given the pairs at b? Certified when b is within CLOUD_STEP_NEAR_M of a
@@ -101,14 +121,15 @@ class Run:
     status: str = RUNNING
     iterations: int = 0
     relaxed: int = 0
-    min_distance_m: float = float("inf")
+    min_distance_m: float = float("inf")  # the smallest pair distance at the configurations kept, m
     last_pairs: object = None  # the PairSet of the last step's proximity
+    last_seen_m: float = float("inf")  # the smallest pair distance the last ``advance`` saw (an undone step's too), m
     last_dq: np.ndarray | None = None
     timings_ms: dict = field(default_factory=lambda: dict.fromkeys(RUN_TIMINGS, 0.0))  # ms
 
     def __post_init__(self):
         self.path = [self.q.copy()]
-        self._dist = [float(np.linalg.norm(self.q - self.target))]
+        self._dist = [_distance_rad(self.q, self.target)]
         if np.max(np.abs(self.q - self.target)) < self.connector.params.goal_tolerance_rad:
             self.status = REACHED
 
@@ -118,8 +139,75 @@ class Run:
 
     def step(self) -> str:
         """One iteration; returns the status afterwards."""
-        if self.done:
-            return self.status
+        self.advance(1)
+        return self.status
+
+    def advance(self, calls: int) -> int:
+        """At most ``calls`` iterations (each one ``step``: an iteration, or the check that ends the run), in one
+        compiled call when the connector allows it (``_local_run_kernel``, the same arithmetic), an iteration it
+        hands back made here; returns the calls made (0 when the run was already done)."""
+        made = 0
+        seen = float("inf")
+        while made < calls and not self.done:
+            if self.connector.compiled:
+                k, seen_k = self._advance_compiled(calls - made)
+                made += k
+                seen = min(seen, seen_k)
+                if self.done or made >= calls:
+                    break
+            self._step_python()  # one iteration the compiled run handed back, or every one without it
+            made += 1
+            if self.last_pairs is not None:
+                seen = min(seen, self.last_pairs.min_distance)
+        self.last_seen_m = seen
+        return made
+
+    def _advance_compiled(self, calls: int) -> tuple[int, float]:
+        """(calls made, the smallest pair distance seen) by the compiled run; the run's state follows it, as if
+        ``_step_python`` had made those iterations."""
+        c = self.connector
+        p, local, world = c.params, c.local, c.world
+        n0 = len(self._dist)
+        dists = np.empty(n0 + calls)
+        dists[:n0] = self._dist
+        tk = time.perf_counter()
+        (outcome, made, iterations, Q, n_dists, min_kept, min_seen, dq, H, keep, d, p1, n_u, p2, J1, J2,
+         grad) = _kernel.advance(self.q, self.target, world.packed.F, world.packed.I, float(p.d_i_m),
+                                 float(p.xi_m), local.security.pair_m, world.robot.q_lower, world.robot.q_upper,
+                                 float(p.joint_xi_rad), float(p.joint_d_i_rad), local.limit_damper.d_s_joint_rad,
+                                 float(p.step_rad), float(p.goal_tolerance_rad), c.stall_window,
+                                 c.stall_progress_ratio, self.max_iterations, self.iterations, dists, n0, calls)
+        self.timings_ms["run"] += (time.perf_counter() - tk) * 1e3
+        if outcome == _kernel.HAND_OFF and made == 0:
+            return 0, float("inf")
+        self.path.extend(Q)
+        self._dist.extend(dists[n0:n_dists].tolist())
+        self.iterations += iterations
+        self.min_distance_m = min(self.min_distance_m, min_kept)
+        if iterations:
+            self.last_dq = dq
+        if Q.shape[0]:
+            self.q = Q[-1].copy()
+        if outcome != _kernel.HAND_OFF:  # the last query's rows are sound (a hand-off's: this iteration redoes it)
+            names = world.pair_names
+            self.last_pairs = PairSet(keep, world.pair_kind[keep], world.pair_obstacle[keep], d, p1, p2, n_u, J1, J2,
+                                      grad, (None,) * keep.shape[0], tuple([names[k] for k in keep.tolist()]), H)
+        if outcome == _kernel.REACHED:
+            self.status = REACHED
+        elif outcome == _kernel.STALLED:
+            self.status = STALLED
+        elif outcome == _kernel.BUDGET:
+            self.status = BUDGET
+        elif outcome == _kernel.UNDO:
+            self._undo()
+        elif outcome == _kernel.BLOCKED:
+            self.status = BLOCKED
+        if self.status in (REACHED, STALLED, BUDGET):
+            self._end_check()
+        return made, min_seen
+
+    def _step_python(self) -> str:
+        """One iteration in Python (the reference form of the compiled run)."""
         c = self.connector
         p = c.params
         tp = time.perf_counter()
@@ -156,7 +244,7 @@ class Run:
             self._end_check()
             return self.status
         self.path.append(self.q.copy())
-        self._dist.append(float(np.linalg.norm(self.q - self.target)))
+        self._dist.append(_distance_rad(self.q, self.target))
         w = c.stall_window
         # Stalled: over the window, less progress than ratio x window x step, or (close to the target, where
         # that much progress is not even possible) less than ratio x the distance left at the window's start.

@@ -1,0 +1,116 @@
+"""The compiled local run (``planner/_local_run_kernel``) makes the iterations of the Python form to the last digit:
+the same statuses, iteration counts, configurations and clearances, the same last proximity, on runs that reach,
+stall, hit their budget or undo a step; an iteration it cannot decide (a pair left to coal) is handed back to the
+Python form, and the run still comes out the same."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from workbench.planner import local_run
+from workbench.planner.local_run import Connector
+from workbench.problem import load_problem
+
+from conftest import DATA, SCENES
+
+pytestmark = pytest.mark.skipif(local_run._kernel is None, reason="compiled kernels switched off (WORKBENCH_NO_NUMBA)")
+
+
+def _run(connector, a, b, *, compiled: bool, max_iterations: int = 150):
+    connector.compiled = compiled
+    run = connector.run(a, b, max_iterations)
+    if compiled:
+        while not run.done:
+            run.advance(10_000)
+    else:
+        while not run.done:
+            run._step_python()
+    return run
+
+
+def _same(r1, r2) -> None:
+    assert (r1.status, r1.iterations, r1.relaxed) == (r2.status, r2.iterations, r2.relaxed)
+    assert len(r1.path) == len(r2.path) and np.array_equal(np.array(r1.path), np.array(r2.path))
+    assert np.array_equal(r1.q, r2.q)
+    assert r1.min_distance_m == r2.min_distance_m
+    if r1.last_pairs is not None and r2.last_pairs is not None:
+        assert np.array_equal(r1.last_pairs.pair, r2.last_pairs.pair)
+        assert np.array_equal(r1.last_pairs.d, r2.last_pairs.d)
+        assert np.array_equal(r1.last_pairs.grad, r2.last_pairs.grad)
+
+
+def _pairs_of_runs(problem, rng, n: int):
+    lo, hi = problem.world.robot.q_lower, problem.world.robot.q_upper
+    out = []
+    while len(out) < n:
+        a = problem.q_start if len(out) % 3 == 0 else rng.uniform(lo, hi)
+        if problem.world.in_collision(a):
+            continue
+        b = problem.q_goal if len(out) % 2 == 0 else rng.uniform(lo, hi)
+        out.append((a, b))
+    return out
+
+
+@pytest.mark.parametrize("spec", [str(SCENES / "u_trap.toml"), f"{DATA}/mbm/box.json#box/3"])
+def test_the_compiled_run_is_the_python_run(spec):
+    problem = load_problem(spec)
+    connector = Connector(problem.world, problem.q_start, problem.q_goal, problem.params, stall_window=5)
+    assert connector.compiled
+    rng = np.random.default_rng(3)
+    statuses = set()
+    for a, b in _pairs_of_runs(problem, rng, 60):
+        compiled = _run(connector, a, b, compiled=True)
+        python = _run(connector, a, b, compiled=False)
+        _same(compiled, python)
+        statuses.add(compiled.status)
+    assert {local_run.REACHED, local_run.STALLED} <= statuses  # both endings were compared
+
+
+def test_a_budget_ends_both_forms_at_the_same_iteration():
+    problem = load_problem(SCENES / "u_trap.toml")
+    connector = Connector(problem.world, problem.q_start, problem.q_goal, problem.params, stall_window=5)
+    compiled = _run(connector, problem.q_start, problem.q_goal, compiled=True, max_iterations=7)
+    python = _run(connector, problem.q_start, problem.q_goal, compiled=False, max_iterations=7)
+    _same(compiled, python)
+    assert compiled.status == local_run.BUDGET and compiled.iterations == 7
+
+
+def test_step_is_one_iteration_of_the_compiled_run():
+    """``Run.step`` (what the page's stepper calls) is ``advance(1)``: step after step gives the whole run."""
+    problem = load_problem(SCENES / "u_trap.toml")
+    connector = Connector(problem.world, problem.q_start, problem.q_goal, problem.params, stall_window=5)
+    whole = _run(connector, problem.q_start, problem.q_goal, compiled=True)
+    connector.compiled = True
+    run = connector.run(problem.q_start, problem.q_goal, 150)
+    calls = 0
+    while not run.done:
+        iterations = run.iterations
+        run.step()
+        calls += 1
+        assert run.iterations - iterations <= 1
+        assert run.last_pairs is not None and run.last_seen_m == run.last_pairs.min_distance
+    _same(run, whole)
+    assert calls >= run.iterations
+
+
+def test_an_iteration_the_kernel_leaves_to_coal_is_made_in_python(monkeypatch):
+    """An obstacle whose shape the compiled narrow phase leaves to coal: the kernel hands those iterations back,
+    Python makes them, and the run is the Python form's."""
+    from workbench.collision import _shape_kinds
+
+    problem = load_problem(SCENES / "u_trap.toml")
+    world = problem.world
+    for info in world.obstacle_info:
+        world.narrow.kind[info.geom_id] = _shape_kinds.OTHER  # a view into the packed buffers: the kernels see it
+    connector = Connector(world, problem.q_start, problem.q_goal, problem.params, stall_window=5)
+    handed = []
+    real = local_run.Run._step_python
+    rng = np.random.default_rng(5)
+    for a, b in _pairs_of_runs(problem, rng, 12):
+        python = _run(connector, a, b, compiled=False)
+        monkeypatch.setattr(local_run.Run, "_step_python", lambda self: (handed.append(1), real(self))[1])
+        compiled = _run(connector, a, b, compiled=True)
+        monkeypatch.setattr(local_run.Run, "_step_python", real)
+        _same(compiled, python)
+    assert handed  # the hand-off ran
