@@ -15,7 +15,8 @@ import pytest
 from workbench.planner import snapshot as S
 from workbench.planner.escape import EscapeParams, EscapeStepper
 from workbench.planner.segment_checker import SegmentChecker
-from workbench.planner.shortcut import densify, path_length, shortcut
+from workbench.planner.joint_path import densify, path_length
+from workbench.planner.shortcut import shortcut
 from workbench.planner.escape.tree import DeadlockMemory, Tree
 from workbench.planner.drivers import make_stepper
 from workbench.planner.methods import spec

@@ -147,7 +147,8 @@ def test_plan_runs_to_reached_with_overlays(page, workbench):
 
 
 def test_the_exported_file_holds_the_shortened_path(page, workbench):
-    from workbench.planner.shortcut import path_length, shorten
+    from workbench.planner.joint_path import path_length
+    from workbench.planner.shortcut import shorten
     from workbench.trajectory.verify import verify_file
 
     ensure_reached(page, workbench)

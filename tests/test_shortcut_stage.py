@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from workbench.planner.run import plan
-from workbench.planner.shortcut import path_length
+from workbench.planner.joint_path import path_length
 from workbench.problem import load_problem
 
 from conftest import DATA, SCENES

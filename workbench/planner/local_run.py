@@ -23,6 +23,7 @@ from workbench.collision import proximity as _prox
 from workbench.collision.proximity import PairSet
 from workbench.errors import NoSolutionFound
 from workbench.planner.displacement import FacetSwitchDisplacement, GoalDisplacement
+from workbench.planner.joint_path import densify
 from workbench.planner.local_step import LocalStep
 from workbench.planner.segment_checker import SegmentChecker
 
@@ -55,8 +56,6 @@ class Straight:
     straight = True
 
     def __init__(self, q_from: np.ndarray, q_to: np.ndarray, step_rad: float):
-        from workbench.planner.shortcut import densify
-
         self.q = np.array(q_to, float)
         self.target = self.q
         self.path = list(densify(np.array([q_from, q_to], float), step_rad))
@@ -136,6 +135,10 @@ class Run:
     @property
     def done(self) -> bool:
         return self.status != RUNNING
+
+    @property
+    def reached(self) -> bool:
+        return self.status == REACHED
 
     def step(self) -> str:
         """One iteration; returns the status afterwards."""

@@ -26,32 +26,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from workbench.planner.local_run import REACHED
+from workbench.planner.joint_path import densify, path_length, reduce_collinear
 
 BEND_SEGMENT_QUERIES = 20  # distance queries a straight try of the bending pass may take before the run
 BEND_RUN_SLACK = 1.5  # a bending run may take this many times the iterations of a straight run ...
 BEND_RUN_EXTRA = 10  # ... plus this many
 BEND_STALL_WINDOW = 5  # iterations over which a bending run must progress (escape's runs use the same)
-
-
-def path_length(path: np.ndarray) -> float:
-    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
-
-
-def reduce_collinear(path: np.ndarray, tol: float = 1e-9) -> np.ndarray:
-    """Drop vertices that lie on the straight segment between their neighbours (the dense steps of a run are
-    not collinear in general; resampled straight segments are)."""
-    if len(path) < 3:
-        return path
-    keep = [0]
-    for i in range(1, len(path) - 1):
-        a, b, c = path[keep[-1]], path[i], path[i + 1]
-        ab, bc = b - a, c - b
-        cross = np.linalg.norm(ab) * np.linalg.norm(bc) - float(ab @ bc)
-        if cross > tol:
-            keep.append(i)
-    keep.append(len(path) - 1)
-    return path[keep]
 
 
 def shortcut(path: np.ndarray, checker, rng: np.random.Generator, *, attempts: int, greedy: bool = True,
@@ -125,7 +105,7 @@ def bend(path: np.ndarray, checker, runs, rng: np.random.Generator, *, attempts:
             while not run.done:
                 run.advance(run.max_iterations + 1)  # (one compiled call: the iterations and the ending check)
             spent += run.iterations
-            if run.status == REACHED:
+            if run.reached:
                 bent = np.array(run.path)
                 if path_length(bent) < old - 1e-6:
                     W = _dedupe(np.vstack([W[: i1 + 1], reduce_collinear(bent), W[i2 + 1:]]))
@@ -184,16 +164,6 @@ def _dedupe(W: np.ndarray, eps: float = 1e-9) -> np.ndarray:
     if keep[-1] != len(W) - 1:
         keep[-1] = len(W) - 1
     return W[keep]
-
-
-def densify(path: np.ndarray, max_step_rad: float) -> np.ndarray:
-    """The path with extra points on its segments so that no joint moves more than ``max_step_rad``."""
-    out = [path[0]]
-    for a, b in zip(path[:-1], path[1:]):
-        n = max(1, int(np.ceil(np.max(np.abs(b - a)) / max_step_rad - 1e-9)))
-        for s in range(1, n + 1):
-            out.append(a + (b - a) * (s / n))
-    return np.array(out)
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ from workbench.planner.damper import alpha
 from workbench.planner.segment_checker import SegmentChecker
 from workbench.planner.escape.config import EscapeParams
 from workbench.planner.local_run import BLOCKED, REACHED, STALLED, Connector, Straight
-from workbench.planner.shortcut import densify, path_length
+from workbench.planner.joint_path import densify, path_length
 from workbench.planner.escape.tree import DeadlockMemory, Tree
 from workbench.collision.world import PAIR_KINDS
 
