@@ -24,8 +24,11 @@ def _run(connector, a, b, *, compiled: bool, max_iterations: int = 150):
         while not run.done:
             run.advance(10_000)
     else:
+        seen = float("inf")
         while not run.done:
             run._step_python()
+            seen = min(seen, run.last_pairs.min_distance)
+        run.last_seen_m = seen  # what one advance() over the whole run records: the smallest distance it saw
     return run
 
 
@@ -34,7 +37,9 @@ def _same(r1, r2) -> None:
     assert len(r1.path) == len(r2.path) and np.array_equal(np.array(r1.path), np.array(r2.path))
     assert np.array_equal(r1.q, r2.q)
     assert r1.min_distance_m == r2.min_distance_m
-    if r1.last_pairs is not None and r2.last_pairs is not None:
+    assert r1._dist == r2._dist and r1.last_seen_m == r2.last_seen_m
+    assert (r1.last_pairs is None) == (r2.last_pairs is None)
+    if r1.last_pairs is not None:
         assert np.array_equal(r1.last_pairs.pair, r2.last_pairs.pair)
         assert np.array_equal(r1.last_pairs.d, r2.last_pairs.d)
         assert np.array_equal(r1.last_pairs.grad, r2.last_pairs.grad)
@@ -65,6 +70,22 @@ def test_the_compiled_run_is_the_python_run(spec):
         _same(compiled, python)
         statuses.add(compiled.status)
     assert {local_run.REACHED, local_run.STALLED} <= statuses  # both endings were compared
+
+
+def test_undone_steps_end_both_forms_alike():
+    """Steps of 0.4 rad with an influence distance of 2 cm: a step often goes through a pair the last query could
+    not see, which the next query finds in penetration (the undo), or the projection hands to Python."""
+    problem = load_problem(f"{DATA}/mbm/box.json#box/3")
+    params = problem.params.replace(step_rad=0.4, d_i_m=0.02, d_s_m=0.005)
+    connector = Connector(problem.world, problem.q_start, problem.q_goal, params, stall_window=5)
+    rng = np.random.default_rng(8)
+    statuses = []
+    for a, b in _pairs_of_runs(problem, rng, 40):
+        compiled = _run(connector, a, b, compiled=True)
+        python = _run(connector, a, b, compiled=False)
+        _same(compiled, python)
+        statuses.append(compiled.status)
+    assert statuses.count(local_run.BLOCKED) >= 3, statuses
 
 
 def test_a_budget_ends_both_forms_at_the_same_iteration():

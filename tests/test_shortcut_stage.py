@@ -80,12 +80,31 @@ def test_the_bending_pass_shortens_around_an_obstacle_within_its_iterations():
     assert float(np.max(np.abs(np.diff(bent.path, axis=0)))) <= problem.params.step_rad + 1e-9
 
 
-def test_a_nearly_straight_path_spends_almost_no_bending(u_trap):
-    """The runs' budget is also bounded per radian of the path's excess over the straight line start -> goal: a
-    path already that straight gets none."""
-    from workbench.planner.shortcut import shorten
+def test_the_bending_budget_is_bounded_per_radian_of_excess(u_trap, monkeypatch):
+    """The runs' budget is min(shortcut_run_iterations, shortcut_run_iterations_per_rad x the path's excess over
+    the straight line start -> goal): a path 0.1 rad longer than that line gets 20 iterations at 200 per rad, a
+    long detour the cap, and no excess none."""
+    from workbench.planner import shortcut as S
 
-    q0, q1 = u_trap.q_start, u_trap.q_start + 0.2
-    mid = 0.5 * (q0 + q1) + 1e-3  # 1 mrad off the line: an excess of micro-radians
-    out = shorten(u_trap.world, np.array([q0, mid, q1]), u_trap.params, q_start=q0, q_goal=q1)
-    assert out.run_iterations == 0
+    asked = []
+    monkeypatch.setattr(S, "shortcut", lambda path, *a, **k: np.array(path, float))  # the straight pass: no change
+    monkeypatch.setattr(S, "bend", lambda path, *a, iterations, **k: (asked.append(iterations), (path, 0))[1])
+    q0 = u_trap.q_start
+    q1 = q0.copy()
+    q1[0] += 1.0
+
+    def detour(excess_rad):  # q0 -> a corner -> q1, longer than |q1 - q0| = 1 rad by excess_rad
+        h = np.sqrt(((1.0 + excess_rad) / 2) ** 2 - 0.25)
+        mid = 0.5 * (q0 + q1)
+        mid[1] += h
+        return np.array([q0, mid, q1])
+
+    params = u_trap.params.replace(shortcut_run_iterations=800, shortcut_run_iterations_per_rad=200.0)
+    for excess, expected in ((0.1, 20), (10.0, 800)):
+        S.shorten(u_trap.world, detour(excess), params, q_start=q0, q_goal=q1)
+        assert asked[-1] == expected, (excess, asked)
+    n = len(asked)
+    S.shorten(u_trap.world, np.array([q0, 0.5 * (q0 + q1), q1]), params, q_start=q0, q_goal=q1)
+    assert len(asked) == n  # no excess: the pass is not run
+    S.shorten(u_trap.world, detour(10.0), params.replace(shortcut_run_iterations=0), q_start=q0, q_goal=q1)
+    assert len(asked) == n  # turned off

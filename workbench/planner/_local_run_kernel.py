@@ -1,8 +1,8 @@
 """The iterations of a local run (``local_run.Run.step``) in one compiled call (numba, cached on disk).
 
-A run's iteration in Python is seven compiled calls (proximity, the damper rows, the limit rows, the goal step and
-bounds, the projection QP) joined by some forty lines of Python: about 70 µs a step on the reference VM, of which
-the kernels take 20. ``advance`` runs the same kernels in the same order on the same arrays, and the run's own
+A run's iteration in Python is five compiled calls (proximity, the damper rows, the limit rows, the goal step and
+bounds, the projection QP) joined by some forty lines of Python: about 55 µs an iteration on the reference VM,
+against 13 µs in this one call. ``advance`` runs the same kernels in the same order on the same arrays, and the run's own
 tests (penetration undo, reached, stalled, budget), for as many iterations as it is asked, so its path is the
 Python form's to the last digit (tests/test_local_run_kernel.py).
 
@@ -34,8 +34,8 @@ PROJECTION_ITERATIONS = 200  # as ``qp._PROJECTION_ITERATIONS``: active-set chan
 def advance(q0, target, F, I, d_i_m, xi_m, d_s_pair, lower, upper, joint_xi_rad, joint_d_i_rad, joint_d_s_rad,
             step_rad, goal_tol_rad, stall_window, stall_ratio, max_iterations, iterations, dists, n_dists, calls):
     """At most ``calls`` iterations of a run at ``q0`` (rad) toward ``target``, ``iterations`` done before, the
-    distances to the target after each of them (and at the start) in ``dists[:n_dists]`` (rad; ``dists`` has room
-    for ``calls`` more).
+    last distances to the target (at least ``stall_window`` + 1 of them when there are that many) in
+    ``dists[:n_dists]`` (rad; ``dists`` has room for ``calls`` more).
 
     Returns (outcome, calls made (an iteration, or the check that ended the run), iterations made, the
     configurations they reached (k, nv) rad, n_dists after, the smallest pair distance among the iterations

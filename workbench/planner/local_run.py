@@ -40,7 +40,10 @@ _kernel = kernel_module("workbench.planner._local_run_kernel")  # None: every it
 def _distance_rad(a: np.ndarray, b: np.ndarray) -> float:
     """||a - b|| (rad), the squares summed in joint order, as the compiled run sums them (numpy's norm sums in
     another order, which can differ in the last bit and so decide a stall test otherwise)."""
-    return math.sqrt(sum([v * v for v in (a - b).tolist()]))
+    s = 0.0
+    for v in (a - b).tolist():  # (not sum(): from Python 3.12 it adds floats with compensation)
+        s += v * v
+    return math.sqrt(s)
 
 
 class Straight:
@@ -170,9 +173,11 @@ class Run:
         ``_step_python`` had made those iterations."""
         c = self.connector
         p, local, world = c.params, c.local, c.world
-        n0 = len(self._dist)
+        calls = min(calls, self.max_iterations - self.iterations + 1)  # (the budget's end, and its check)
+        tail = self._dist[-(c.stall_window + 1):]  # what the stall test reads of the distances so far
+        n0 = len(tail)
         dists = np.empty(n0 + calls)
-        dists[:n0] = self._dist
+        dists[:n0] = tail
         tk = time.perf_counter()
         (outcome, made, iterations, Q, n_dists, min_kept, min_seen, dq, H, keep, d, p1, n_u, p2, J1, J2,
          grad) = _kernel.advance(self.q, self.target, world.packed.F, world.packed.I, float(p.d_i_m),

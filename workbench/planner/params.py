@@ -93,7 +93,8 @@ class PlannerParams:
     shortcut_attempts: int = 80  # random shortcuts between two points of the path, after the whole-path segment
     shortcut_queries: int = 200  # distance queries the whole stage may spend (0: unbounded)
     shortcut_margin_m: float = 0.003  # every new segment keeps at least this clearance (certified), m
-    shortcut_run_iterations: int = 800  # the bending pass: local-run iterations the stage may spend (0: off)
+    shortcut_run_iterations: int = 800  # the bending pass: local-run iterations the stage may spend (0: off);
+    # a bend keeps each pair's security distance at its configurations, the damper's guarantee (not certified)
     shortcut_run_iterations_per_rad: float = 200.0  # ... and at most this many per rad of the path's excess over
     # the straight line start -> goal (a nearly straight path spends next to nothing)
     shortcut_seed: int = 1  # the random shortcuts' generator

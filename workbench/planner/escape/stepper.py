@@ -86,7 +86,9 @@ class EscapeStepper(StepperBase):
     def run(self, *, callback=None):
         """Step until the plan ends. Without ``callback`` the plan goes a whole local run per call (compiled,
         ``local_run.Run.advance``) and builds a snapshot only at the end: the same iterations, events, path and
-        counts as ``step()`` after ``step()`` (tests/test_escape.py), without the snapshots nobody reads."""
+        counts as ``step()`` after ``step()`` (tests/test_escape.py), without the snapshots nobody reads. The
+        time budget and parameters posted by ``set_params`` are then looked at between runs (a run is at most
+        ``direct_iterations``, 150, iterations): a plan that the time budget ends may end a run later."""
         if callback is not None:
             return super().run(callback=callback)
         while not self.done:

@@ -86,7 +86,12 @@ class DeadlockMemory:
         # radius_rad x growth^uses, up to the joint span (in logarithms: a dead-lock used a thousand times in a
         # long plan would overflow the power)
         grown = self.uses[i] * math.log(max(self.growth, 1.0))
-        radius = span if grown >= math.log(max(span, 1e-12) / self.radius_rad) else self.radius_rad * self.growth ** self.uses[i]
+        if self.radius_rad <= 0.0:
+            radius = 0.0
+        elif grown >= math.log(max(span, 1e-12) / self.radius_rad):
+            radius = span
+        else:
+            radius = self.radius_rad * self.growth ** self.uses[i]
         radius = min(radius, span)
         self.uses[i] += 1
         q = self.q[i] + rng.uniform(-radius, radius, size=self.q[i].shape)
