@@ -135,3 +135,26 @@ def test_an_iteration_the_kernel_leaves_to_coal_is_made_in_python(monkeypatch):
         monkeypatch.setattr(local_run.Run, "_step_python", real)
         _same(compiled, python)
     assert handed  # the hand-off ran
+
+
+def test_a_step_ending_near_a_point_cloud_is_certified_in_python(tmp_path, monkeypatch):
+    """On a point cloud the compiled run hands back each step that ends within CLOUD_STEP_NEAR_M of a tile (the
+    Python form certifies it, ``Connector.step_clear``): the runs are the Python form's, and the hand-off ran."""
+    from workbench.problem import load_scene
+    from workbench.scene.cloud_form import cloud_scene
+
+    spec = f"{DATA}/mbm/box.json#box/3"
+    scene = cloud_scene(load_scene(spec), density_per_m2=10_000.0, resolution_m=0.02, cloud_path=tmp_path / "c.npy")
+    problem = load_problem(spec, scene=scene)
+    connector = Connector(problem.world, problem.q_start, problem.q_goal, problem.params, stall_window=5)
+    assert connector.compiled and connector.step_checker is not None and connector.cloud_pair.any()
+    handed = []
+    real = local_run.Run._step_python
+    rng = np.random.default_rng(2)
+    for a, b in _pairs_of_runs(problem, rng, 12):
+        python = _run(connector, a, b, compiled=False)
+        monkeypatch.setattr(local_run.Run, "_step_python", lambda self: (handed.append(1), real(self))[1])
+        compiled = _run(connector, a, b, compiled=True)
+        monkeypatch.setattr(local_run.Run, "_step_python", real)
+        _same(compiled, python)
+    assert handed

@@ -8,7 +8,7 @@ Python form's to the last digit (tests/test_local_run_kernel.py).
 
 It hands an iteration back to Python (``HAND_OFF``, that iteration not done) where the compiled parts do not
 decide: a pair the compiled GJK leaves to coal, a normal it cannot make sound, a QP the projection does not solve
-(DAQP, then the relaxation, decide in Python). The caller then makes that one iteration in Python and may call
+(DAQP, then the relaxation, decide in Python), a step that ended near a point cloud's tile (certified in Python). The caller then makes that one iteration in Python and may call
 again.
 """
 
@@ -32,10 +32,12 @@ PROJECTION_ITERATIONS = 200  # as ``qp._PROJECTION_ITERATIONS``: active-set chan
 
 @njit(cache=True, error_model="numpy")
 def advance(q0, target, F, I, d_i_m, xi_m, d_s_pair, lower, upper, joint_xi_rad, joint_d_i_rad, joint_d_s_rad,
-            step_rad, goal_tol_rad, stall_window, stall_ratio, max_iterations, iterations, dists, n_dists, calls):
+            step_rad, goal_tol_rad, stall_window, stall_ratio, max_iterations, iterations, dists, n_dists, calls,
+            cloud_pair, cloud_near_m):
     """At most ``calls`` iterations of a run at ``q0`` (rad) toward ``target``, ``iterations`` done before, the
     last distances to the target (at least ``stall_window`` + 1 of them when there are that many) in
-    ``dists[:n_dists]`` (rad; ``dists`` has room for ``calls`` more).
+    ``dists[:n_dists]`` (rad; ``dists`` has room for ``calls`` more). A step that ends within ``cloud_near_m``
+    of a pair marked in ``cloud_pair`` (a robot part and a point cloud's tile) is handed back: Python certifies it.
 
     Returns (outcome, calls made (an iteration, or the check that ended the run), iterations made, the
     configurations they reached (k, nv) rad, n_dists after, the smallest pair distance among the iterations
@@ -70,6 +72,13 @@ def advance(q0, target, F, I, d_i_m, xi_m, d_s_pair, lower, upper, joint_xi_rad,
         if iterations + it and N and d_min < 0.0:  # the last step went through a pair: undone, the run ends
             made += 1
             outcome = UNDO
+            break
+        near_cloud = False
+        if iterations + it:
+            for i in range(N):
+                near_cloud = near_cloud or (cloud_pair[keep[i]] and d[i] < cloud_near_m)
+        if near_cloud:  # the last step ended near a point cloud: Python certifies it (``Connector.step_clear``)
+            outcome = HAND_OFF
             break
         if N:
             min_kept = min(min_kept, d_min)

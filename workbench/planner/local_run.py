@@ -90,10 +90,14 @@ class Connector:
         self.step_checker = (SegmentChecker(world, margin_m=0.0, max_queries=CLOUD_STEP_QUERIES)
                              if self.cloud_obstacles.any() else None)
         # The compiled run (``_local_run_kernel``) makes the iterations of the plain step (the goal displacement,
-        # the compiled projection) on a chain robot without point clouds; anything else runs in Python.
+        # the compiled projection) on a chain robot; it hands back a step that ends near a point cloud's tile
+        # (``cloud_pair``: the world pairs of a robot part and a tile). Another step runs in Python.
         self.compiled = (_kernel is not None and _prox._proximity_kernel is not None and world.chain is not None
                          and getattr(world, "packed", None) is not None and not facet
-                         and self.params.qp_solver == "active_set" and self.step_checker is None)
+                         and self.params.qp_solver == "active_set")
+        obstacle = world.pair_obstacle
+        self.cloud_pair = (obstacle >= 0) & self.cloud_obstacles[np.maximum(obstacle, 0)] if len(
+            self.cloud_obstacles) else np.zeros(len(obstacle), bool)
 
     def step_clear(self, a: np.ndarray, b: np.ndarray, pairs) -> bool:
         """Is the step a -> b clear, given the pairs at b? Certified when b is within CLOUD_STEP_NEAR_M of a
@@ -184,7 +188,8 @@ class Run:
                                  float(p.xi_m), local.security.pair_m, world.robot.q_lower, world.robot.q_upper,
                                  float(p.joint_xi_rad), float(p.joint_d_i_rad), local.limit_damper.d_s_joint_rad,
                                  float(p.step_rad), float(p.goal_tolerance_rad), c.stall_window,
-                                 c.stall_progress_ratio, self.max_iterations, self.iterations, dists, n0, calls)
+                                 c.stall_progress_ratio, self.max_iterations, self.iterations, dists, n0, calls,
+                                 c.cloud_pair, CLOUD_STEP_NEAR_M)
         self.timings_ms["run"] += (time.perf_counter() - tk) * 1e3
         if outcome == _kernel.HAND_OFF and made == 0:
             return 0, float("inf")
