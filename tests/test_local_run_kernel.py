@@ -57,6 +57,20 @@ def _pairs_of_runs(problem, rng, n: int):
     return out
 
 
+def _hand_offs_in_same_runs(problem, connector, *, seed: int, monkeypatch) -> int:
+    """Twelve runs made in both forms and compared (``_same``); returns how many iterations the compiled form
+    handed back to Python."""
+    handed = []
+    real = local_run.Run._step_python
+    for a, b in _pairs_of_runs(problem, np.random.default_rng(seed), 12):
+        python = _run(connector, a, b, compiled=False)
+        monkeypatch.setattr(local_run.Run, "_step_python", lambda self: (handed.append(1), real(self))[1])
+        compiled = _run(connector, a, b, compiled=True)
+        monkeypatch.setattr(local_run.Run, "_step_python", real)
+        _same(compiled, python)
+    return len(handed)
+
+
 @pytest.mark.parametrize("spec", [str(SCENES / "u_trap.toml"), f"{DATA}/mbm/box.json#box/3"])
 def test_the_compiled_run_is_the_python_run(spec):
     problem = load_problem(spec)
@@ -125,16 +139,7 @@ def test_an_iteration_the_kernel_leaves_to_coal_is_made_in_python(monkeypatch):
     for info in world.obstacle_info:
         world.narrow.kind[info.geom_id] = _shape_kinds.OTHER  # a view into the packed buffers: the kernels see it
     connector = Connector(world, problem.q_start, problem.q_goal, problem.params, stall_window=5)
-    handed = []
-    real = local_run.Run._step_python
-    rng = np.random.default_rng(5)
-    for a, b in _pairs_of_runs(problem, rng, 12):
-        python = _run(connector, a, b, compiled=False)
-        monkeypatch.setattr(local_run.Run, "_step_python", lambda self: (handed.append(1), real(self))[1])
-        compiled = _run(connector, a, b, compiled=True)
-        monkeypatch.setattr(local_run.Run, "_step_python", real)
-        _same(compiled, python)
-    assert handed  # the hand-off ran
+    assert _hand_offs_in_same_runs(problem, connector, seed=5, monkeypatch=monkeypatch)  # the hand-off ran
 
 
 def test_a_step_ending_near_a_point_cloud_is_certified_in_python(tmp_path, monkeypatch):
@@ -148,13 +153,4 @@ def test_a_step_ending_near_a_point_cloud_is_certified_in_python(tmp_path, monke
     problem = load_problem(spec, scene=scene)
     connector = Connector(problem.world, problem.q_start, problem.q_goal, problem.params, stall_window=5)
     assert connector.compiled and connector.step_checker is not None and connector.cloud_pair.any()
-    handed = []
-    real = local_run.Run._step_python
-    rng = np.random.default_rng(2)
-    for a, b in _pairs_of_runs(problem, rng, 12):
-        python = _run(connector, a, b, compiled=False)
-        monkeypatch.setattr(local_run.Run, "_step_python", lambda self: (handed.append(1), real(self))[1])
-        compiled = _run(connector, a, b, compiled=True)
-        monkeypatch.setattr(local_run.Run, "_step_python", real)
-        _same(compiled, python)
-    assert handed
+    assert _hand_offs_in_same_runs(problem, connector, seed=2, monkeypatch=monkeypatch)

@@ -165,6 +165,16 @@ def unit_normals(world: World, keep: list[int], d: np.ndarray, p1: np.ndarray,
     return n, p2
 
 
+def rows_pair_set(world: World, keep: np.ndarray, d, p1, p2, n, J1, J2, grad, H, *, features: bool) -> PairSet:
+    """The ``PairSet`` of the compiled proximity's sound rows (``_proximity_kernel.active_rows``: the kept pair
+    indices and their rows), with the obstacle features under p2 when ``features``."""
+    names = world.pair_names
+    obstacle = world.pair_obstacle[keep]
+    feats = _features(world, obstacle, p2) if features and keep.shape[0] else (None,) * keep.shape[0]
+    return PairSet(keep, world.pair_kind[keep], obstacle, d, p1, p2, n, J1, J2, grad, feats,
+                   tuple([names[k] for k in keep.tolist()]), H)
+
+
 def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = True) -> PairSet:
     """Every pair with signed distance below ``d_i`` (m) at configuration ``q``."""
     model, data = world.model, world.data
@@ -174,11 +184,7 @@ def active_pairs(world: World, q: np.ndarray, d_i: float, *, features: bool = Tr
         H, keep_a, d, p1, n, left, n_u, p2, J1, J2, grad, ok = _proximity_kernel.active_rows_packed(
             writable(np.ascontiguousarray(q, dtype=float)), packed.F, packed.I, float(d_i))
         if ok:
-            names = world.pair_names
-            feats = (_features(world, world.pair_obstacle[keep_a], p2) if features and keep_a.shape[0]
-                     else (None,) * keep_a.shape[0])
-            return PairSet(keep_a, world.pair_kind[keep_a], world.pair_obstacle[keep_a], d, p1, p2, n_u, J1, J2,
-                           grad, feats, tuple([names[k] for k in keep_a.tolist()]), H)
+            return rows_pair_set(world, keep_a, d, p1, p2, n_u, J1, J2, grad, H, features=features)
         world.update_pinocchio(q, jacobians=True)  # what GJK left goes to coal, which reads the placements; data.J
         keep, d, p1, n = _with_coal(world, keep_a, d, p1, n, left, d_i)
     else:

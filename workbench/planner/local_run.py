@@ -20,7 +20,6 @@ import numpy as np
 
 from workbench._numba import kernel_module
 from workbench.collision import proximity as _prox
-from workbench.collision.proximity import PairSet
 from workbench.errors import NoSolutionFound
 from workbench.planner.displacement import FacetSwitchDisplacement, GoalDisplacement
 from workbench.planner.joint_path import densify
@@ -64,9 +63,6 @@ class Straight:
         self.path = list(densify(np.array([q_from, q_to], float), step_rad))
         self.timings_ms = dict.fromkeys(RUN_TIMINGS, 0.0)
 
-    def step(self) -> str:
-        return self.status
-
     def advance(self, calls: int) -> int:
         return 0
 
@@ -104,8 +100,7 @@ class Connector:
         point cloud's tile, else taken as the damper leaves it."""
         if self.step_checker is None or not len(pairs):
             return True
-        near = (pairs.obstacle >= 0) & (pairs.d < CLOUD_STEP_NEAR_M)
-        if not near.any() or not self.cloud_obstacles[pairs.obstacle[near]].any():
+        if not np.any(self.cloud_pair[pairs.pair] & (pairs.d < CLOUD_STEP_NEAR_M)):
             return True
         return self.step_checker.segment_free(a, b)
 
@@ -202,9 +197,7 @@ class Run:
         if Q.shape[0]:
             self.q = Q[-1].copy()
         if outcome != _kernel.HAND_OFF:  # the last query's rows are sound (a hand-off's: this iteration redoes it)
-            names = world.pair_names
-            self.last_pairs = PairSet(keep, world.pair_kind[keep], world.pair_obstacle[keep], d, p1, p2, n_u, J1, J2,
-                                      grad, (None,) * keep.shape[0], tuple([names[k] for k in keep.tolist()]), H)
+            self.last_pairs = _prox.rows_pair_set(world, keep, d, p1, p2, n_u, J1, J2, grad, H, features=False)
         if outcome == _kernel.REACHED:
             self.status = REACHED
         elif outcome == _kernel.STALLED:

@@ -54,7 +54,7 @@ def shortcut(path: np.ndarray, checker, rng: np.random.Generator, *, attempts: i
             continue
         i1, i2, p1, p2, _ = drawn
         if checker.segment_free(p1, p2):
-            W = _dedupe(np.vstack([W[: i1 + 1], p1[None], p2[None], W[i2 + 1:]]))
+            W = _splice(W, i1, i2, np.array([p1, p2]))
     return W
 
 
@@ -98,7 +98,7 @@ def bend(path: np.ndarray, checker, runs, rng: np.random.Generator, *, attempts:
                 continue
             i1, i2, p1, p2, old = drawn
             if checker.segment_free(p1, p2):
-                W = _dedupe(np.vstack([W[: i1 + 1], p1[None], p2[None], W[i2 + 1:]]))
+                W = _splice(W, i1, i2, np.array([p1, p2]))
                 continue
             cap = int(BEND_RUN_SLACK * float(np.max(np.abs(p2 - p1))) / step_rad) + BEND_RUN_EXTRA
             run = runs.run(p1, p2, min(cap, int(iterations) - spent))
@@ -108,7 +108,7 @@ def bend(path: np.ndarray, checker, runs, rng: np.random.Generator, *, attempts:
             if run.reached:
                 bent = np.array(run.path)
                 if path_length(bent) < old - 1e-6:
-                    W = _dedupe(np.vstack([W[: i1 + 1], reduce_collinear(bent), W[i2 + 1:]]))
+                    W = _splice(W, i1, i2, reduce_collinear(bent))
     finally:
         checker.max_queries = saved
     return W, spent
@@ -157,6 +157,12 @@ def greedy_pass(W: np.ndarray, checker, *, refine: int = 2, deadline: float | No
 def _exhausted(checker) -> bool:
     budget = getattr(checker, "budget", None)
     return budget is not None and budget <= 0
+
+
+def _splice(W: np.ndarray, i1: int, i2: int, middle: np.ndarray) -> np.ndarray:
+    """The path W with its stretch between a point of segment i1 and a point of segment i2 replaced by ``middle``
+    (from the first point to the second, both included)."""
+    return _dedupe(np.vstack([W[: i1 + 1], middle, W[i2 + 1:]]))
 
 
 def _dedupe(W: np.ndarray, eps: float = 1e-9) -> np.ndarray:
